@@ -1,0 +1,204 @@
+"""`aslip`: plan, simulate and study ASLIP running steps (nondimensional units).
+
+Exit status: 0 success, 2 bad input, 3 the solver did not converge, 4 a
+simulated step failed where the command requires success.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+EXIT_INPUT, EXIT_SOLVER, EXIT_SIM = 2, 3, 4
+
+
+class CliError(Exception):
+    def __init__(self, message: str, status: int = EXIT_INPUT):
+        super().__init__(message)
+        self.status = status
+
+
+def _config_args(p: argparse.ArgumentParser) -> None:
+    from .core.config import COLLOCATION_SCHEMES, DEFAULT_OFFSETS, METHODS
+    from .core.setpoint import LINKING_METHODS
+
+    p.add_argument("--method", choices=METHODS, default="robust")
+    p.add_argument(
+        "--disturbances",
+        type=float,
+        nargs="+",
+        default=list(DEFAULT_OFFSETS),
+        metavar="D",
+        help="ground errors of the robust cases [l0]",
+    )
+    p.add_argument("--linking", choices=LINKING_METHODS, default="linear")
+    p.add_argument(
+        "--nodes", type=int, nargs=3, default=[12, 24, 12], metavar=("DESCENT", "STANCE", "ASCENT")
+    )
+    p.add_argument("--collocation", choices=COLLOCATION_SCHEMES, default="hermite_simpson")
+    p.add_argument("--control-points", type=int, default=14)
+
+
+def _config(ns):
+    from .core.config import PlannerConfig
+
+    cfg = PlannerConfig(
+        method=ns.method,
+        offsets=tuple(ns.disturbances),
+        linking=ns.linking,
+        nodes=tuple(ns.nodes),
+        collocation=ns.collocation,
+        control_points=ns.control_points,
+    )
+    try:
+        cfg.validate()
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    return cfg
+
+
+def _plan(cfg, start, goal):
+    from .core.solver import PlanningError, plan_step
+
+    try:
+        return plan_step(cfg, start, goal)
+    except PlanningError as exc:
+        status = EXIT_INPUT if exc.code.startswith("INVALID") else EXIT_SOLVER
+        raise CliError(f"{exc.code}: {exc}", status) from None
+
+
+def cmd_plan(ns) -> int:
+    cfg = _config(ns)
+    plan = _plan(cfg, tuple(ns.start), tuple(ns.goal))
+    plan.save(ns.out)
+    s = plan.solver
+    print(
+        f"{plan.method}: {s.status} in {s.iterations} iterations, {s.wall_time:.3f} s, "
+        f"max constraint violation {s.constraint_violation:.1e} -> {ns.out}"
+    )
+    if ns.plot:
+        from .core.plotting import plot_plan
+
+        plot_plan(plan, ns.plot)
+        print(f"plot -> {ns.plot}")
+    return 0
+
+
+def _load_plan(path):
+    from .core.plan import Plan, PlanFileError
+
+    try:
+        return Plan.load(path)
+    except PlanFileError as exc:
+        raise CliError(str(exc)) from None
+
+
+def format_table(results) -> str:
+    lines = [f"{'offset':>7} {'result':<18} {'height err':>11} {'speed err':>11}"]
+    for r in results:
+        he = f"{r.apex_height_error:+.2e}" if r.success else "-"
+        ve = f"{r.apex_speed_error:+.2e}" if r.success else "-"
+        lines.append(f"{r.offset:+7.3f} {r.reason:<18} {he:>11} {ve:>11}")
+    return "\n".join(lines)
+
+
+def _offsets(values):
+    import math
+
+    from .core.simulate import default_offsets
+
+    if values is None:
+        return default_offsets()
+    if not all(math.isfinite(v) and abs(v) < 0.5 for v in values):
+        raise CliError(f"offsets must be finite with |offset| < 0.5, got {values}")
+    return list(values)
+
+
+def cmd_simulate(ns) -> int:
+    from .core.simulate import simulate_many
+
+    plan = _load_plan(ns.plan)
+    results = simulate_many(plan, _offsets(ns.offsets))
+    print(format_table(results))
+    if ns.out:
+        Path(ns.out).write_text(json.dumps([r.record() for r in results], indent=1))
+        print(f"results -> {ns.out}")
+    if ns.plot:
+        from .core.plotting import plot_simulation
+
+        plot_simulation({plan.method: (plan, results)}, ns.plot)
+        print(f"plot -> {ns.plot}")
+    return 0
+
+
+def cmd_demo(ns) -> int:
+    """Plan a robust and a minimum-effort step, test both on 11 disturbances."""
+    from .core.config import PlannerConfig
+    from .core.plotting import plot_plan, plot_simulation
+    from .core.simulate import simulate_many
+
+    out = Path(ns.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = {}
+    for method in ("robust", "min_effort"):
+        plan = _plan(PlannerConfig(method=method), tuple(ns.start), tuple(ns.goal))
+        plan.save(out / f"{method}_plan.json")
+        results = simulate_many(plan)
+        s = plan.solver
+        print(f"\n{method}: solved in {s.wall_time:.3f} s ({s.iterations} iterations)")
+        print(format_table(results))
+        runs[method] = (plan, results)
+    plot_plan(runs["robust"][0], out / "robust_plan.png")
+    plot_simulation(runs, out / "simulation.png", title=f"{ns.start} -> {ns.goal}")
+    print(f"\nplans, {out / 'robust_plan.png'} and {out / 'simulation.png'} written")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="aslip", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("plan", help="plan one step from an apex to the next")
+    p.add_argument("--start", type=float, nargs=2, required=True, metavar=("H", "V"))
+    p.add_argument("--goal", type=float, nargs=2, required=True, metavar=("H", "V"))
+    p.add_argument("--out", required=True, help="plan file (JSON)")
+    p.add_argument("--plot", help="PNG of state, set point and leg force")
+    _config_args(p)
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("simulate", help="test a plan on disturbed ground")
+    p.add_argument("plan")
+    p.add_argument("--offsets", type=float, nargs="+", help="default: 11 in [-0.1, 0.1]")
+    p.add_argument("--out", help="results file (JSON)")
+    p.add_argument("--plot")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("demo", help="plan both ways and compare them in simulation")
+    p.add_argument("--start", type=float, nargs=2, default=[1.1, 1.0], metavar=("H", "V"))
+    p.add_argument("--goal", type=float, nargs=2, default=[1.1, 1.0], metavar=("H", "V"))
+    p.add_argument("--out-dir", default="demo_output")
+    p.set_defaults(func=cmd_demo)
+
+    from . import experiment
+
+    experiment.add_commands(sub)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    ns = ap.parse_args(argv)
+    try:
+        return ns.func(ns)
+    except CliError as exc:
+        print(f"aslip: error: {exc}", file=sys.stderr)
+        return exc.status
+    except KeyboardInterrupt:
+        print("aslip: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,144 @@
+"""ASLIP model: parameters, hybrid dynamics, guards and unit conversion.
+
+Units: everything in the core is nondimensional, with the maximum set-point
+length l0, the body mass m and gravity g as base units (time in sqrt(l0/g),
+speed in sqrt(g l0), force in m g).
+
+Frames: x forward, y up. In flight, (x, y) is the body position with the ground
+of the current case at y = 0. In stance, (x, y) is the body position relative
+to the foot contact point. The leg angle is measured from the downward vertical,
+positive when the foot is ahead of the body (x_foot = x + L sin(theta)).
+
+Every function here is plain arithmetic, so it evaluates on floats, NumPy arrays
+and CasADi symbols alike; that keeps the collocation and the testing simulation
+on one definition of the physics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Nondimensional ASLIP parameters (paper, Table I) and actuator limits."""
+
+    stiffness: float = 20.0  # k [m g / l0]
+    damping: float = 0.89  # b [m sqrt(g / l0)]
+    r0_min: float = 0.5  # shortest set point [l0]
+    r0_max: float = 1.0  # longest set point [l0]
+    accel_max: float = 5.0  # |r0''| limit [g]
+
+    def validate(self) -> None:
+        checks = {
+            "stiffness": self.stiffness > 0,
+            "damping": self.damping > 0,
+            "r0_min": 0 < self.r0_min < self.r0_max,
+            "r0_max": self.r0_max <= 1.0 + 1e-12,
+            "accel_max": self.accel_max > 0,
+        }
+        for name, ok in checks.items():
+            value = getattr(self, name)
+            if not (ok and math.isfinite(value)):
+                raise ValueError(f"model parameter {name}={value!r} is out of range")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+GRAVITY = 1.0
+MASS = 1.0
+
+
+def leg_length(x, y):
+    return (x * x + y * y) ** 0.5
+
+
+def leg_speed(x, y, vx, vy):
+    """Rate of change of the body-to-foot distance."""
+    return (x * vx + y * vy) / leg_length(x, y)
+
+
+def leg_force(p: ModelParams, x, y, vx, vy, r0, dr0):
+    """Axial spring-damper force on the body in stance (positive pushes away)."""
+    r = leg_length(x, y)
+    return p.stiffness * (r0 - r) + p.damping * (dr0 - leg_speed(x, y, vx, vy))
+
+
+def stance_accel(p: ModelParams, x, y, vx, vy, r0, dr0):
+    """Body acceleration in stance, foot at the origin."""
+    f = leg_force(p, x, y, vx, vy, r0, dr0)
+    r = leg_length(x, y)
+    return x * f / (MASS * r), y * f / (MASS * r) - GRAVITY
+
+
+def flight_accel():
+    return 0.0, -GRAVITY
+
+
+def spring_relaxation_rate(p: ModelParams) -> float:
+    """rp' = -(k/b) rp in flight: the massless foot carries no force."""
+    return p.stiffness / p.damping
+
+
+def touchdown_guard(y, r0, rp, cos_theta):
+    """Zero when the foot, at a leg angle with this cosine, reaches the ground y = 0."""
+    return y - (r0 + rp) * cos_theta
+
+
+def liftoff_guard(p: ModelParams, x, y, vx, vy, r0, dr0):
+    """Zero leg force: lift-off (not zero spring deflection, because of damping)."""
+    return leg_force(p, x, y, vx, vy, r0, dr0)
+
+
+@dataclass(frozen=True)
+class Units:
+    """Conversion between SI and the core's nondimensional units."""
+
+    leg_length: float = 1.0  # l0 [m]
+    mass: float = 1.0  # m [kg]
+    gravity: float = 9.81  # g [m/s^2]
+
+    def validate(self) -> None:
+        for name in ("leg_length", "mass", "gravity"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+
+    @property
+    def time(self) -> float:
+        return math.sqrt(self.leg_length / self.gravity)
+
+    @property
+    def speed(self) -> float:
+        return math.sqrt(self.gravity * self.leg_length)
+
+    @property
+    def force(self) -> float:
+        return self.mass * self.gravity
+
+    def stiffness_si(self, k: float) -> float:
+        """Nondimensional stiffness to N/m."""
+        return k * self.mass * self.gravity / self.leg_length
+
+    def damping_si(self, b: float) -> float:
+        """Nondimensional damping to N s/m."""
+        return b * self.mass * math.sqrt(self.gravity / self.leg_length)
+
+    # Scale factor from nondimensional to SI for each kind of quantity.
+    def scale(self, kind: str) -> float:
+        return {
+            "length": self.leg_length,
+            "time": self.time,
+            "speed": self.speed,
+            "accel": self.gravity,
+            "force": self.force,
+            "angle": 1.0,
+        }[kind]
+
+    def to_si(self, value, kind: str):
+        return value * self.scale(kind)
+
+    def from_si(self, value, kind: str):
+        return value / self.scale(kind)

@@ -1,0 +1,217 @@
+"""The plan: one plain data structure, and its JSON file format.
+
+Conventions (see README, "Plan file"): nondimensional units; time in seconds of
+sqrt(l0/g) since the starting apex; leg angles in radians from the downward
+vertical, positive with the foot ahead of the body; heights above the ground of
+the case; x in the world frame with the starting apex at x = 0.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator, PPoly
+
+from .setpoint import integrate_setpoint
+
+FORMAT_VERSION = 1
+TOUCHDOWN_INTERPOLATION = ("linear", "pchip")
+
+
+class PlanFileError(ValueError):
+    """A plan file that cannot be read as a plan."""
+
+
+@dataclass
+class SetpointProfile:
+    """r0''(t) as a piecewise polynomial, plus the leg state at t = 0.
+
+    accel_coeffs[k][j] multiplies (t - breaks[j])^(order - k) on
+    [breaks[j], breaks[j+1]] (scipy PPoly layout). Past the last break the
+    set point keeps its final velocity (zero acceleration).
+    """
+
+    breaks: list
+    accel_coeffs: list
+    r0_start: float
+    dr0_start: float
+
+    @cached_property
+    def _polys(self):
+        acc = PPoly(np.asarray(self.accel_coeffs, float), np.asarray(self.breaks, float))
+        pos, vel = integrate_setpoint(acc, self.r0_start, self.dr0_start)
+        return acc, vel, pos
+
+    @property
+    def t_end(self) -> float:
+        return float(self.breaks[-1])
+
+    def evaluate(self, t):
+        """(r0, r0', r0'') at times t (array or float)."""
+        acc, vel, pos = self._polys
+        t = np.asarray(t, float)
+        te = self.t_end
+        tc = np.clip(t, self.breaks[0], te)
+        extra = np.maximum(t - te, 0.0)
+        v = vel(tc)
+        r = pos(tc) + v * extra
+        a = np.where(t > te, 0.0, acc(tc))
+        return r, v, a
+
+
+@dataclass
+class TouchdownSchedule:
+    """Leg angle held at touchdown, as a function of time since the apex.
+
+    Between samples: linear (or pchip) interpolation; outside them the first or
+    last angle is held.
+    """
+
+    times: list
+    angles: list
+    interpolation: str = "linear"
+
+    @cached_property
+    def _pchip(self):
+        return PchipInterpolator(self.times, self.angles, extrapolate=False)
+
+    def angle(self, t):
+        t = np.clip(np.asarray(t, float), self.times[0], self.times[-1])
+        if self.interpolation == "pchip" and len(self.times) > 1:
+            return self._pchip(t)
+        return np.interp(t, self.times, self.angles)
+
+
+@dataclass
+class CaseTrajectory:
+    """One optimised case: node samples, phases marked by phase index 0, 1, 2."""
+
+    offset: float
+    theta: float
+    t_touchdown: float
+    t_liftoff: float
+    duration: float
+    time: list
+    phase: list
+    x: list
+    y: list
+    vx: list
+    vy: list
+    r0: list
+    dr0: list
+    accel: list
+    force: list
+
+
+@dataclass
+class SolverStats:
+    success: bool
+    status: str
+    iterations: int
+    wall_time: float
+    constraint_violation: float
+    objective: float
+    linking_residual: float = 0.0
+    warm_start: bool = False
+
+
+@dataclass
+class Plan:
+    method: str
+    start: tuple  # (apex height, forward speed)
+    goal: tuple
+    setpoint: SetpointProfile
+    touchdown: TouchdownSchedule
+    cases: list = field(default_factory=list)
+    solver: SolverStats | None = None
+    config: dict = field(default_factory=dict)
+
+    @property
+    def nominal(self) -> CaseTrajectory:
+        return self.cases[0]
+
+    def to_dict(self) -> dict:
+        d = {
+            "format_version": FORMAT_VERSION,
+            "method": self.method,
+            "start": {"height": self.start[0], "speed": self.start[1]},
+            "goal": {"height": self.goal[0], "speed": self.goal[1]},
+            "setpoint": _public(self.setpoint),
+            "touchdown": _public(self.touchdown),
+            "cases": [asdict(c) for c in self.cases],
+            "solver": asdict(self.solver) if self.solver else None,
+            "config": self.config,
+        }
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Plan:
+        try:
+            if d.get("format_version") != FORMAT_VERSION:
+                raise PlanFileError(f"unsupported plan format_version {d.get('format_version')!r}")
+            sp = SetpointProfile(**d["setpoint"])
+            td = TouchdownSchedule(**d["touchdown"])
+            plan = cls(
+                method=d["method"],
+                start=(float(d["start"]["height"]), float(d["start"]["speed"])),
+                goal=(float(d["goal"]["height"]), float(d["goal"]["speed"])),
+                setpoint=sp,
+                touchdown=td,
+                cases=[CaseTrajectory(**c) for c in d.get("cases", [])],
+                solver=SolverStats(**d["solver"]) if d.get("solver") else None,
+                config=d.get("config", {}),
+            )
+        except PlanFileError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise PlanFileError(f"malformed plan: {type(exc).__name__}: {exc}") from None
+        plan.check()
+        return plan
+
+    def check(self) -> None:
+        """Structural sanity of a plan read from outside."""
+        sp, td = self.setpoint, self.touchdown
+        breaks = np.asarray(sp.breaks, float)
+        coeffs = np.asarray(sp.accel_coeffs, float)
+        if breaks.ndim != 1 or len(breaks) < 2 or np.any(np.diff(breaks) <= 0):
+            raise PlanFileError("malformed plan: setpoint.breaks must increase strictly")
+        if coeffs.ndim != 2 or coeffs.shape[1] != len(breaks) - 1:
+            raise PlanFileError("malformed plan: setpoint.accel_coeffs has the wrong shape")
+        numbers = [breaks, coeffs, [sp.r0_start, sp.dr0_start], td.times, td.angles]
+        numbers += [list(self.start), list(self.goal)]
+        if not all(np.all(np.isfinite(np.asarray(v, float))) for v in numbers):
+            raise PlanFileError("malformed plan: non-finite number")
+        if len(td.times) != len(td.angles) or not td.times:
+            raise PlanFileError("malformed plan: touchdown times and angles differ in length")
+        if np.any(np.diff(td.times) <= 0):
+            raise PlanFileError("malformed plan: touchdown.times must increase strictly")
+        if td.interpolation not in TOUCHDOWN_INTERPOLATION:
+            raise PlanFileError(f"malformed plan: touchdown.interpolation {td.interpolation!r}")
+        if any(abs(a) >= math.pi / 2 for a in td.angles):
+            raise PlanFileError("malformed plan: touchdown angle beyond +-pi/2")
+
+    def save(self, path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=1))
+
+    @classmethod
+    def load(cls, path) -> Plan:
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise PlanFileError(f"cannot read plan file {path}: {exc.strerror}") from None
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise PlanFileError(f"plan file {path} is not JSON: {exc}") from None
+        if not isinstance(d, dict):
+            raise PlanFileError(f"plan file {path} does not hold a JSON object")
+        return cls.from_dict(d)
+
+
+def _public(obj) -> dict:
+    return {k: v for k, v in obj.__dict__.items() if not k.startswith("_")}

@@ -1,0 +1,344 @@
+"""Direct-collocation NLP for one apex-to-apex step (variables, constraints, costs).
+
+One *case* is a copy of the three-phase step (descending flight, stance,
+ascending flight) on ground shifted by a disturbance offset. The minimum-effort
+problem has the nominal case only; the robust problem has the nominal case plus
+the disturbance cases, all sharing one set-point profile in absolute time.
+
+Per phase and node the variables are the body state (x, y, vx, vy), the set
+point (r0, r0') and its acceleration u = r0''. Each case's frame has its own
+ground at y = 0, so case c starts at height H0 - offset_c and must reach the
+goal apex height H1 above the ground it ran on.
+
+NLP parameters: [H0, V0, H1, V1, span, r0_start, dr0_start, offset_1..offset_n].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from . import model as mdl
+from .config import PlannerConfig
+from .setpoint import TruncatedPowerBasis, node_interval_setpoint
+
+PHASES = ("descent", "stance", "ascent")
+BODY = ("x", "y", "vx", "vy")
+N_FIXED_PARAMS = 7  # H0, V0, H1, V1, span, r0_start, dr0_start
+
+
+class NlpBuilder:
+    """Decision variables and constraints with bounds, in insertion order."""
+
+    def __init__(self):
+        self._x, self._lbx, self._ubx = [], [], []
+        self._g, self._lbg, self._ubg = [], [], []
+        self.index = {}
+        self._nx = 0
+        self.cost = 0
+
+    def var(self, name: str, shape, lb, ub) -> ca.SX:
+        sym = ca.SX.sym(name, *shape)
+        n = sym.numel()
+        self.index[name] = (slice(self._nx, self._nx + n), shape)
+        self._nx += n
+        self._x.append(ca.vec(sym))
+        self._lbx.append(np.broadcast_to(np.asarray(lb, float), shape).ravel(order="F"))
+        self._ubx.append(np.broadcast_to(np.asarray(ub, float), shape).ravel(order="F"))
+        return sym
+
+    def constrain(self, expr, lb=0.0, ub=0.0) -> None:
+        expr = ca.vec(ca.SX(expr))
+        n = expr.numel()
+        self._g.append(expr)
+        self._lbg.append(np.full(n, lb, float))
+        self._ubg.append(np.full(n, ub, float))
+
+    def equal(self, a, b) -> None:
+        self.constrain(a - b)
+
+    def arrays(self):
+        x = ca.vertcat(*self._x)
+        g = ca.vertcat(*self._g)
+        return (
+            x,
+            g,
+            np.concatenate(self._lbx),
+            np.concatenate(self._ubx),
+            np.concatenate(self._lbg),
+            np.concatenate(self._ubg),
+        )
+
+    def unpack(self, xvec: np.ndarray, name: str) -> np.ndarray:
+        sl, shape = self.index[name]
+        return np.asarray(xvec[sl]).reshape(shape, order="F")
+
+    def pack(self, xvec: np.ndarray, name: str, value) -> None:
+        sl, shape = self.index[name]
+        xvec[sl] = np.broadcast_to(np.asarray(value, float), shape).ravel(order="F")
+
+
+@dataclass
+class Phase:
+    name: str
+    body: ca.SX  # 4 x N
+    setpoint: ca.SX  # 2 x N: r0, r0'
+    accel: ca.SX  # 1 x N
+    duration: ca.SX
+    start_time: object  # SX expression: sum of earlier durations
+    prefix: str = ""
+
+    @property
+    def n(self) -> int:
+        return self.body.shape[1]
+
+    def step(self):
+        return self.duration / (self.n - 1)
+
+    def times(self):
+        h = self.step()
+        return [self.start_time + j * h for j in range(self.n)]
+
+
+@dataclass
+class Case:
+    index: int
+    offset: ca.SX
+    theta: ca.SX
+    phases: dict = field(default_factory=dict)
+
+    def end_time(self):
+        last = self.phases["ascent"]
+        return last.start_time + last.duration
+
+
+@dataclass
+class Problem:
+    """A built NLP plus what is needed to read its solution."""
+
+    config: PlannerConfig
+    builder: NlpBuilder
+    nlp: dict
+    bounds: dict
+    basis: TruncatedPowerBasis | None
+    n_cases: int
+
+    def var_names(self, case: int, phase: str) -> dict:
+        prefix = f"c{case}_{phase}"
+        return {k: f"{prefix}_{k}" for k in ("body", "setpoint", "accel", "duration")}
+
+
+def build_problem(config: PlannerConfig) -> Problem:
+    config.validate()
+    b = NlpBuilder()
+    n_cases = len(config.cases)
+    params = ca.SX.sym("p", N_FIXED_PARAMS + n_cases - 1)
+    h0, v0, h1, v1, span, r0_start, dr0_start = (params[i] for i in range(N_FIXED_PARAMS))
+    offsets = [ca.SX(0.0)] + [params[N_FIXED_PARAMS + i] for i in range(n_cases - 1)]
+    robust = config.method == "robust"
+    p = config.model
+
+    basis, profile = None, None
+    if robust:
+        basis, shared = _shared_profile(b, config, span)
+
+        def profile(t):
+            return profile_expressions(basis, shared, t)
+
+    cases = [_case_variables(b, config, c, offsets[c]) for c in range(n_cases)]
+    for case in cases:
+        _dynamics(b, config, case, profile)
+        _phase_links(b, case, link_setpoint=not robust)
+        _guards_and_paths(b, p, case)
+        _apex_conditions(b, case, h0 - case.offset, v0, h1, v1)
+        if robust:
+            _link_to_profile(b, case, profile)
+            b.constrain(span - case.end_time(), 0.0, np.inf)
+
+    nominal = cases[0]
+    if robust:
+        start_leg = ca.vertcat(shared["r0_0"], shared["dr0_0"])
+        if config.robust_effort_weight > 0:
+            b.cost = config.robust_effort_weight * _effort(nominal)
+    else:
+        start_leg = nominal.phases["descent"].setpoint[:, 0]
+        b.cost = _effort(nominal)
+
+    # Leg state at the apexes (left open by the paper): the step starts either
+    # from a given leg state or from a free one it must return to (periodic).
+    if config.fixed_start_leg:
+        b.equal(start_leg, ca.vertcat(r0_start, dr0_start))
+    else:
+        b.equal(nominal.phases["ascent"].setpoint[:, -1], start_leg)
+
+    x, g, lbx, ubx, lbg, ubg = b.arrays()
+    nlp = {"x": x, "p": params, "f": b.cost, "g": g}
+    bounds = {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+    return Problem(config, b, nlp, bounds, basis, n_cases)
+
+
+def _case_variables(b: NlpBuilder, config: PlannerConfig, c: int, offset) -> Case:
+    p = config.model
+    theta = b.var(f"c{c}_theta", (1, 1), -1.2, 1.2)
+    case = Case(c, offset, theta)
+    start_time = ca.SX(0.0)
+    body_lb = np.array([[-5.0], [0.0], [-1.0], [-10.0]])
+    body_ub = np.array([[20.0], [5.0], [20.0], [10.0]])
+    sp_lb = np.array([[p.r0_min], [-20.0]])
+    sp_ub = np.array([[p.r0_max], [20.0]])
+    for name, n in zip(PHASES, config.nodes):
+        pre = f"c{c}_{name}"
+        body = b.var(f"{pre}_body", (4, n), body_lb, body_ub)
+        sp = b.var(f"{pre}_setpoint", (2, n), sp_lb, sp_ub)
+        acc = b.var(f"{pre}_accel", (1, n), -p.accel_max, p.accel_max)
+        dur = b.var(f"{pre}_duration", (1, 1), 0.02, 3.0)
+        case.phases[name] = Phase(name, body, sp, acc, dur, start_time, pre)
+        start_time = start_time + dur
+    return case
+
+
+def _flight_rhs(body):
+    return ca.vertcat(body[2], body[3], 0.0, -mdl.GRAVITY)
+
+
+def _stance_rhs(p, body, sp):
+    ax, ay = mdl.stance_accel(p, body[0], body[1], body[2], body[3], sp[0], sp[1])
+    return ca.vertcat(body[2], body[3], ax, ay)
+
+
+def _dynamics(b: NlpBuilder, config: PlannerConfig, case: Case, profile) -> None:
+    p = config.model
+    for phase in case.phases.values():
+        h = phase.step()
+        stance = phase.name == "stance"
+        for j in range(phase.n - 1):
+            xa, xb = phase.body[:, j], phase.body[:, j + 1]
+            if not stance:
+                fa, fb = _flight_rhs(xa), _flight_rhs(xb)
+                b.equal(xb, xa + h / 2 * (fa + fb))
+                continue
+            fa = _stance_rhs(p, xa, phase.setpoint[:, j])
+            fb = _stance_rhs(p, xb, phase.setpoint[:, j + 1])
+            if config.collocation == "trapezoidal":
+                b.equal(xb, xa + h / 2 * (fa + fb))
+            else:
+                xm = (xa + xb) / 2 + h / 8 * (fa - fb)
+                fm = _stance_rhs(p, xm, _midpoint_setpoint(phase, j, profile, b))
+                b.equal(xb, xa + h / 6 * (fa + 4 * fm + fb))
+        if config.method == "min_effort":
+            _integrate_node_setpoint(b, phase)
+
+
+def _midpoint_setpoint(phase: Phase, j: int, profile, b: NlpBuilder):
+    """Set point at the middle of node interval j."""
+    h = phase.step()
+    if profile is not None:
+        # A variable linked to the profile keeps the Hessian of the dynamics
+        # sparse (the profile itself depends on every control point).
+        mid = b.var(f"{phase.prefix}_mid{j}", (2, 1), -np.inf, np.inf)
+        _, vel, pos = profile(phase.start_time + (j + 0.5) * h)
+        b.equal(mid, ca.vertcat(pos, vel))
+        return mid
+    sp, u = phase.setpoint, phase.accel
+    pos, vel = node_interval_setpoint(sp[0, j], sp[1, j], u[0, j], u[0, j + 1], h, h / 2)
+    return ca.vertcat(pos, vel)
+
+
+def _integrate_node_setpoint(b: NlpBuilder, phase: Phase) -> None:
+    """Exact set point for an acceleration linear between nodes."""
+    h = phase.step()
+    sp, u = phase.setpoint, phase.accel
+    for j in range(phase.n - 1):
+        pos, vel = node_interval_setpoint(sp[0, j], sp[1, j], u[0, j], u[0, j + 1], h, h)
+        b.equal(sp[:, j + 1], ca.vertcat(pos, vel))
+
+
+def _phase_links(b: NlpBuilder, case: Case, link_setpoint: bool) -> None:
+    d, s, a = (case.phases[k] for k in PHASES)
+    td_body, td_sp = d.body[:, -1], d.setpoint[:, -1]
+    # Touchdown: the stance frame puts the foot at the origin.
+    foot_dx = td_sp[0] * ca.sin(case.theta)
+    b.equal(s.body[:, 0], ca.vertcat(-foot_dx, td_body[1], td_body[2], td_body[3]))
+    b.equal(a.body[:, 0], s.body[:, -1])
+    if link_setpoint:
+        for prev, nxt in ((d, s), (s, a)):
+            b.equal(nxt.setpoint[:, 0], prev.setpoint[:, -1])
+            b.equal(nxt.accel[0, 0], prev.accel[0, -1])
+
+
+def _guards_and_paths(b: NlpBuilder, p, case: Case) -> None:
+    d, s = case.phases["descent"], case.phases["stance"]
+    cos_t = ca.cos(case.theta)
+    # Touchdown guard (rp = 0 in descending flight, see README), foot above
+    # ground before it.
+    b.equal(mdl.touchdown_guard(d.body[1, -1], d.setpoint[0, -1], 0.0, cos_t), 0.0)
+    for j in range(d.n - 1):
+        b.constrain(mdl.touchdown_guard(d.body[1, j], d.setpoint[0, j], 0.0, cos_t), 0.0, np.inf)
+    # Lift-off guard, and a leg that pushes (never pulls) throughout stance.
+    forces = [
+        mdl.leg_force(p, *(s.body[i, j] for i in range(4)), s.setpoint[0, j], s.setpoint[1, j])
+        for j in range(s.n)
+    ]
+    b.equal(forces[-1], 0.0)
+    for f in forces[:-1]:
+        b.constrain(f, 0.0, np.inf)
+
+
+def _apex_conditions(b: NlpBuilder, case: Case, y_start, v_start, y_goal, v_goal) -> None:
+    first = case.phases["descent"].body[:, 0]
+    last = case.phases["ascent"].body[:, -1]
+    b.equal(first, ca.vertcat(0.0, y_start, v_start, 0.0))
+    b.equal(last[1:], ca.vertcat(y_goal, v_goal, 0.0))
+
+
+def _effort(case: Case):
+    """Integral of r0''^2, exact for an acceleration linear between nodes."""
+    total = 0
+    for phase in case.phases.values():
+        h = phase.step()
+        u = phase.accel
+        for j in range(phase.n - 1):
+            total += h / 3 * (u[0, j] ** 2 + u[0, j] * u[0, j + 1] + u[0, j + 1] ** 2)
+    return total
+
+
+def _shared_profile(b: NlpBuilder, config: PlannerConfig, span):
+    p = config.model
+    m = config.control_points
+    # Knots at fixed fractions of the span; the span is an NLP parameter so the
+    # knot times are constants to the solver.
+    fractions = np.linspace(0.0, 1.0, m)
+    values = b.var("ctrl_accel", (m, 1), -p.accel_max, p.accel_max)
+    r0_0 = b.var("ctrl_r0_0", (1, 1), p.r0_min, p.r0_max)
+    dr0_0 = b.var("ctrl_dr0_0", (1, 1), -20.0, 20.0)
+    basis = TruncatedPowerBasis.build(fractions, config.linking)
+    # Rescale: a profile on knots span*fractions is the unit profile of t/span,
+    # with each integration bringing one factor of span.
+    weights = [ca.mtimes(ca.DM(row).T, values) for row in basis.coeff]
+    return basis, {"values": values, "r0_0": r0_0, "dr0_0": dr0_0, "w": weights, "span": span}
+
+
+def profile_expressions(basis: TruncatedPowerBasis, shared: dict, t):
+    """Shared acceleration, set-point velocity and position at time t."""
+    span, w = shared["span"], shared["w"]
+    s = t / span
+    acc = basis.evaluate(w, s, 0, ca.fmax)
+    vel = shared["dr0_0"] + span * basis.evaluate(w, s, 1, ca.fmax)
+    pos = shared["r0_0"] + shared["dr0_0"] * t + span**2 * basis.evaluate(w, s, 2, ca.fmax)
+    return acc, vel, pos
+
+
+def _link_to_profile(b: NlpBuilder, case: Case, profile) -> None:
+    """Input linking: every node's input and set point equal the shared profile.
+
+    The paper links only the inputs and lets each case integrate its own set
+    point; linking the set point too (integrated exactly from the shared
+    profile) removes the drift between cases that aliasing otherwise causes.
+    """
+    for phase in case.phases.values():
+        for j, t in enumerate(phase.times()):
+            acc, vel, pos = profile(t)
+            b.equal(phase.accel[0, j], acc)
+            b.equal(phase.setpoint[:, j], ca.vertcat(pos, vel))

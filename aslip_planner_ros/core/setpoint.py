@@ -1,0 +1,116 @@
+"""The leg set-point profile as a function of absolute time since the apex.
+
+A plan's input is the set-point acceleration r0''(t), a piecewise polynomial
+(scipy PPoly). The set point itself is its exact double integral from the
+starting leg state, so the simulation replays precisely what the optimiser saw.
+
+For the robust problem the acceleration is interpolated from shared control
+points at fixed times. To evaluate it at a node time that is itself a decision
+variable, the interpolant is written in truncated-power form,
+
+    p(t) = sum_d a_d t^d / d!  +  sum_j J_j max(t - T_j, 0)^q / q!,
+
+which is valid on the whole axis (no segment search) and integrates in closed
+form: each power rises by one per integration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline, PPoly
+
+LINKING_METHODS = ("linear", "cubic")
+
+
+def interpolant(knots: np.ndarray, values: np.ndarray, method: str) -> PPoly:
+    """Acceleration through the control points: linear (paper) or natural cubic (C2)."""
+    knots = np.asarray(knots, float)
+    values = np.asarray(values, float)
+    if method == "linear":
+        slopes = np.diff(values) / np.diff(knots)
+        coeffs = np.vstack([slopes, values[:-1]])
+        return PPoly(coeffs, knots)
+    if method == "cubic":
+        return CubicSpline(knots, values, bc_type="natural")
+    raise ValueError(f"unknown linking method {method!r}; use one of {LINKING_METHODS}")
+
+
+def integrate_setpoint(accel: PPoly, r0_start: float, dr0_start: float):
+    """Set-point position and velocity PPolys from the acceleration."""
+    vel = accel.antiderivative(1)
+    pos = accel.antiderivative(2)
+    x0 = accel.x[0]
+    # Antiderivatives start from zero at x[0]; add the initial leg state.
+    vel.c[-1, :] += dr0_start
+    pos.c[-1, :] += r0_start + dr0_start * (pos.x[:-1] - x0)
+    pos.c[-2, :] += dr0_start
+    return pos, vel
+
+
+@dataclass
+class TruncatedPowerBasis:
+    """Linear map from control values U to truncated-power coefficients.
+
+    terms: list of (knot, power); coeff[f] is the row vector such that the
+    coefficient of term f is coeff[f] @ U.
+    """
+
+    terms: list
+    coeff: np.ndarray
+
+    @classmethod
+    def build(cls, knots: np.ndarray, method: str) -> TruncatedPowerBasis:
+        knots = np.asarray(knots, float)
+        if abs(knots[0]) > 1e-12:
+            raise ValueError("control points must start at t = 0 (the apex)")
+        m = len(knots)
+        order = 1 if method == "linear" else 3
+        terms, rows = [], []
+        basis = [interpolant(knots, np.eye(m)[i], method) for i in range(m)]
+        for d in range(order + 1):
+            terms.append((0.0, d))
+            rows.append([b.derivative(d)(0.0) if d else b(0.0) for b in basis])
+        for j in range(1, m - 1):
+            # Jump of the highest derivative at interior knot j.
+            jump = [_highest_derivative_jump(b, j, order) for b in basis]
+            terms.append((float(knots[j]), order))
+            rows.append(jump)
+        return cls(terms, np.asarray(rows, float))
+
+    def evaluate(self, weights, t, integrations: int = 0, fmax=None):
+        """Value at time t of the profile with term weights (coeff @ U).
+
+        integrations=0 gives r0'', 1 gives r0' and 2 gives r0 (both without the
+        initial leg state). fmax is the max() to use (casadi.fmax for symbols).
+        """
+        fmax = fmax or np.maximum
+        total = 0
+        for (knot, power), w in zip(self.terms, weights):
+            p = power + integrations
+            base = t if knot == 0.0 else fmax(t - knot, 0)
+            total = total + w * base**p / math.factorial(p)
+        return total
+
+
+def _highest_derivative_jump(b: PPoly, j: int, order: int) -> float:
+    # Local power coefficients: c[0] multiplies (t - x_j)^order.
+    return math.factorial(order) * (b.c[0, j] - b.c[0, j - 1])
+
+
+def node_interval_setpoint(r0, dr0, u0, u1, h, tau):
+    """Set point at tau in [0, h] for an acceleration linear from u0 to u1."""
+    du = (u1 - u0) / h
+    vel = dr0 + u0 * tau + du * tau**2 / 2
+    pos = r0 + dr0 * tau + u0 * tau**2 / 2 + du * tau**3 / 6
+    return pos, vel
+
+
+def piecewise_linear_accel(times: np.ndarray, values: np.ndarray) -> PPoly:
+    """Acceleration linear between node samples (minimum-effort plan)."""
+    times = np.asarray(times, float)
+    values = np.asarray(values, float)
+    keep = np.concatenate([[True], np.diff(times) > 1e-12])
+    return interpolant(times[keep], values[keep], "linear")

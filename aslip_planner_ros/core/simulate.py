@@ -1,0 +1,243 @@
+"""Testing simulation: replay a plan's set point on shifted ground, apex to apex.
+
+Independent of the collocation: scipy's solve_ivp (DOP853) with event
+detection for touchdown, lift-off and apex. The set point r0(t), r0'(t) is the
+plan's exact piecewise polynomial; the leg angle held at touchdown comes from
+the plan's touchdown schedule. The spring deflection rp is integrated in flight
+(in closed form: it relaxes as rp' = -(k/b) rp, too stiff to integrate for
+small damping) and enters the touchdown guard.
+
+Ground offset: positive = the ground is higher than the plan expected.
+Apex height is measured above the ground the step ran on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from . import model as mdl
+from .plan import Plan
+
+RTOL, ATOL = 1e-10, 1e-12
+# Flight is polynomial in time: cap the step so no touchdown crossing is skipped.
+FLIGHT_MAX_STEP = 0.01
+LEG_LIMIT_TOL = 1e-6
+
+REASONS = {
+    "ok": "reached the next apex",
+    "foot_below_ground": "the foot is already below the ground at the start apex",
+    "fell_in_flight": "the body reached the ground before touchdown",
+    "no_touchdown": "no touchdown within the time limit",
+    "no_ground_force": "the leg could not push at touchdown",
+    "fell_in_stance": "the body reached the ground during stance",
+    "no_liftoff": "no lift-off within the time limit",
+    "liftoff_downward": "lift-off with downward velocity",
+    "leg_limit": "the set point left its length limits during stance",
+    "no_apex": "no apex reached",
+}
+
+
+@dataclass
+class SimResult:
+    offset: float
+    success: bool
+    reason: str
+    apex_height_error: float = math.nan
+    apex_speed_error: float = math.nan
+    apex_height: float = math.nan
+    apex_speed: float = math.nan
+    t_touchdown: float = math.nan
+    t_liftoff: float = math.nan
+    t_apex: float = math.nan
+    touchdown_angle: float = math.nan
+    trace: dict = field(default_factory=dict, repr=False)
+
+    def record(self) -> dict:
+        d = asdict(self)
+        d.pop("trace")
+        return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()}
+
+
+def _event(fn, direction=0, terminal=True):
+    fn.direction, fn.terminal = direction, terminal
+    return fn
+
+
+class _Run:
+    def __init__(self, plan: Plan, offset: float, params: mdl.ModelParams, t_max: float):
+        self.plan, self.offset, self.p, self.t_max = plan, offset, params, t_max
+        self.relax = mdl.spring_relaxation_rate(params)
+        self.trace = {k: [] for k in ("t", "x", "y", "vx", "vy", "r0", "force", "phase")}
+
+    def setpoint(self, t):
+        r, v, _ = self.plan.setpoint.evaluate(t)
+        return float(r), float(v)
+
+    def flight_rhs(self, _t, s):
+        return [s[2], s[3], 0.0, -mdl.GRAVITY]
+
+    def deflection(self, t, rp0, t0):
+        return rp0 * math.exp(-self.relax * (t - t0))
+
+    def stance_rhs(self, t, s):
+        r0, dr0 = self.setpoint(t)
+        ax, ay = mdl.stance_accel(self.p, s[0], s[1], s[2], s[3], r0, dr0)
+        return [s[2], s[3], ax, ay]
+
+    def force(self, t, s):
+        r0, dr0 = self.setpoint(t)
+        return mdl.leg_force(self.p, s[0], s[1], s[2], s[3], r0, dr0)
+
+    def log(self, sol, phase, foot_x=0.0, stance=False):
+        t = sol.t
+        r0, dr0, _ = self.plan.setpoint.evaluate(t)
+        y = sol.y
+        self.trace["t"].extend(t)
+        self.trace["x"].extend(y[0] + foot_x)
+        self.trace["y"].extend(y[1] - (0.0 if stance else self.offset))
+        self.trace["vx"].extend(y[2])
+        self.trace["vy"].extend(y[3])
+        self.trace["r0"].extend(r0)
+        f = mdl.leg_force(self.p, y[0], y[1], y[2], y[3], r0, dr0) if stance else 0 * t
+        self.trace["force"].extend(f)
+        self.trace["phase"].extend([phase] * len(t))
+
+
+def simulate(
+    plan: Plan, offset: float = 0.0, params: mdl.ModelParams | None = None, t_max: float = 6.0
+) -> SimResult:
+    """Run one step of the plan on ground shifted by offset [l0]."""
+    if params is None:
+        params = mdl.ModelParams(**plan.config.get("model", {}))
+    run = _Run(plan, float(offset), params, t_max)
+    res = SimResult(offset=float(offset), success=False, reason="no_apex")
+    out = _descend(run, res)
+    if out is not None:
+        out = _stance(run, res, *out)
+    if out is not None:
+        _ascend(run, res, *out)
+    res.trace = {k: np.asarray(v) for k, v in run.trace.items()}
+    return res
+
+
+def _fail(res: SimResult, reason: str):
+    res.success, res.reason = False, reason
+    return None
+
+
+def _descend(run: _Run, res: SimResult):
+    h0, v0 = run.plan.start
+    td = run.plan.touchdown
+
+    rp0 = 0.0  # the spring has relaxed at the apex (see README)
+
+    def guard(t, s):
+        return mdl.touchdown_guard(
+            s[1] - run.offset,
+            run.setpoint(t)[0],
+            run.deflection(t, rp0, 0.0),
+            math.cos(float(td.angle(t))),
+        )
+
+    def ground(_t, s):
+        return s[1] - run.offset
+
+    s0 = [0.0, h0, v0, 0.0]
+    if guard(0.0, s0) <= 0:
+        return _fail(res, "foot_below_ground")
+    sol = solve_ivp(
+        run.flight_rhs,
+        (0.0, run.t_max),
+        s0,
+        method="DOP853",
+        rtol=RTOL,
+        atol=ATOL,
+        max_step=FLIGHT_MAX_STEP,
+        events=(_event(guard, -1), _event(ground, -1)),
+    )
+    run.log(sol, 0)
+    if sol.t_events[1].size:
+        return _fail(res, "fell_in_flight")
+    if not sol.t_events[0].size:
+        return _fail(res, "no_touchdown")
+    t_td, s_td = sol.t_events[0][0], sol.y_events[0][0]
+    theta = float(td.angle(t_td))
+    length = run.setpoint(t_td)[0] + run.deflection(t_td, rp0, 0.0)
+    foot_x = s_td[0] + length * math.sin(theta)
+    res.t_touchdown, res.touchdown_angle = float(t_td), theta
+    stance0 = [s_td[0] - foot_x, s_td[1] - run.offset, s_td[2], s_td[3]]
+    return t_td, stance0, foot_x
+
+
+def _stance(run: _Run, res: SimResult, t_td, s0, foot_x):
+    p = run.p
+    if run.force(t_td, s0) < 0:
+        return _fail(res, "no_ground_force")
+
+    def liftoff(t, s):
+        return run.force(t, s)
+
+    def ground(_t, s):
+        return s[1]
+
+    sol = solve_ivp(
+        run.stance_rhs,
+        (t_td, t_td + run.t_max),
+        s0,
+        method="DOP853",
+        rtol=RTOL,
+        atol=ATOL,
+        events=(_event(liftoff, -1), _event(ground, -1)),
+    )
+    run.log(sol, 1, foot_x, stance=True)
+    if sol.t_events[1].size:
+        return _fail(res, "fell_in_stance")
+    if not sol.t_events[0].size:
+        return _fail(res, "no_liftoff")
+    t_lo, s_lo = sol.t_events[0][0], sol.y_events[0][0]
+    r0, _, _ = run.plan.setpoint.evaluate(np.append(sol.t, t_lo))
+    if np.any(r0 < p.r0_min - LEG_LIMIT_TOL) or np.any(r0 > p.r0_max + LEG_LIMIT_TOL):
+        return _fail(res, "leg_limit")
+    res.t_liftoff = float(t_lo)
+    if s_lo[3] <= 0:
+        return _fail(res, "liftoff_downward")
+    return t_lo, list(s_lo), foot_x
+
+
+def _ascend(run: _Run, res: SimResult, t_lo, s0, foot_x):
+    def apex(_t, s):
+        return s[3]
+
+    sol = solve_ivp(
+        run.flight_rhs,
+        (t_lo, t_lo + run.t_max),
+        s0,
+        method="DOP853",
+        rtol=RTOL,
+        atol=ATOL,
+        max_step=FLIGHT_MAX_STEP,
+        events=(_event(apex, -1),),
+    )
+    run.log(sol, 2, foot_x, stance=True)
+    if not sol.t_events[0].size:
+        return _fail(res, "no_apex")
+    s = sol.y_events[0][0]
+    h1, v1 = run.plan.goal
+    res.success, res.reason = True, "ok"
+    res.t_apex = float(sol.t_events[0][0])
+    res.apex_height, res.apex_speed = float(s[1]), float(s[2])
+    res.apex_height_error = res.apex_height - h1
+    res.apex_speed_error = res.apex_speed - v1
+    return s
+
+
+def default_offsets(n: int = 11, limit: float = 0.1) -> list:
+    return [float(v) for v in np.round(np.linspace(-limit, limit, n), 12)]
+
+
+def simulate_many(plan: Plan, offsets=None) -> list:
+    return [simulate(plan, d) for d in (default_offsets() if offsets is None else offsets)]

@@ -1,0 +1,41 @@
+"""ament_python package that also installs with plain pip (see README)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "aslip_planner_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/config", glob("config/*")),
+        (f"share/{PACKAGE}/msg_schemas", glob("msg_schemas/*")),
+    ],
+    python_requires=">=3.10",
+    # Versions are pinned in constraints.txt only (pip install -c constraints.txt).
+    install_requires=["numpy", "scipy", "casadi", "matplotlib", "PyYAML"],
+    extras_require={
+        # A machine with a ROS 2 install uses its own rclpy and messages instead.
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "rosbags"],
+        "test": ["pytest", "ruff"],
+    },
+    zip_safe=True,
+    maintainer="aslip_planner_ros maintainers",
+    maintainer_email="maintainers@example.com",
+    description="Disturbance-aware ASLIP running planner with ROS 2 nodes",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+            "aslip = aslip_planner_ros.cli:main",
+            "planner_node = aslip_planner_ros.ros.planner_node:main",
+            "simulator_node = aslip_planner_ros.ros.simulator_node:main",
+            "recorder_node = aslip_planner_ros.ros.recorder_node:main",
+        ],
+    },
+)

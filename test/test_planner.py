@@ -1,0 +1,147 @@
+"""Planners, checked against the independent simulation."""
+
+import math
+
+import numpy as np
+import pytest
+
+from aslip_planner_ros.core import model as mdl
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.plan import Plan
+from aslip_planner_ros.core.simulate import default_offsets, simulate, simulate_many
+from aslip_planner_ros.core.solver import PlanningError, plan_step
+
+TOL = 1e-3
+
+
+def test_min_effort_plan_reaches_its_goal_in_simulation(min_effort_plan):
+    assert min_effort_plan.solver.success
+    res = simulate(min_effort_plan, 0.0)
+    assert res.success, res.reason
+    assert abs(res.apex_height_error) < TOL
+    assert abs(res.apex_speed_error) < TOL
+
+
+def test_robust_plan_reaches_goal_at_each_optimised_disturbance(robust_plan):
+    for case in robust_plan.cases:
+        res = simulate(robust_plan, case.offset)
+        assert res.success, (case.offset, res.reason)
+        assert abs(res.apex_height_error) < TOL, case.offset
+        assert abs(res.apex_speed_error) < TOL, case.offset
+        # The simulation reproduces the collocation's touchdown and lift-off.
+        assert res.t_touchdown == pytest.approx(case.t_touchdown, abs=1e-3)
+        assert res.t_liftoff == pytest.approx(case.t_liftoff, abs=1e-3)
+
+
+@pytest.mark.parametrize("fixture", ["robust_plan", "robust_cubic_plan"])
+def test_robust_beats_min_effort_over_eleven_disturbances(fixture, request, min_effort_plan):
+    robust = request.getfixturevalue(fixture)
+    rob = simulate_many(robust)
+    me = simulate_many(min_effort_plan)
+    assert len(rob) == 11 and [r.offset for r in rob] == default_offsets()
+    assert all(r.success for r in rob), [(r.offset, r.reason) for r in rob]
+    assert max(abs(r.apex_height_error) for r in rob) < TOL
+    assert max(abs(r.apex_speed_error) for r in rob) < TOL
+    both = [(m, r) for m, r in zip(me, rob) if m.success and abs(r.offset) > 1e-9]
+    h_ratio = np.mean([abs(m.apex_height_error) for m, _ in both]) / np.mean(
+        [abs(r.apex_height_error) for _, r in both]
+    )
+    v_ratio = np.mean([abs(m.apex_speed_error) for m, _ in both]) / np.mean(
+        [abs(r.apex_speed_error) for _, r in both]
+    )
+    assert h_ratio > 43 and v_ratio > 81  # the paper's average ratios
+
+
+def test_input_linking_holds_at_every_node(robust_plan):
+    sp = robust_plan.setpoint
+    for case in robust_plan.cases:
+        r0, dr0, acc = sp.evaluate(np.asarray(case.time))
+        assert np.max(np.abs(np.asarray(case.accel) - acc)) < 1e-7
+        assert np.max(np.abs(np.asarray(case.r0) - r0)) < 1e-7
+        assert np.max(np.abs(np.asarray(case.dr0) - dr0)) < 1e-7
+    assert robust_plan.solver.linking_residual < 1e-7
+
+
+def test_plans_respect_limits_and_guards(robust_plan, min_effort_plan):
+    p = mdl.ModelParams()
+    for plan in (robust_plan, min_effort_plan):
+        assert plan.solver.constraint_violation < 1e-8
+        for case in plan.cases:
+            assert p.r0_min - 1e-9 <= min(case.r0) and max(case.r0) <= p.r0_max + 1e-9
+            assert max(abs(a) for a in case.accel) <= p.accel_max + 1e-9
+            k = case.phase.index(1)
+            y_td, r0_td = case.y[k], case.r0[k]
+            assert y_td - r0_td * math.cos(case.theta) == pytest.approx(0.0, abs=1e-8)
+            stance = [f for f, ph in zip(case.force, case.phase) if ph == 1]
+            assert min(stance) > -1e-8 and abs(stance[-1]) < 1e-8
+            assert case.vy[-1] == pytest.approx(0.0, abs=1e-8)
+            assert case.y[-1] == pytest.approx(plan.goal[0], abs=1e-8)
+            assert case.y[0] == pytest.approx(plan.start[0] - case.offset, abs=1e-8)
+
+
+def test_periodic_leg_state(min_effort_plan, robust_plan):
+    for plan in (min_effort_plan, robust_plan):
+        nom = plan.nominal
+        assert nom.r0[-1] == pytest.approx(nom.r0[0], abs=1e-8)
+        assert nom.dr0[-1] == pytest.approx(nom.dr0[0], abs=1e-8)
+
+
+def test_robust_touchdown_schedule_steepens_for_later_touchdowns(robust_plan):
+    td = robust_plan.touchdown
+    by_time = sorted(robust_plan.cases, key=lambda c: c.t_touchdown)
+    # Later touchdown = lower ground (negative offset): the paper's leg retraction.
+    assert [c.offset for c in by_time] == sorted((c.offset for c in by_time), reverse=True)
+    assert td.times == sorted(td.times)
+
+
+def test_plan_round_trips_through_json(tmp_path, robust_plan):
+    path = tmp_path / "plan.json"
+    robust_plan.save(path)
+    loaded = Plan.load(path)
+    assert loaded.to_dict() == robust_plan.to_dict()
+    a, b = simulate(robust_plan, 0.03), simulate(loaded, 0.03)
+    assert a.apex_height_error == b.apex_height_error
+
+
+def test_fixed_foot_policy_of_min_effort_plan(min_effort_plan):
+    nom = min_effort_plan.nominal
+    k = nom.phase.index(1)
+    foot_x = nom.x[k] + nom.r0[k] * math.sin(nom.theta)
+    v = min_effort_plan.start[1]
+    for off in (-0.1, 0.1):
+        res = simulate(min_effort_plan, off)
+        r0, _, _ = min_effort_plan.setpoint.evaluate(res.t_touchdown)
+        x_foot = v * res.t_touchdown + r0 * math.sin(res.touchdown_angle)
+        assert x_foot == pytest.approx(foot_x, abs=1e-4)
+
+
+@pytest.mark.parametrize(
+    "start, goal, word",
+    [
+        ((float("nan"), 1.0), (1.1, 1.0), "non-finite"),
+        ((0.5, 1.0), (1.1, 1.0), "too low"),
+        ((1.1, -0.5), (1.1, 1.0), "speed"),
+        ((1.1, 1.0), (1.1, 50.0), "speed"),
+        (("a", 1.0), (1.1, 1.0), "must be"),
+    ],
+)
+def test_bad_requests_are_rejected_clearly(start, goal, word):
+    with pytest.raises(PlanningError) as err:
+        plan_step(PlannerConfig(method="min_effort"), start, goal)
+    assert err.value.code == "INVALID_INPUT"
+    assert word in str(err.value)
+
+
+def test_unknown_method_is_rejected():
+    with pytest.raises(PlanningError) as err:
+        plan_step(PlannerConfig(method="fastest"), (1.1, 1.0), (1.1, 1.0))
+    assert err.value.code == "INVALID_CONFIG" and "fastest" in str(err.value)
+
+
+def test_solver_failure_is_reported_with_its_status():
+    cfg = PlannerConfig(method="min_effort", max_iter=2)
+    with pytest.raises(PlanningError) as err:
+        plan_step(cfg, (1.1, 1.0), (1.2, 1.1))
+    assert err.value.code == "NOT_CONVERGED"
+    assert err.value.stats.status == "Maximum_Iterations_Exceeded"
+    assert "did not converge" in str(err.value)
