@@ -133,7 +133,7 @@ def cmd_simulate(ns) -> int:
     return 0
 
 
-def cmd_demo(ns) -> int:
+def cmd_compare(ns) -> int:
     """Plan a robust and a minimum-effort step, test both on 11 disturbances."""
     from .core.config import PlannerConfig
     from .core.plotting import plot_plan, plot_simulation
@@ -156,6 +156,19 @@ def cmd_demo(ns) -> int:
     return 0
 
 
+def _ros_command(module: str, name: str):
+    def run(ns):
+        import importlib
+
+        try:
+            mod = importlib.import_module(f".ros.{module}", __package__)
+        except ImportError as exc:
+            raise CliError(f"this command needs the ROS extra (rclpy, rosbags): {exc}") from None
+        return getattr(mod, name)(ns)
+
+    return run
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="aslip", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -175,11 +188,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot")
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("demo", help="plan both ways and compare them in simulation")
+    p = sub.add_parser("compare", help="plan both ways and compare them in simulation")
     p.add_argument("--start", type=float, nargs=2, default=[1.1, 1.0], metavar=("H", "V"))
     p.add_argument("--goal", type=float, nargs=2, default=[1.1, 1.0], metavar=("H", "V"))
     p.add_argument("--out-dir", default="demo_output")
-    p.set_defaults(func=cmd_demo)
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("closed-loop", help="planner, simulator and recorder over loopback DDS")
+    p.add_argument("--method", choices=("robust", "min_effort"), default="robust")
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--disturbance", type=float, default=0.1, help="ground uniform in +-D [m]")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out-dir", default="demo_output/closed_loop")
+    p.add_argument("--timeout", type=float, default=900.0, help="[s] for the whole run")
+    p.set_defaults(func=_ros_command("closed_loop", "cmd_closed_loop"))
+
+    p = sub.add_parser("bag-report", help="per-step apex errors, falls and solve times of a bag")
+    p.add_argument("bag")
+    p.add_argument("--plot", help="PNG (default: next to the bag)")
+    p.set_defaults(func=_ros_command("bag_report", "cmd_bag_report"))
 
     from . import experiment
 

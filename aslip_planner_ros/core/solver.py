@@ -176,6 +176,15 @@ def solve_min_effort(config, start, goal, leg=None) -> RawSolution:
 
 def solve_robust_cold(config: PlannerConfig, start, goal) -> RawSolution:
     nominal = solve_min_effort(config, start, goal)
+    if not nominal.stats.success:
+        # Without the nominal step there is no seed, and usually no robust plan.
+        st = nominal.stats
+        raise PlanningError(
+            failure_code(st.status),
+            f"the nominal step alone did not converge: {st.status} after {st.iterations} "
+            f"iterations (max constraint violation {st.constraint_violation:.2e})",
+            st,
+        )
     problem, _ = _solver_for(config)
     x0 = np.zeros(problem.builder._nx)
     nom_case = read_case(nominal.problem, nominal.x, 0)
@@ -260,7 +269,9 @@ def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
         setpoint, residual = _robust_setpoint(problem, raw, trajectories)
         raw.stats.linking_residual = residual
         pts = sorted((t.t_touchdown, t.theta) for t in trajectories)
-        touchdown = TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "linear")
+        # Cases are few (5 by default): monotone cubic interpolation between them
+        # leaves 10x smaller apex errors at the disturbances in between than linear.
+        touchdown = TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "pchip")
     else:
         nom = trajectories[0]
         t, a = nominal_accel(cases[0])

@@ -1,0 +1,161 @@
+"""Read a closed-loop bag back: per-step apex errors, falls, plan solve times,
+and a PNG of the run. Uses only `rosbags` (no ROS install needed)."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+
+class BagError(ValueError):
+    pass
+
+
+@dataclass
+class BagContents:
+    topics: dict  # topic -> message count
+    steps: list = field(default_factory=list)  # dicts from /sim/step_result
+    setpoints: list = field(default_factory=list)  # (stamp_ns, msg)
+    touchdowns: list = field(default_factory=list)
+    apex_states: list = field(default_factory=list)
+    goals: list = field(default_factory=list)
+    odom: list = field(default_factory=list)  # (t, x, z)
+
+
+def _values(status) -> dict:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def _stamp(msg) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def read_bag(path) -> BagContents:
+    path = Path(path)
+    if not (path / "metadata.yaml").exists():
+        raise BagError(f"{path} is not a rosbag2 directory (no metadata.yaml)")
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([path], default_typestore=store) as reader:
+        out = BagContents(topics={c.topic: c.msgcount for c in reader.connections})
+        for conn, _t, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            topic = conn.topic
+            if topic == "/sim/step_result":
+                out.steps.extend(_values(s) for s in msg.status)
+            elif topic == "/setpoint_trajectory":
+                out.setpoints.append((_stamp(msg), msg))
+            elif topic == "/touchdown_schedule":
+                out.touchdowns.append((_stamp(msg), msg))
+            elif topic == "/apex_state":
+                out.apex_states.append((_stamp(msg), msg))
+            elif topic == "/goal":
+                out.goals.append((_stamp(msg), msg))
+            elif topic == "/sim/odom":
+                p = msg.pose.pose.position
+                out.odom.append((_stamp(msg) * 1e-9, p.x, p.z))
+    out.steps.sort(key=lambda s: int(s["step"]))
+    return out
+
+
+def _num(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def step_rows(contents: BagContents) -> list:
+    rows = []
+    for s in contents.steps:
+        m = re.search(r"solve_time=([0-9.]+)s", s.get("planner", ""))
+        w = re.search(r"warm=(\w+)", s.get("planner", ""))
+        rows.append(
+            {
+                "step": int(s["step"]),
+                "offset_m": _num(s["offset_m"]),
+                "success": s["success"] == "True",
+                "reason": s["reason"],
+                "apex_height_error_m": _num(s["apex_height_error_m"]),
+                "apex_speed_error_mps": _num(s["apex_speed_error_mps"]),
+                "solve_time_s": float(m.group(1)) if m else float("nan"),
+                "latency_s": _num(s.get("latency_s")),
+                "warm": w.group(1) if w else "-",
+            }
+        )
+    return rows
+
+
+def format_rows(rows) -> str:
+    head = (
+        f"{'step':>4} {'ground [m]':>10} {'result':<16} {'height err [m]':>14} "
+        f"{'speed err [m/s]':>15} {'solve [s]':>9} {'latency [s]':>11} {'warm':>5}"
+    )
+    lines = [head]
+    for r in rows:
+        lines.append(
+            f"{r['step']:>4} {r['offset_m']:>+10.4f} {r['reason']:<16} "
+            f"{r['apex_height_error_m']:>+14.2e} {r['apex_speed_error_mps']:>+15.2e} "
+            f"{r['solve_time_s']:>9.3f} {r['latency_s']:>11.3f} {r['warm']:>5}"
+        )
+    ok = [r for r in rows if r["success"]]
+    falls = len(rows) - len(ok)
+    if ok:
+        he = max(abs(r["apex_height_error_m"]) for r in ok)
+        ve = max(abs(r["apex_speed_error_mps"]) for r in ok)
+        st = np.median([r["solve_time_s"] for r in rows])
+        lines.append(
+            f"steps {len(rows)}, falls {falls}, largest |height error| {he:.2e} m, "
+            f"largest |speed error| {ve:.2e} m/s, median solve {st:.3f} s"
+        )
+    return "\n".join(lines)
+
+
+def plot_bag(contents: BagContents, rows, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9), constrained_layout=True)
+    if contents.odom:
+        t, x, z = np.array(contents.odom).T
+        axes[0].plot(x, z, lw=0.8)
+    axes[0].set(xlabel="x [m]", ylabel="height above ground [m]", title="body path")
+    steps = [r["step"] for r in rows]
+    he = [abs(r["apex_height_error_m"]) for r in rows]
+    ve = [abs(r["apex_speed_error_mps"]) for r in rows]
+    axes[1].semilogy(steps, he, "o-", label="|apex height error| [m]")
+    axes[1].semilogy(steps, ve, "s-", label="|apex speed error| [m/s]")
+    for r in rows:
+        if not r["success"]:
+            axes[1].axvline(r["step"], color="r", label="fall")
+    axes[1].axhline(1e-3, color="k", ls="--", lw=0.6)
+    axes[1].set(xlabel="step", title="apex errors per step")
+    axes[1].legend(fontsize=8)
+    axes[2].bar(steps, [r["solve_time_s"] for r in rows], label="solve")
+    axes[2].plot(steps, [r["latency_s"] for r in rows], "k.-", label="service latency")
+    axes[2].set(xlabel="step", ylabel="[s]", title="planning time per step")
+    axes[2].legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def cmd_bag_report(ns) -> int:
+    from ..cli import CliError
+
+    try:
+        contents = read_bag(ns.bag)
+    except BagError as exc:
+        raise CliError(str(exc)) from None
+    rows = step_rows(contents)
+    print(f"bag {ns.bag}: " + ", ".join(f"{k} {v}" for k, v in sorted(contents.topics.items())))
+    print(format_rows(rows))
+    plot = ns.plot or str(Path(ns.bag).with_suffix(".png"))
+    plot_bag(contents, rows, plot)
+    print(f"plot -> {plot}")
+    return 0

@@ -1,0 +1,126 @@
+"""Run the closed loop headless without `ros2 launch`: planner, simulator and
+recorder as separate processes over loopback-only DDS, on a domain of their own.
+
+(launch/closed_loop.launch.py starts the same nodes on a machine with ROS.)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .localhost_dds import loopback_env
+
+MODULE = "aslip_planner_ros.ros"
+
+
+@dataclass
+class LoopResult:
+    exit_code: int
+    steps: list
+    bag: Path
+    logs: Path
+
+
+def free_domain() -> int:
+    # Distinct per process and run; 1..100 keeps the RTPS ports valid.
+    return 1 + (os.getpid() + int(time.time())) % 100
+
+
+def ros_args(params: dict) -> list:
+    out = ["--ros-args"]
+    for k, v in params.items():
+        out += ["-p", f"{k}:={json.dumps(v) if isinstance(v, list | bool) else v}"]
+    return out
+
+
+def node_command(name: str, params: dict, params_file: str | None = None) -> list:
+    cmd = [sys.executable, "-m", f"{MODULE}.{name}", *ros_args(params)]
+    if params_file:
+        cmd += ["--params-file", params_file]
+    return cmd
+
+
+def run_closed_loop(
+    out_dir, planner_params=None, sim_params=None, domain=None, timeout=600.0
+) -> LoopResult:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    domain = free_domain() if domain is None else domain
+    env = {**os.environ, **loopback_env(domain, out)}
+    bag = out / "bag"
+    if bag.exists():
+        raise FileExistsError(f"{bag} exists: choose a new output folder")
+    summary = out / "steps.json"
+    logs = out / "logs"
+    logs.mkdir(exist_ok=True)
+    sim = {"summary_path": str(summary), "min_subscribers": 2, **(sim_params or {})}
+    procs = {}
+
+    def start(name, params):
+        log = open(logs / f"{name}.log", "w")
+        procs[name] = (
+            subprocess.Popen(
+                node_command(name, params), env=env, stdout=log, stderr=subprocess.STDOUT
+            ),
+            log,
+        )
+
+    try:
+        start("recorder_node", {"bag_path": str(bag)})
+        start("planner_node", planner_params or {})
+        start("simulator_node", sim)
+        code = procs["simulator_node"][0].wait(timeout=timeout)
+    finally:
+        time.sleep(0.5)  # the recorder takes the last messages
+        for name in ("recorder_node", "planner_node", "simulator_node"):
+            if name in procs:
+                _stop(procs[name][0])
+                procs[name][1].close()
+    steps = json.loads(summary.read_text())["steps"] if summary.exists() else []
+    return LoopResult(code, steps, bag, logs)
+
+
+def _stop(proc, grace=10.0):
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def cmd_closed_loop(ns) -> int:
+    from .bag_report import format_rows, plot_bag, read_bag, step_rows
+
+    planner = {"method": ns.method}
+    sim = {
+        "steps": ns.steps,
+        "disturbance_mode": "uniform",
+        "seed": ns.seed,
+        "disturbance_range": [-ns.disturbance, ns.disturbance],
+    }
+    out = Path(ns.out_dir)
+    print(
+        f"closed loop: {ns.steps} steps, {ns.method} planner, ground uniform in "
+        f"[-{ns.disturbance}, {ns.disturbance}] m (seed {ns.seed}) ...",
+        flush=True,
+    )
+    res = run_closed_loop(out, planner, sim, timeout=ns.timeout)
+    contents = read_bag(res.bag)
+    rows = step_rows(contents)
+    print(format_rows(rows))
+    plot = out / "closed_loop.png"
+    plot_bag(contents, rows, plot)
+    verdict = {0: "all steps done", 1: "FALL", 2: "planning failed"}.get(res.exit_code, "error")
+    print(
+        f"simulator: {verdict} (exit {res.exit_code}); bag {res.bag}; plot {plot}; logs {res.logs}"
+    )
+    return res.exit_code

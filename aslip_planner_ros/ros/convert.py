@@ -1,0 +1,176 @@
+"""Messages <-> core data. SI on the wire, nondimensional in the core.
+
+Frames: the apex state's pose.position.z is the apex height above the ground
+the robot expects next, twist.linear.x the forward speed. Time of a plan runs
+from header.stamp of the apex state it was planned from.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ..core.model import Units
+from ..core.plan import Plan, SetpointProfile, TouchdownSchedule
+from ..core.setpoint import piecewise_linear_accel
+
+SETPOINT_JOINT = "leg_setpoint"
+TOUCHDOWN_JOINT = "leg_touchdown_angle"
+SAMPLE_DT = 0.01  # nondimensional spacing of the published set-point samples
+TOUCHDOWN_SAMPLES = 201  # dense enough that linear interpolation matches pchip
+
+
+class MessageError(ValueError):
+    """A message that does not hold what the interface says."""
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def ns_to_stamp(ns: int) -> Time:
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def seconds_to_duration(t: float) -> Duration:
+    ns = int(round(t * 1e9))
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def duration_to_seconds(d: Duration) -> float:
+    return d.sec + d.nanosec * 1e-9
+
+
+def apex_from_odometry(msg: Odometry, units: Units, vz_tolerance: float) -> tuple:
+    """(height, speed) nondimensional from an apex Odometry; MessageError if not one."""
+    z = msg.pose.pose.position.z
+    vx = msg.twist.twist.linear.x
+    vz = msg.twist.twist.linear.z
+    if not all(math.isfinite(v) for v in (z, vx, vz)):
+        raise MessageError(f"non-finite value (z={z}, vx={vx}, vz={vz})")
+    if abs(vz) > vz_tolerance:
+        raise MessageError(f"not an apex: vertical speed {vz:g} m/s (tolerance {vz_tolerance:g})")
+    return units.from_si(z, "length"), units.from_si(vx, "speed")
+
+
+def odometry_from_apex(height, speed, units: Units, stamp_ns: int, frame="odom") -> Odometry:
+    msg = Odometry()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = frame
+    msg.child_frame_id = "base_link"
+    msg.pose.pose.position.z = float(units.to_si(height, "length"))
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear.x = float(units.to_si(speed, "speed"))
+    return msg
+
+
+def setpoint_times(plan: Plan) -> np.ndarray:
+    """Sample times: a fixed grid plus every break of the acceleration, so a
+    piecewise-linear acceleration is carried exactly."""
+    t_end = max(max(c.duration for c in plan.cases), plan.setpoint.t_end)
+    grid = np.arange(0.0, t_end + 1e-12, SAMPLE_DT)
+    breaks = np.asarray(plan.setpoint.breaks)
+    return np.unique(np.round(np.concatenate([grid, breaks[breaks <= t_end], [t_end]]), 12))
+
+
+def setpoint_message(plan: Plan, units: Units, stamp_ns: int) -> JointTrajectory:
+    t = setpoint_times(plan)
+    r, v, a = plan.setpoint.evaluate(t)
+    msg = JointTrajectory()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.joint_names = [SETPOINT_JOINT]
+    for ti, ri, vi, ai in zip(t, r, v, a):
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=[float(units.to_si(ri, "length"))],
+                velocities=[float(units.to_si(vi, "speed"))],
+                accelerations=[float(units.to_si(ai, "accel"))],
+                time_from_start=seconds_to_duration(units.to_si(ti, "time")),
+            )
+        )
+    return msg
+
+
+def touchdown_times(plan: Plan) -> np.ndarray:
+    td = plan.touchdown
+    if td.interpolation == "linear":  # carried exactly by its own samples
+        return np.asarray(td.times)
+    lo, hi = td.times[0], td.times[-1]
+    return np.unique(np.concatenate([np.linspace(lo, hi, TOUCHDOWN_SAMPLES), td.times]))
+
+
+def touchdown_message(plan: Plan, units: Units, stamp_ns: int) -> JointTrajectory:
+    t = touchdown_times(plan)
+    msg = JointTrajectory()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.joint_names = [TOUCHDOWN_JOINT]
+    for ti, th in zip(t, plan.touchdown.angle(t)):
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=[float(th)], time_from_start=seconds_to_duration(units.to_si(ti, "time"))
+            )
+        )
+    return msg
+
+
+def _column(msg: JointTrajectory, joint: str, field: str) -> np.ndarray:
+    if list(msg.joint_names) != [joint]:
+        raise MessageError(f"expected joint_names [{joint!r}], got {list(msg.joint_names)}")
+    if len(msg.points) < 2:
+        raise MessageError("a trajectory needs at least two points")
+    values = []
+    for p in msg.points:
+        seq = getattr(p, field)
+        if len(seq) != 1:
+            raise MessageError(f"each point needs exactly one {field[:-1]}")
+        values.append(seq[0])
+    return np.asarray(values, float)
+
+
+def plan_from_messages(
+    setpoint: JointTrajectory,
+    touchdown: JointTrajectory,
+    units: Units,
+    start,
+    goal,
+    model: dict | None = None,
+) -> Plan:
+    """Rebuild a core plan from the two published trajectories (set point with a
+    piecewise-linear acceleration through the samples)."""
+    t = np.array([duration_to_seconds(p.time_from_start) for p in setpoint.points])
+    t = units.from_si(t, "time")
+    acc = units.from_si(_column(setpoint, SETPOINT_JOINT, "accelerations"), "accel")
+    r0 = units.from_si(_column(setpoint, SETPOINT_JOINT, "positions"), "length")
+    dr0 = units.from_si(_column(setpoint, SETPOINT_JOINT, "velocities"), "speed")
+    if np.any(np.diff(t) <= 0) or not np.all(np.isfinite(np.concatenate([acc, r0, dr0]))):
+        raise MessageError("set-point samples must be finite with increasing times")
+    pp = piecewise_linear_accel(t, acc)
+    sp = SetpointProfile([float(v) for v in pp.x], np.asarray(pp.c).tolist(), r0[0], dr0[0])
+    td_t = units.from_si(
+        np.array([duration_to_seconds(p.time_from_start) for p in touchdown.points]), "time"
+    )
+    td = TouchdownSchedule(td_t.tolist(), _column(touchdown, TOUCHDOWN_JOINT, "positions").tolist())
+    plan = Plan("from_messages", tuple(start), tuple(goal), sp, td, config={"model": model or {}})
+    plan.check()
+    return plan
+
+
+def key_values(d: dict) -> list:
+    return [KeyValue(key=str(k), value=str(v)) for k, v in d.items()]
+
+
+def status(
+    name: str, level: int, message: str, values: dict, hardware_id="aslip"
+) -> DiagnosticStatus:
+    return DiagnosticStatus(
+        level=bytes([level]) if isinstance(level, int) else level,
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=key_values(values),
+    )

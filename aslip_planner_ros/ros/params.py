@@ -1,0 +1,83 @@
+"""Planner node parameters: declarations with descriptors and ranges, and the
+core settings they map to. Defaults match config/planner.yaml."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from ..core.config import DEFAULT_OFFSETS, PlannerConfig
+from ..core.model import ModelParams, Units
+
+
+def _float(lo, hi, text):
+    return ParameterDescriptor(
+        description=text, floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)]
+    )
+
+
+def _int(lo, hi, text):
+    return ParameterDescriptor(
+        description=text, integer_range=[IntegerRange(from_value=lo, to_value=hi)]
+    )
+
+
+PLANNER_PARAMETERS = {
+    "method": ("robust", ParameterDescriptor(description="robust | min_effort")),
+    "disturbances": (
+        list(DEFAULT_OFFSETS),
+        ParameterDescriptor(
+            description="ground-height errors of the robust cases, nondimensional [l0]"
+        ),
+    ),
+    "linking": ("linear", ParameterDescriptor(description="input linking: linear | cubic")),
+    "nodes": (
+        [12, 24, 12],
+        ParameterDescriptor(
+            description="collocation nodes: descending flight, stance, ascending flight"
+        ),
+    ),
+    "control_points": (14, _int(3, 200, "shared control points of the robust input")),
+    "leg_length": (1.0, _float(0.05, 10.0, "l0: maximum set-point length [m]")),
+    "mass": (1.0, _float(0.01, 1000.0, "body mass [kg]")),
+    "gravity": (9.81, _float(0.1, 100.0, "gravitational acceleration [m/s^2]")),
+    "stiffness": (20.0, _float(1.0, 200.0, "leg stiffness, nondimensional [m g / l0]")),
+    "damping": (0.89, _float(0.001, 20.0, "leg damping, nondimensional [m sqrt(g / l0)]")),
+    "accel_limit": (5.0, _float(0.1, 50.0, "|r0''| limit, nondimensional [g]")),
+    "solve_time_limit": (10.0, _float(0.001, 600.0, "IPOPT wall-time limit per solve [s]")),
+    "apex_vz_tolerance": (0.05, _float(0.0, 10.0, "largest |vz| accepted as an apex [m/s]")),
+    "diagnostics_rate": (2.0, _float(0.1, 100.0, "diagnostics publication rate [Hz]")),
+    "warm_up": (True, ParameterDescriptor(description="build the NLP at start-up")),
+}
+
+
+def declare_planner_parameters(node) -> None:
+    for name, (default, descriptor) in PLANNER_PARAMETERS.items():
+        node.declare_parameter(name, default, descriptor)
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    config: PlannerConfig
+    units: Units
+    apex_vz_tolerance: float
+
+
+def planner_settings(node) -> PlannerSettings:
+    """Read the parameters into core settings; ValueError if they do not fit."""
+    g = {name: node.get_parameter(name).value for name in PLANNER_PARAMETERS}
+    model = ModelParams(stiffness=g["stiffness"], damping=g["damping"], accel_max=g["accel_limit"])
+    config = PlannerConfig(
+        method=g["method"],
+        offsets=tuple(float(v) for v in g["disturbances"]),
+        linking=g["linking"],
+        nodes=tuple(int(v) for v in g["nodes"]),
+        control_points=int(g["control_points"]),
+        model=model,
+        max_wall_time=float(g["solve_time_limit"]),
+    )
+    config.validate()
+    units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
+    units.validate()
+    return PlannerSettings(config, units, float(g["apex_vz_tolerance"]))

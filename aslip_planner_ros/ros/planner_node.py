@@ -1,0 +1,213 @@
+"""Planner node `aslip_planner`: plans a step on request, from the latest apex
+state to the latest goal, and publishes the set point and touchdown schedule.
+
+Solves run in a worker process, so the node keeps answering (diagnostics,
+subscriptions, BUSY replies) while IPOPT works, and a crashing solve cannot
+take the node down. A plan call that arrives while another is solving is
+answered at once with BUSY.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from ..core.config import PlannerConfig
+from ..core.plan import Plan
+from . import convert
+from .params import declare_planner_parameters, planner_settings
+
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def solve_in_worker(config: dict, start, goal) -> dict:
+    """Runs in the worker process; returns a plan dict or an error dict."""
+    from ..core.solver import PlanningError, plan_step
+
+    try:
+        plan = plan_step(PlannerConfig.from_dict(config), start, goal)
+        return {"plan": plan.to_dict()}
+    except PlanningError as exc:
+        stats = exc.stats.__dict__ if exc.stats else {}
+        return {"code": exc.code, "reason": str(exc), "stats": stats}
+
+
+class PlannerNode(Node):
+    def __init__(self):
+        super().__init__("aslip_planner")
+        declare_planner_parameters(self)
+        self._lock = threading.Lock()
+        self._state = None  # (stamp_ns, Odometry)
+        self._goal = None
+        self._counts = {"ok": 0, "failed": 0}
+        self._last = {}
+        self._pool = None
+        group = ReentrantCallbackGroup()
+        self.create_subscription(Odometry, "apex_state", self._on_state, STATE_QOS)
+        self.create_subscription(Odometry, "goal", self._on_goal, STATE_QOS)
+        self._pub_setpoint = self.create_publisher(JointTrajectory, "setpoint_trajectory", LATCHED)
+        self._pub_touchdown = self.create_publisher(JointTrajectory, "touchdown_schedule", LATCHED)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_service(Trigger, "plan", self._on_plan, callback_group=group)
+        period = 1.0 / self.get_parameter("diagnostics_rate").value
+        self.create_timer(
+            period, self._publish_diagnostics, callback_group=MutuallyExclusiveCallbackGroup()
+        )
+        self._start_worker()
+        self.get_logger().info("ready: call the 'plan' service after apex_state and goal")
+
+    # -- worker ---------------------------------------------------------------
+    def _start_worker(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        ctx = multiprocessing.get_context("spawn")  # never fork a process running DDS
+        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+        if self.get_parameter("warm_up").value:
+            # Builds and caches the NLP so the first real request is fast.
+            settings = planner_settings(self)
+            self._pool.submit(solve_in_worker, settings.config.to_dict(), (1.1, 1.0), (1.1, 1.0))
+
+    def destroy_node(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        return super().destroy_node()
+
+    # -- inputs -----------------------------------------------------------------
+    def _on_state(self, msg: Odometry):
+        self._state = msg
+
+    def _on_goal(self, msg: Odometry):
+        self._goal = msg
+
+    # -- the service ------------------------------------------------------------
+    def _on_plan(self, _request, response):
+        if not self._lock.acquire(blocking=False):
+            response.success, response.message = False, "BUSY: a plan is being solved"
+            return response
+        try:
+            ok, message = self._plan()
+        except Exception as exc:  # the node must outlive any failure
+            ok, message = False, f"INTERNAL: {type(exc).__name__}: {exc}"
+        finally:
+            self._lock.release()
+        self._counts["ok" if ok else "failed"] += 1
+        if not ok:
+            self.get_logger().warning(message)
+        response.success, response.message = ok, message
+        self._publish_diagnostics()
+        return response
+
+    def _plan(self):
+        try:
+            settings = planner_settings(self)
+        except ValueError as exc:
+            return False, f"INVALID_PARAMETERS: {exc}"
+        state, goal = self._state, self._goal
+        if state is None:
+            return False, "NO_STATE: no apex_state received yet"
+        if goal is None:
+            return False, "NO_GOAL: no goal received yet"
+        tol = settings.apex_vz_tolerance
+        try:
+            start = convert.apex_from_odometry(state, settings.units, tol)
+        except convert.MessageError as exc:
+            return False, f"INVALID_STATE: {exc}"
+        try:
+            target = convert.apex_from_odometry(goal, settings.units, tol)
+        except convert.MessageError as exc:
+            return False, f"INVALID_GOAL: {exc}"
+        from ..core.solver import PlanningError, check_apex
+
+        for word, apex, name in (
+            ("INVALID_STATE", start, "start"),
+            ("INVALID_GOAL", target, "goal"),
+        ):
+            try:
+                check_apex(name, apex)
+            except PlanningError as exc:
+                return False, f"{word}: {exc}"
+        return self._solve(settings, start, target, convert.stamp_to_ns(state.header.stamp))
+
+    def _solve(self, settings, start, target, stamp_ns):
+        t0 = time.perf_counter()
+        future = self._pool.submit(solve_in_worker, settings.config.to_dict(), start, target)
+        hard_limit = 6.0 * settings.config.max_wall_time + 30.0
+        try:
+            out = future.result(timeout=hard_limit)
+        except FutureTimeout:
+            self._start_worker()
+            return False, f"TIMEOUT: no answer from the solver within {hard_limit:.0f} s"
+        except Exception as exc:  # worker died (BrokenProcessPool and the like)
+            self._start_worker()
+            return False, f"INTERNAL: solver worker failed: {type(exc).__name__}: {exc}"
+        latency = time.perf_counter() - t0
+        if "code" in out:
+            self._last = {"status": out["stats"].get("status", ""), "latency": latency}
+            code = "INVALID_STATE" if out["code"] == "INVALID_INPUT" else out["code"]
+            return False, f"{code}: {out['reason']}"
+        plan = Plan.from_dict(out["plan"])
+        self._pub_setpoint.publish(convert.setpoint_message(plan, settings.units, stamp_ns))
+        self._pub_touchdown.publish(convert.touchdown_message(plan, settings.units, stamp_ns))
+        s = plan.solver
+        self._last = {
+            "status": s.status,
+            "latency": latency,
+            "solve_time": s.wall_time,
+            "iterations": s.iterations,
+            "method": plan.method,
+            "warm": s.warm_start,
+        }
+        return True, (
+            f"method={plan.method} solve_time={s.wall_time:.3f}s latency={latency:.3f}s "
+            f"iterations={s.iterations} warm={str(s.warm_start).lower()} status={s.status}"
+        )
+
+    # -- diagnostics ------------------------------------------------------------
+    def _publish_diagnostics(self):
+        busy = self._lock.locked()
+        values = {
+            "busy": busy,
+            "plans_ok": self._counts["ok"],
+            "plans_failed": self._counts["failed"],
+            **self._last,
+        }
+        level = DiagnosticStatus.OK if not self._counts["failed"] else DiagnosticStatus.WARN
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        text = "solving" if busy else "idle"
+        msg.status = [convert.status("aslip_planner: solver", level, text, values)]
+        self._pub_diag.publish(msg)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = PlannerNode()
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,19 @@
+# Defaults of the planner node (aslip_planner). Topics are SI; the model
+# parameters (stiffness, damping, accel_limit, disturbances) are nondimensional.
+aslip_planner:
+  ros__parameters:
+    method: robust              # robust | min_effort
+    disturbances: [0.10, 0.05, -0.05, -0.10]   # ground errors of the robust cases [l0]
+    linking: linear             # linear | cubic
+    nodes: [12, 24, 12]         # descending flight, stance, ascending flight
+    control_points: 14
+    leg_length: 1.0             # l0 [m]
+    mass: 1.0                   # [kg]
+    gravity: 9.81               # [m/s^2]
+    stiffness: 20.0             # [m g / l0]
+    damping: 0.89               # [m sqrt(g / l0)]
+    accel_limit: 5.0            # |r0''| [g]
+    solve_time_limit: 10.0      # [s] per IPOPT solve
+    apex_vz_tolerance: 0.05     # [m/s]
+    diagnostics_rate: 2.0       # [Hz]
+    warm_up: true

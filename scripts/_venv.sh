@@ -1,0 +1,19 @@
+# Sourced by the scripts beside it: creates or reuses .venv/ at the repository
+# root and installs the package with its pinned dependencies (constraints.txt).
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+VENV="$ROOT/.venv"
+if [ ! -x "$VENV/bin/python" ]; then
+  PY=$(command -v python3.11 || command -v python3)
+  "$PY" -m venv "$VENV"
+fi
+STAMP="$VENV/.aslip-installed"
+WANT=$(cat "$ROOT/constraints.txt" "$ROOT/setup.py" | sha256sum | cut -d' ' -f1)
+if [ "$(cat "$STAMP" 2>/dev/null || true)" != "$WANT" ]; then
+  echo "installing pinned dependencies into $VENV ..." >&2
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check \
+    -c "$ROOT/constraints.txt" -e "$ROOT[ros,test]"
+  echo "$WANT" >"$STAMP"
+fi
+export PATH="$VENV/bin:$PATH"
+cd "$ROOT"
