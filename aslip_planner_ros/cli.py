@@ -201,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out-dir", default="demo_output/closed_loop")
     p.add_argument("--timeout", type=float, default=900.0, help="[s] for the whole run")
+    p.add_argument("--library", help="gait library for warm-started plans")
     p.set_defaults(func=_ros_command("closed_loop", "cmd_closed_loop"))
 
     p = sub.add_parser("bag-report", help="per-step apex errors, falls and solve times of a bag")
@@ -208,9 +209,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="PNG (default: next to the bag)")
     p.set_defaults(func=_ros_command("bag_report", "cmd_bag_report"))
 
-    from . import experiment
+    from . import experiment, library_build
 
     experiment.add_commands(sub)
+    library_build.add_commands(sub)
     return ap
 
 

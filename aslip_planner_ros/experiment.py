@@ -111,6 +111,9 @@ def run_experiment(grid: Grid, out, workers=None, resume=False, offsets=None, li
         tasks = tasks[:limit]
     total = len(tasks) + len(done)
     workers = workers or os.cpu_count() or 1
+    # One solver thread per worker process: the pool already fills the cores.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
     started = time.monotonic()
     count = len(done)
     with open(out, "a") as fh, ProcessPoolExecutor(max_workers=workers) as pool:

@@ -17,3 +17,4 @@ aslip_planner:
     apex_vz_tolerance: 0.05     # [m/s]
     diagnostics_rate: 2.0       # [Hz]
     warm_up: true
+    library: ""                 # gait library (.npz) for warm starts; "" = cold solves

@@ -63,13 +63,29 @@ def check_apex(name: str, apex, limits: RequestLimits = RequestLimits()) -> tupl
     return h, v
 
 
-_CACHE: dict = {}
+_PROBLEMS: dict = {}  # built NLPs by structure
+_CACHE: dict = {}  # IPOPT solvers by (structure, warm)
 
 
-def _solver_for(config: PlannerConfig):
+# IPOPT options of a warm start: start from the given primal-dual point and
+# keep it interior (push it off the bounds as little as possible).
+WARM_OPTIONS = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_bound_frac": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9,
+    "ipopt.warm_start_slack_bound_frac": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+    "ipopt.mu_init": 1e-6,
+}
+
+
+def _solver_for(config: PlannerConfig, warm: bool = False):
     key = config.structure_key()
-    if key not in _CACHE:
-        problem = build_problem(config)
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = build_problem(config)
+    problem = _PROBLEMS[key]
+    if (key, warm) not in _CACHE:
         opts = {
             "ipopt.print_level": 0,
             "print_time": False,
@@ -78,10 +94,10 @@ def _solver_for(config: PlannerConfig):
             "ipopt.constr_viol_tol": config.tol,
             "ipopt.max_iter": config.max_iter,
             "ipopt.max_wall_time": config.max_wall_time,
+            **(WARM_OPTIONS if warm else {}),
         }
-        solver = ca.nlpsol("aslip", "ipopt", problem.nlp, opts)
-        _CACHE[key] = (problem, solver)
-    return _CACHE[key]
+        _CACHE[key, warm] = ca.nlpsol("aslip", "ipopt", problem.nlp, opts)
+    return problem, _CACHE[key, warm]
 
 
 @dataclass
@@ -95,7 +111,8 @@ class RawSolution:
 
 
 def solve_raw(config, params, x0, lam=None) -> RawSolution:
-    problem, solver = _solver_for(config)
+    """One IPOPT solve; with multipliers lam = (lam_x, lam_g) it is a warm start."""
+    problem, solver = _solver_for(config, warm=lam is not None)
     bnd = problem.bounds
     args = dict(x0=x0, p=params, **bnd)
     if lam is not None:
@@ -167,9 +184,12 @@ def read_case(problem: Problem, x: np.ndarray, c: int) -> dict:
     return out
 
 
-def solve_min_effort(config, start, goal, leg=None) -> RawSolution:
+def solve_min_effort(config, start, goal, leg=None, x0=None) -> RawSolution:
+    """Minimum-effort step; from a given leg state if leg is set; x0 seeds it
+    (any minimum-effort solution has the same variable layout)."""
     cfg = config.with_(method="min_effort", fixed_start_leg=leg is not None)
-    x0 = _min_effort_seed(cfg, start, goal)
+    if x0 is None:
+        x0 = _min_effort_seed(cfg, start, goal)
     params = make_params(cfg, start, goal, leg=leg or (0.95, 0.0))
     return solve_raw(cfg, params, x0)
 
@@ -194,7 +214,9 @@ def solve_robust_cold(config: PlannerConfig, start, goal) -> RawSolution:
         if c == 0:
             case = nom_case
         else:
-            seed = solve_min_effort(config, (start[0] - offset, start[1]), goal, leg=leg)
+            seed = solve_min_effort(
+                config, (start[0] - offset, start[1]), goal, leg=leg, x0=nominal.x
+            )
             case = read_case(seed.problem, seed.x, 0) if seed.stats.success else nom_case
         fill_case(problem, x0, c, case)
         durations.append(sum(case[n]["duration"] for n in PHASES))
@@ -224,19 +246,41 @@ def nominal_accel(case: dict):
     return times[keep], values[keep]
 
 
-def plan_step(config: PlannerConfig, start, goal) -> Plan:
-    """Plan one step from an apex to the next. Raises PlanningError."""
+def plan_step(config: PlannerConfig, start, goal, library=None) -> Plan:
+    """Plan one step from an apex to the next. Raises PlanningError.
+
+    With a GaitLibrary built for the same configuration, the solve starts from
+    the nearest library solutions (primal and dual); if none of those
+    converges it falls back to the cold path, so a library never loses a plan.
+    """
+    return plan_step_raw(config, start, goal, library)[0]
+
+
+def plan_step_raw(config: PlannerConfig, start, goal, library=None):
     try:
         config.validate()
     except ValueError as exc:
         raise PlanningError("INVALID_CONFIG", str(exc)) from None
     start = check_apex("start", start)
     goal = check_apex("goal", goal)
+    if library is not None and library.serves(config):
+        for entry in library.nearest(config.method, start, goal):
+            raw = solve_warm(config, start, goal, entry)
+            if raw.stats.success:
+                return finish(config, raw, start, goal), raw
     if config.method == "min_effort":
         raw = solve_min_effort(config, start, goal)
     else:
         raw = solve_robust_cold(config, start, goal)
-    return finish(config, raw, start, goal)
+    return finish(config, raw, start, goal), raw
+
+
+def solve_warm(config: PlannerConfig, start, goal, entry) -> RawSolution:
+    """Re-solve from a stored solution: its x, multipliers and control span."""
+    params = make_params(config, start, goal, span=entry.span)
+    raw = solve_raw(config, params, entry.x, lam=(entry.lam_x, entry.lam_g))
+    raw.stats.warm_start = True
+    return raw
 
 
 def finish(config, raw: RawSolution, start, goal) -> Plan:

@@ -101,6 +101,8 @@ def cmd_closed_loop(ns) -> int:
     from .bag_report import format_rows, plot_bag, read_bag, step_rows
 
     planner = {"method": ns.method}
+    if ns.library:
+        planner["library"] = str(Path(ns.library).resolve())
     sim = {
         "steps": ns.steps,
         "disturbance_mode": "uniform",

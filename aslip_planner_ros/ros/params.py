@@ -49,6 +49,12 @@ PLANNER_PARAMETERS = {
     "apex_vz_tolerance": (0.05, _float(0.0, 10.0, "largest |vz| accepted as an apex [m/s]")),
     "diagnostics_rate": (2.0, _float(0.1, 100.0, "diagnostics publication rate [Hz]")),
     "warm_up": (True, ParameterDescriptor(description="build the NLP at start-up")),
+    "library": (
+        "",
+        ParameterDescriptor(
+            description="gait library file for warm starts ('' = cold solves only)"
+        ),
+    ),
 }
 
 
@@ -62,6 +68,7 @@ class PlannerSettings:
     config: PlannerConfig
     units: Units
     apex_vz_tolerance: float
+    library: str = ""
 
 
 def planner_settings(node) -> PlannerSettings:
@@ -80,4 +87,4 @@ def planner_settings(node) -> PlannerSettings:
     config.validate()
     units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
     units.validate()
-    return PlannerSettings(config, units, float(g["apex_vz_tolerance"]))
+    return PlannerSettings(config, units, float(g["apex_vz_tolerance"]), str(g["library"]))

@@ -36,13 +36,22 @@ LATCHED = QoSProfile(
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def solve_in_worker(config: dict, start, goal) -> dict:
+_LIBRARIES: dict = {}  # in the worker process: loaded gait libraries by path
+
+
+def solve_in_worker(config: dict, start, goal, library: str = "") -> dict:
     """Runs in the worker process; returns a plan dict or an error dict."""
+    from ..core.library import GaitLibrary, LibraryError
     from ..core.solver import PlanningError, plan_step
 
     try:
-        plan = plan_step(PlannerConfig.from_dict(config), start, goal)
+        if library and library not in _LIBRARIES:
+            _LIBRARIES[library] = GaitLibrary.load(library)
+        lib = _LIBRARIES.get(library)
+        plan = plan_step(PlannerConfig.from_dict(config), start, goal, library=lib)
         return {"plan": plan.to_dict()}
+    except LibraryError as exc:
+        return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
     except PlanningError as exc:
         stats = exc.stats.__dict__ if exc.stats else {}
         return {"code": exc.code, "reason": str(exc), "stats": stats}
@@ -80,8 +89,10 @@ class PlannerNode(Node):
         self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
         if self.get_parameter("warm_up").value:
             # Builds and caches the NLP so the first real request is fast.
-            settings = planner_settings(self)
-            self._pool.submit(solve_in_worker, settings.config.to_dict(), (1.1, 1.0), (1.1, 1.0))
+            s = planner_settings(self)
+            self._pool.submit(
+                solve_in_worker, s.config.to_dict(), (1.1, 1.0), (1.1, 1.0), s.library
+            )
 
     def destroy_node(self):
         if self._pool is not None:
@@ -146,7 +157,9 @@ class PlannerNode(Node):
 
     def _solve(self, settings, start, target, stamp_ns):
         t0 = time.perf_counter()
-        future = self._pool.submit(solve_in_worker, settings.config.to_dict(), start, target)
+        future = self._pool.submit(
+            solve_in_worker, settings.config.to_dict(), start, target, settings.library
+        )
         hard_limit = 6.0 * settings.config.max_wall_time + 30.0
         try:
             out = future.result(timeout=hard_limit)

@@ -1,0 +1,184 @@
+"""Gait library: stored solutions over a grid of start/goal apexes, for warm starts.
+
+File format (one NumPy .npz, loaded with np.load; no pickle):
+
+    format_version   int, 1
+    config_json      JSON of the PlannerConfig the entries were solved with
+    keys             (N, 4) float: start height, start speed, goal height, goal speed
+    <m>_ok           (N,) bool, for m in robust, min_effort: solved
+    <m>_x            (N, nx_m) decision vectors (NaN rows where not solved)
+    <m>_lam_x        (N, nx_m) bound multipliers
+    <m>_lam_g        (N, ng_m) constraint multipliers
+    <m>_span         (N,) control-point span of the solution (robust; 1.0 otherwise)
+    <m>_plan_blob    (B,) uint8: the zlib-compressed plan JSONs, one after another
+    <m>_plan_offsets (N+1,) int: entry i is blob[offsets[i]:offsets[i+1]] (empty if unsolved)
+
+Lookups normalise each coordinate by the grid's range and search a k-d tree.
+"""
+
+from __future__ import annotations
+
+import json
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .config import PlannerConfig
+from .plan import Plan
+
+FORMAT_VERSION = 1
+METHODS = ("robust", "min_effort")
+
+
+class LibraryError(ValueError):
+    pass
+
+
+@dataclass
+class LibraryEntry:
+    key: tuple
+    x: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    span: float
+
+
+def solve_grid_point(config_dict: dict, index: int, key) -> dict:
+    """Solve one grid point both ways (a picklable task for any executor)."""
+    from .solver import PlanningError, plan_step_raw
+
+    base = PlannerConfig.from_dict(config_dict)
+    start, goal = (key[0], key[1]), (key[2], key[3])
+    out = {"index": index, "key": list(key)}
+    for method in METHODS:
+        cfg = base.with_(method=method)
+        try:
+            plan, raw = plan_step_raw(cfg, start, goal)
+        except PlanningError as exc:
+            out[method] = {"ok": False, "error": f"{exc.code}: {exc}"}
+            continue
+        out[method] = {
+            "ok": True,
+            "x": raw.x,
+            "lam_x": raw.lam_x,
+            "lam_g": raw.lam_g,
+            "span": float(raw.params[4]),
+            "plan": zlib.compress(json.dumps(plan.to_dict()).encode()),
+            "wall_time": plan.solver.wall_time,
+        }
+    return out
+
+
+def save_shard(result: dict, folder: Path) -> Path:
+    """One grid point's result, written atomically (a resumed build skips it)."""
+    arrays = {"index": result["index"], "key": np.asarray(result["key"], float)}
+    for m in METHODS:
+        r = result[m]
+        arrays[f"{m}_ok"] = r["ok"]
+        if r["ok"]:
+            for f in ("x", "lam_x", "lam_g"):
+                arrays[f"{m}_{f}"] = r[f]
+            arrays[f"{m}_span"] = r["span"]
+            arrays[f"{m}_plan"] = np.frombuffer(r["plan"], dtype=np.uint8)
+    path = folder / f"{result['index']:06d}.npz"
+    tmp = folder / f".{result['index']:06d}.tmp.npz"
+    np.savez(tmp, **arrays)
+    tmp.replace(path)
+    return path
+
+
+def consolidate(folder: Path, n_points: int, config: PlannerConfig, out: Path) -> Path:
+    shards = [np.load(folder / f"{i:06d}.npz") for i in range(n_points)]
+    data = {
+        "format_version": np.int64(FORMAT_VERSION),
+        "config_json": np.array(json.dumps(config.to_dict())),
+        "keys": np.stack([s["key"] for s in shards]),
+    }
+    for m in METHODS:
+        ok = np.array([bool(s[f"{m}_ok"]) for s in shards])
+        data[f"{m}_ok"] = ok
+        if not ok.any():
+            raise LibraryError(f"no {m} solution at any grid point")
+        ref = shards[int(np.flatnonzero(ok)[0])]
+        for f in ("x", "lam_x", "lam_g"):
+            width = ref[f"{m}_{f}"].shape[0]
+            data[f"{m}_{f}"] = np.stack(
+                [s[f"{m}_{f}"] if o else np.full(width, np.nan) for s, o in zip(shards, ok)]
+            )
+        data[f"{m}_span"] = np.array(
+            [float(s[f"{m}_span"]) if o else np.nan for s, o in zip(shards, ok)]
+        )
+        blobs = [s[f"{m}_plan"] if o else np.zeros(0, np.uint8) for s, o in zip(shards, ok)]
+        data[f"{m}_plan_blob"] = np.concatenate(blobs)
+        data[f"{m}_plan_offsets"] = np.concatenate([[0], np.cumsum([len(b) for b in blobs])])
+    tmp = out.with_name(out.name + ".tmp.npz")
+    np.savez(tmp, **data)
+    tmp.replace(out)
+    return out
+
+
+class GaitLibrary:
+    def __init__(self, data: dict, path: str = ""):
+        self.path = path
+        self.config = PlannerConfig.from_dict(json.loads(str(data["config_json"])))
+        self.keys = np.asarray(data["keys"], float)
+        lo, hi = self.keys.min(axis=0), self.keys.max(axis=0)
+        self._lo, self._scale = lo, np.where(hi > lo, hi - lo, 1.0)
+        self._data = data
+        self._trees = {}
+        for m in METHODS:
+            ok = np.flatnonzero(data[f"{m}_ok"])
+            self._trees[m] = (ok, cKDTree(self._normalise(self.keys[ok])) if len(ok) else None)
+
+    @classmethod
+    def load(cls, path) -> GaitLibrary:
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                data = {k: f[k] for k in f.files}
+        except (OSError, ValueError) as exc:
+            raise LibraryError(f"cannot read gait library {path}: {exc}") from None
+        if int(data.get("format_version", -1)) != FORMAT_VERSION:
+            raise LibraryError(f"{path}: unsupported library format")
+        return cls(data, str(path))
+
+    def _normalise(self, pts):
+        return (np.asarray(pts, float) - self._lo) / self._scale
+
+    @property
+    def bounds(self):
+        return self.keys.min(axis=0), self.keys.max(axis=0)
+
+    def __len__(self):
+        return len(self.keys)
+
+    def serves(self, config: PlannerConfig) -> bool:
+        """Entries are decision vectors: only the same NLP structure can use them."""
+        mine = self.config.with_(method=config.method)
+        return mine.structure_key() == config.structure_key()
+
+    def nearest(self, method: str, start, goal, k: int = 2) -> list:
+        ok, tree = self._trees[method]
+        if tree is None:
+            return []
+        _, idx = tree.query(self._normalise([*start, *goal]), k=min(k, len(ok)))
+        return [self.entry(method, int(ok[i])) for i in np.atleast_1d(idx)]
+
+    def entry(self, method: str, i: int) -> LibraryEntry:
+        d = self._data
+        return LibraryEntry(
+            tuple(self.keys[i]),
+            d[f"{method}_x"][i],
+            d[f"{method}_lam_x"][i],
+            d[f"{method}_lam_g"][i],
+            float(d[f"{method}_span"][i]),
+        )
+
+    def plan(self, method: str, i: int) -> Plan:
+        off = self._data[f"{method}_plan_offsets"]
+        blob = self._data[f"{method}_plan_blob"][off[i] : off[i + 1]].tobytes()
+        if not blob:
+            raise LibraryError(f"no {method} plan at entry {i}")
+        return Plan.from_dict(json.loads(zlib.decompress(blob)))

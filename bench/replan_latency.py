@@ -1,0 +1,85 @@
+"""Re-planning latency: warm starts from a gait library against cold solves.
+
+Requests: --requests random start/goal apexes drawn uniformly (seed 1) inside
+the library's range, so almost never on a grid point. Each request is planned
+warm (library) and cold, in alternation, in the same run; the time is the
+whole plan_step call (seeds, solve and plan read-out). Warm plans are then
+tested in simulation on 11 ground offsets in [-0.1, 0.1].
+
+    python bench/replan_latency.py LIBRARY.npz [--requests 100] [--method robust]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from aslip_planner_ros.core.library import GaitLibrary
+from aslip_planner_ros.core.simulate import simulate_many
+from aslip_planner_ros.core.solver import PlanningError, plan_step
+
+
+def timed(cfg, start, goal, lib):
+    t0 = time.perf_counter()
+    try:
+        plan = plan_step(cfg, start, goal, library=lib)
+    except PlanningError:
+        return None, time.perf_counter() - t0
+    return plan, time.perf_counter() - t0
+
+
+def row(name, times, solved, n):
+    t = np.asarray(times)
+    return (
+        f"{name:<6} solved {solved:>3}/{n}  median {1e3 * np.median(t):7.1f} ms  "
+        f"p95 {1e3 * np.percentile(t, 95):7.1f} ms  max {1e3 * t.max():7.1f} ms"
+    )
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("library")
+    ap.add_argument("--requests", type=int, default=100)
+    ap.add_argument("--method", default="robust", choices=("robust", "min_effort"))
+    ap.add_argument("--no-sim", action="store_true", help="skip the simulation check")
+    ns = ap.parse_args()
+    lib = GaitLibrary.load(ns.library)
+    cfg = lib.config.with_(method=ns.method)
+    lo, hi = lib.bounds
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(lo, hi, size=(ns.requests, 4))
+    plan_step(cfg, (1.1, 1.0), (1.1, 1.0))  # build both solvers before timing
+    plan_step(cfg, (1.1, 1.0), (1.1, 1.0), library=lib)
+    warm_t, cold_t, warm_ok, cold_ok, fallbacks, plans = [], [], 0, 0, 0, []
+    for p in pts:
+        start, goal = (p[0], p[1]), (p[2], p[3])
+        plan, t = timed(cfg, start, goal, lib)
+        warm_t.append(t)
+        if plan is not None:
+            warm_ok += 1
+            fallbacks += not plan.solver.warm_start
+            plans.append(plan)
+        plan, t = timed(cfg, start, goal, None)
+        cold_t.append(t)
+        cold_ok += plan is not None
+    print(
+        f"{ns.requests} {ns.method} requests inside the library range "
+        f"({len(lib)} grid points, {ns.library})"
+    )
+    print(row("warm", warm_t, warm_ok, ns.requests) + f"  (cold fallbacks: {fallbacks})")
+    print(row("cold", cold_t, cold_ok, ns.requests))
+    print(f"median speed-up warm/cold: {np.median(cold_t) / np.median(warm_t):.1f}x")
+    if not ns.no_sim:
+        sims = [r for plan in plans for r in simulate_many(plan)]
+        fails = sum(not r.success for r in sims)
+        err = max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in sims if r.success)
+        print(
+            f"warm plans in simulation: {len(sims)} runs, {fails} failures, "
+            f"largest apex error {err:.2e}"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,70 @@
+"""Closed loop for a machine with ROS 2: planner, simulator and recorder.
+
+    ros2 launch aslip_planner_ros closed_loop.launch.py method:=robust steps:=20
+
+Headless runs without `ros2 launch` use `aslip closed-loop`, which starts the
+same three executables over loopback-only DDS.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch.actions import DeclareLaunchArgument, RegisterEventHandler, Shutdown
+from launch.event_handlers import OnProcessExit
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from launch import LaunchDescription
+
+
+def generate_launch_description():
+    share = get_package_share_directory("aslip_planner_ros")
+    planner_yaml = os.path.join(share, "config", "planner.yaml")
+    method = LaunchConfiguration("method")
+    steps = LaunchConfiguration("steps")
+    seed = LaunchConfiguration("seed")
+    bag = LaunchConfiguration("bag_path")
+    planner = Node(
+        package="aslip_planner_ros",
+        executable="planner_node",
+        name="aslip_planner",
+        parameters=[planner_yaml, {"method": method}],
+        output="screen",
+    )
+    simulator = Node(
+        package="aslip_planner_ros",
+        executable="simulator_node",
+        name="aslip_simulator",
+        parameters=[
+            {
+                "steps": steps,
+                "seed": seed,
+                "disturbance_mode": "uniform",
+                "disturbance_range": [-0.1, 0.1],
+                "min_subscribers": 2,
+            }
+        ],
+        output="screen",
+    )
+    recorder = Node(
+        package="aslip_planner_ros",
+        executable="recorder_node",
+        name="aslip_recorder",
+        parameters=[{"bag_path": bag}],
+        output="screen",
+    )
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                "method", default_value="robust", description="robust | min_effort"
+            ),
+            DeclareLaunchArgument("steps", default_value="20"),
+            DeclareLaunchArgument("seed", default_value="0"),
+            DeclareLaunchArgument("bag_path", default_value="aslip_closed_loop_bag"),
+            recorder,
+            planner,
+            simulator,
+            # The run ends when the simulator does (steps done, or a fall).
+            RegisterEventHandler(OnProcessExit(target_action=simulator, on_exit=[Shutdown()])),
+        ]
+    )

@@ -1,0 +1,26 @@
+"""The planner node alone, with the defaults of config/planner.yaml.
+
+ros2 launch aslip_planner_ros planner.launch.py
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch_ros.actions import Node
+
+from launch import LaunchDescription
+
+
+def generate_launch_description():
+    share = get_package_share_directory("aslip_planner_ros")
+    return LaunchDescription(
+        [
+            Node(
+                package="aslip_planner_ros",
+                executable="planner_node",
+                name="aslip_planner",
+                parameters=[os.path.join(share, "config", "planner.yaml")],
+                output="screen",
+            ),
+        ]
+    )

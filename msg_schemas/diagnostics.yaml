@@ -1,0 +1,15 @@
+name: /diagnostics
+kind: topic
+type: diagnostic_msgs/msg/DiagnosticArray
+node: aslip_planner
+direction: publishes
+qos: {reliability: reliable, durability: volatile, depth: 10}
+meaning: "Solver statistics, at diagnostics_rate and after every plan call. Status name 'aslip_planner: solver'; level WARN once any call failed."
+fields:
+  status[].values busy: {meaning: a solve is running, units: "-"}
+  status[].values plans_ok / plans_failed: {meaning: counts of plan calls, units: "-"}
+  status[].values status: {meaning: IPOPT return status of the last solve, units: "-"}
+  status[].values solve_time: {meaning: final NLP solve time of the last plan, units: s}
+  status[].values latency: {meaning: whole planning time of the last call (seeds included), units: s}
+  status[].values iterations: {meaning: IPOPT iterations of the last plan, units: "-"}
+  status[].values warm: {meaning: whether the last plan was warm-started, units: "-"}

@@ -1,0 +1,135 @@
+"""The closed loop across processes: planner, simulator and recorder on
+loopback DDS; the bag reads back and its plans are the core's plans."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+pytest.importorskip("rosbags")
+
+from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
+from aslip_planner_ros.core.model import Units  # noqa: E402
+from aslip_planner_ros.core.solver import plan_step  # noqa: E402
+from aslip_planner_ros.ros import convert  # noqa: E402
+from aslip_planner_ros.ros.bag_report import read_bag, step_rows  # noqa: E402
+from aslip_planner_ros.ros.closed_loop import run_closed_loop  # noqa: E402
+from aslip_planner_ros.ros.recorder_node import TOPICS  # noqa: E402
+
+from .ros_harness import domain_for_tests  # noqa: E402
+
+SIM = {"steps": 20, "disturbance_mode": "uniform", "disturbance_range": [-0.1, 0.1], "seed": 3}
+UNITS = Units()
+V = math.sqrt(9.81)
+
+
+@pytest.fixture(scope="module")
+def loops(tmp_path_factory):
+    out = {}
+    for k, method in enumerate(("robust", "min_effort")):
+        folder = tmp_path_factory.mktemp(method)
+        out[method] = run_closed_loop(
+            folder, {"method": method}, SIM, domain=domain_for_tests(10 + k), timeout=600
+        )
+    return out
+
+
+def _nondim_errors(steps):
+    h = [abs(s["apex_height_error_m"]) / UNITS.leg_length for s in steps if s["success"]]
+    v = [abs(s["apex_speed_error_mps"]) / UNITS.speed for s in steps if s["success"]]
+    return np.array(h), np.array(v)
+
+
+def test_robust_loop_runs_twenty_disturbed_steps_without_a_fall(loops):
+    res = loops["robust"]
+    assert res.exit_code == 0, (res.logs / "simulator_node.log").read_text()[-2000:]
+    assert len(res.steps) == 20 and all(s["success"] for s in res.steps)
+    offsets = [s["offset_m"] for s in res.steps]
+    assert max(offsets) > 0.05 and min(offsets) < -0.05  # the ground really moved
+    h, v = _nondim_errors(res.steps)
+    assert h.max() < 1e-3 and v.max() < 1e-3
+
+
+def test_min_effort_loop_on_the_same_ground_is_worse(loops):
+    rob, me = loops["robust"], loops["min_effort"]
+    assert me.steps, "the minimum-effort run reported nothing"
+    n = len(me.steps)
+    assert [s["offset_m"] for s in me.steps] == [s["offset_m"] for s in rob.steps][:n]
+    fell = me.exit_code == 1
+    h_me, _ = _nondim_errors(me.steps)
+    h_rob, _ = _nondim_errors(rob.steps)
+    # Either it falls, or its apex errors are far larger than the robust ones.
+    assert fell or h_me.mean() > 10 * h_rob.mean()
+
+
+def test_bag_has_every_topic_and_its_plans_are_the_core_plans(loops):
+    res = loops["robust"]
+    contents = read_bag(res.bag)
+    for topic in TOPICS:
+        assert contents.topics.get(topic, 0) > 0, topic
+    assert len(contents.setpoints) == 20 == len(contents.apex_states)
+    states = dict(contents.apex_states)
+    goals = dict(contents.goals)
+    for stamp, msg in contents.setpoints[:3]:
+        st, gl = states[stamp], goals[stamp]
+        start = (st.pose.pose.position.z, st.twist.twist.linear.x / V)
+        goal = (gl.pose.pose.position.z, gl.twist.twist.linear.x / V)
+        core = plan_step(PlannerConfig(), start, goal)
+        expect = convert.setpoint_message(core, UNITS, stamp)
+        got_r = [p.positions[0] for p in msg.points]
+        want_r = [p.positions[0] for p in expect.points]
+        assert len(got_r) == len(want_r)
+        assert np.max(np.abs(np.array(got_r) - want_r)) < 1e-9
+    rows = step_rows(contents)
+    assert [r["step"] for r in rows] == list(range(20))
+    assert all(r["solve_time_s"] > 0 for r in rows)
+
+
+def test_bag_report_command(loops):
+    res = loops["robust"]
+    plot = res.bag.parent / "report.png"
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "aslip_planner_ros.cli",
+            "bag-report",
+            str(res.bag),
+            "--plot",
+            str(plot),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "falls 0" in out.stdout and plot.stat().st_size > 10_000
+
+
+def test_hundred_disturbed_steps_with_a_gait_library(tmp_path):
+    from aslip_planner_ros.core.config import PlannerConfig as Config
+    from aslip_planner_ros.library_build import build_library, grid_points
+
+    lib = build_library(
+        tmp_path / "lib.npz", grid_points([1.05, 1.15], [0.9, 1.1]), Config(), workers=2
+    )
+    sim = {**SIM, "steps": 100, "seed": 11}
+    res = run_closed_loop(
+        tmp_path / "run",
+        {"method": "robust", "library": str(lib)},
+        sim,
+        domain=domain_for_tests(20),
+        timeout=900,
+    )
+    assert res.exit_code == 0, (res.logs / "simulator_node.log").read_text()[-2000:]
+    assert len(res.steps) == 100 and all(s["success"] for s in res.steps)
+    h, v = _nondim_errors(res.steps)
+    assert h.max() < 1e-3 and v.max() < 1e-3
+    rows = step_rows(read_bag(res.bag))
+    assert all(r["warm"] == "true" for r in rows)
+    assert all(r["latency_s"] > 0 for r in rows)

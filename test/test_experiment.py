@@ -1,0 +1,106 @@
+"""The study on its --quick subset: records, resume after a kill, the report."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from aslip_planner_ros.experiment import TIMING_FIELDS, read_records
+from aslip_planner_ros.report import build_report, error_ratios, method_stats
+
+CLI = [sys.executable, "-m", "aslip_planner_ros.cli"]
+
+
+def _run(args, **kw):
+    return subprocess.run(CLI + args, capture_output=True, text=True, timeout=600, **kw)
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("quick") / "results.jsonl"
+    res = _run(["experiment", "--quick", "--out", str(out)])
+    assert res.returncode == 0, res.stderr[-2000:]
+    return out, read_records(out)
+
+
+def _strip(records):
+    keep = []
+    for r in records:
+        r = {k: v for k, v in r.items() if k not in TIMING_FIELDS}
+        keep.append(r)
+    return sorted(keep, key=lambda r: (r["pair"], r["method"]))
+
+
+def test_quick_run_has_every_record_and_robust_never_fails(quick):
+    _, records = quick
+    assert len(records) == 32 and {(r["pair"], r["method"]) for r in records} == {
+        (i, m) for i in range(16) for m in ("min_effort", "robust")
+    }
+    robust = [r for r in records if r["method"] == "robust"]
+    assert all(r["solved"] for r in robust), [r.get("error") for r in robust]
+    sims = [s for r in robust for s in r["sims"]]
+    assert len(sims) == 16 * 11 and all(s["success"] for s in sims)
+
+
+def test_report_numbers_come_from_the_records(quick):
+    _, records = quick
+    me = [r for r in records if r["method"] == "min_effort" and r["solved"]]
+    stats = method_stats(records, "min_effort")
+    # By hand: mean solve time, and the share of failed simulations.
+    assert stats["solve_mean"] == pytest.approx(np.mean([r["wall_time"] for r in me]))
+    sims = [s for r in me for s in r["sims"]]
+    assert stats["sim_fail"] == pytest.approx(sum(not s["success"] for s in sims) / len(sims))
+    # Error ratio by hand for the runs where neither method failed.
+    rob = {r["pair"]: r for r in records if r["method"] == "robust" and r["solved"]}
+    hm, hr = [], []
+    for r in me:
+        for s_m, s_r in zip(r["sims"], rob[r["pair"]]["sims"]):
+            if s_m["success"] and s_r["success"]:
+                hm.append(abs(s_m["apex_height_error"]))
+                hr.append(abs(s_r["apex_height_error"]))
+    assert error_ratios(records)["height_ratio"] == pytest.approx(np.mean(hm) / np.mean(hr))
+    md = build_report(records).markdown()
+    assert "0.90" in md and "4.3" in md  # the paper's values stand beside ours
+
+
+def test_report_command_writes_markdown_and_json(quick, tmp_path):
+    path, _ = quick
+    md, js = tmp_path / "r.md", tmp_path / "r.json"
+    res = _run(["report", str(path), "--markdown", str(md), "--json", str(js)])
+    assert res.returncode == 0, res.stderr
+    data = json.loads(js.read_text())
+    assert data["robust"]["plans"] == 16 and "| solve time mean [s] |" in md.read_text()
+
+
+def test_killed_and_resumed_run_gives_the_same_records(quick, tmp_path):
+    _, full = quick
+    out = tmp_path / "results.jsonl"
+    proc = subprocess.Popen(
+        CLI + ["experiment", "--quick", "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and len(read_records(out)) < 8:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = read_records(out)
+    assert 8 <= len(partial) < 32
+    res = _run(["experiment", "--quick", "--resume", "--out", str(out)])
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert _strip(read_records(out)) == _strip(full)
+
+
+def test_bad_grid_is_a_clear_error(tmp_path):
+    res = _run(["experiment", "--start-heights", "1.1,abc", "--out", str(tmp_path / "x")])
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "comma-separated" in res.stderr

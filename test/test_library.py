@@ -1,0 +1,97 @@
+"""Gait library: build, reload, warm plans, resume, and the Dask path."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.library import GaitLibrary
+from aslip_planner_ros.core.simulate import simulate_many
+from aslip_planner_ros.core.solver import plan_step
+from aslip_planner_ros.library_build import build_library, grid_points
+
+POINTS = grid_points([1.05, 1.15], [0.9, 1.1])  # 16 start/goal pairs
+OFF_GRID = [((1.08, 0.97), (1.12, 1.04)), ((1.13, 1.06), (1.07, 0.93))]
+
+
+def _arrays(path):
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files}
+
+
+def assert_same_library(path_a, path_b):
+    """Same solutions and multipliers; same plans up to their solve timings."""
+    a, b = _arrays(path_a), _arrays(path_b)
+    assert a.keys() == b.keys()
+    for k in a:
+        if "_plan_" not in k:
+            assert np.array_equal(a[k], b[k], equal_nan=True), k
+    la, lb = GaitLibrary.load(path_a), GaitLibrary.load(path_b)
+    for i in range(len(la)):
+        pa, pb = la.plan("robust", i), lb.plan("robust", i)
+        assert pa.setpoint.accel_coeffs == pb.setpoint.accel_coeffs
+        assert pa.touchdown.angles == pb.touchdown.angles
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory):
+    out = tmp_path_factory.mktemp("lib") / "lib.npz"
+    build_library(out, POINTS, PlannerConfig(), workers=2)
+    return out
+
+
+def test_library_reloads_with_every_point(library):
+    lib = GaitLibrary.load(library)
+    assert len(lib) == 16 and lib.serves(PlannerConfig())
+    data = _arrays(library)
+    assert data["robust_ok"].all() and data["min_effort_ok"].all()
+    assert lib.plan("robust", 3).start == tuple(lib.keys[3][:2])
+
+
+@pytest.mark.parametrize("start, goal", OFF_GRID)
+def test_warm_plans_pass_the_same_checks_as_cold_plans(library, start, goal):
+    lib = GaitLibrary.load(library)
+    cfg = PlannerConfig()
+    warm = plan_step(cfg, start, goal, library=lib)
+    cold = plan_step(cfg, start, goal)
+    assert warm.solver.warm_start and not cold.solver.warm_start
+    assert warm.solver.iterations < cold.solver.iterations
+    for plan in (warm, cold):
+        results = simulate_many(plan)
+        assert all(r.success for r in results)
+        assert max(abs(r.apex_height_error) for r in results) < 1e-3
+        assert max(abs(r.apex_speed_error) for r in results) < 1e-3
+
+
+def test_min_effort_warm_start(library):
+    lib = GaitLibrary.load(library)
+    plan = plan_step(PlannerConfig(method="min_effort"), *OFF_GRID[0], library=lib)
+    assert plan.solver.warm_start
+    assert abs(simulate_many(plan, [0.0])[0].apex_height_error) < 1e-3
+
+
+def test_interrupted_build_resumes_to_the_same_library(library, tmp_path):
+    parts = library.with_name(library.name + ".parts")
+    copy = tmp_path / "lib.npz"
+    shutil.copytree(parts, tmp_path / "lib.npz.parts")
+    for i in (0, 5, 9, 15):  # as if the build had stopped before these
+        (tmp_path / "lib.npz.parts" / f"{i:06d}.npz").unlink()
+    kept = tmp_path / "lib.npz.parts" / "000001.npz"
+    mtime = kept.stat().st_mtime_ns
+    build_library(copy, POINTS, PlannerConfig(), workers=2)
+    assert kept.stat().st_mtime_ns == mtime  # not redone
+    assert_same_library(library, copy)
+
+
+def test_dask_cluster_builds_the_same_library(library, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        out = build_library(
+            tmp_path / "dask.npz", POINTS, PlannerConfig(), scheduler=cluster.scheduler_address
+        )
+    assert_same_library(library, out)
