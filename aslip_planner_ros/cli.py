@@ -11,13 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-EXIT_INPUT, EXIT_SOLVER, EXIT_SIM = 2, 3, 4
-
-
-class CliError(Exception):
-    def __init__(self, message: str, status: int = EXIT_INPUT):
-        super().__init__(message)
-        self.status = status
+from .errors import EXIT_INPUT, EXIT_SOLVER, CliError
 
 
 def _config_args(p: argparse.ArgumentParser) -> None:

@@ -132,7 +132,7 @@ def _floats(text):
 
 
 def cmd_experiment(ns) -> int:
-    from .cli import CliError
+    from .errors import CliError
 
     if ns.quick:
         grid = Grid(QUICK_HEIGHTS, QUICK_SPEEDS, QUICK_HEIGHTS, QUICK_SPEEDS)
@@ -154,7 +154,7 @@ def cmd_experiment(ns) -> int:
 
 
 def cmd_report(ns) -> int:
-    from .cli import CliError
+    from .errors import CliError
     from .report import build_report, write_figures
 
     records = read_records(ns.results)

@@ -87,7 +87,7 @@ def _progress(count, total, fresh, elapsed):
 
 
 def cmd_library_build(ns) -> int:
-    from .cli import CliError
+    from .errors import CliError
 
     if ns.points_per_axis < 2:
         raise CliError("--points-per-axis must be at least 2")
@@ -109,8 +109,8 @@ def cmd_library_build(ns) -> int:
 
 
 def cmd_library_info(ns) -> int:
-    from .cli import CliError
     from .core.library import LibraryError
+    from .errors import CliError
 
     try:
         lib = GaitLibrary.load(ns.library)

@@ -97,7 +97,8 @@ class Report:
     def markdown(self) -> str:
         d = self.data
         me, rb = d["min_effort"], d["robust"]
-        pm, pr = PAPER["min_effort"], PAPER["robust"]
+        pm = {k: f"{v:.2f}" for k, v in PAPER["min_effort"].items()}
+        pr = {k: f"{v:.2f}" for k, v in PAPER["robust"].items()}
         rows = [
             (
                 "plans solved",

@@ -28,7 +28,8 @@ def assert_same_library(path_a, path_b):
     assert a.keys() == b.keys()
     for k in a:
         if "_plan_" not in k:
-            assert np.array_equal(a[k], b[k], equal_nan=True), k
+            nan_ok = a[k].dtype.kind == "f"
+            assert np.array_equal(a[k], b[k], equal_nan=nan_ok), k
     la, lb = GaitLibrary.load(path_a), GaitLibrary.load(path_b)
     for i in range(len(la)):
         pa, pb = la.plan("robust", i), lb.plan("robust", i)
@@ -46,6 +47,9 @@ def library(tmp_path_factory):
 def test_library_reloads_with_every_point(library):
     lib = GaitLibrary.load(library)
     assert len(lib) == 16 and lib.serves(PlannerConfig())
+    assert lib.serves(PlannerConfig(max_wall_time=10.0, method="min_effort"))
+    assert not lib.serves(PlannerConfig(nodes=(10, 20, 10)))
+    assert not lib.serves(PlannerConfig(offsets=(0.1, -0.1)))
     data = _arrays(library)
     assert data["robust_ok"].all() and data["min_effort_ok"].all()
     assert lib.plan("robust", 3).start == tuple(lib.keys[3][:2])

@@ -28,7 +28,7 @@ from aslip_planner_ros.core.solver import plan_step  # noqa: E402
 from aslip_planner_ros.ros import convert  # noqa: E402
 from aslip_planner_ros.ros.planner_node import LATCHED, STATE_QOS  # noqa: E402
 
-from .ros_harness import domain_for_tests, init_client, start_node, stop  # noqa: E402
+from .ros_harness import domain_for_tests, init_client, start_node, stop, wait_until  # noqa: E402
 
 SCHEMAS = Path(__file__).resolve().parents[1] / "msg_schemas"
 UNITS = Units()  # the node's defaults: l0 = 1 m, m = 1 kg, g = 9.81
@@ -139,7 +139,7 @@ def test_every_error_code_and_the_node_keeps_serving(planner):
     n_before = len(client.setpoints)
     res = client.call()
     assert res.success and res.message.startswith("method=robust"), res.message
-    assert time.sleep(0.3) is None and len(client.setpoints) > n_before
+    assert wait_until(lambda: len(client.setpoints) > n_before)
 
 
 def test_published_plan_is_the_core_plan(planner):
@@ -148,9 +148,12 @@ def test_published_plan_is_the_core_plan(planner):
     client.send(client.pub_state, 1.12, 0.95 * V, stamp_ns=stamp)
     client.send(client.pub_goal, 1.1, V)
     assert client.call().success
-    time.sleep(0.3)
-    msg = client.setpoints[-1]
-    assert convert.stamp_to_ns(msg.header.stamp) == stamp
+
+    def stamped(msgs):
+        return [m for m in msgs if convert.stamp_to_ns(m.header.stamp) == stamp]
+
+    assert wait_until(lambda: stamped(client.setpoints) and stamped(client.touchdowns))
+    msg = stamped(client.setpoints)[-1]
     core = plan_step(PlannerConfig(), (1.12, 0.95), (1.1, 1.0))
     expect = convert.setpoint_message(core, UNITS, stamp)
     assert len(msg.points) == len(expect.points)
@@ -158,8 +161,7 @@ def test_published_plan_is_the_core_plan(planner):
         assert got.time_from_start == want.time_from_start
         assert got.positions[0] == pytest.approx(want.positions[0], abs=1e-9)
         assert got.accelerations[0] == pytest.approx(want.accelerations[0], abs=1e-7)
-    td = client.touchdowns[-1]
-    assert convert.stamp_to_ns(td.header.stamp) == stamp
+    td = stamped(client.touchdowns)[-1]
     assert list(td.joint_names) == ["leg_touchdown_angle"]
 
 

@@ -90,10 +90,11 @@ class PlannerConfig:
             self.robust_effort_weight,
             self.fixed_start_leg,
             self.model,
-            self.tol,
-            self.max_iter,
-            self.max_wall_time,
         )
+
+    def solver_key(self) -> tuple:
+        """The NLP's structure plus the IPOPT options set from the config."""
+        return (*self.structure_key(), self.tol, self.max_iter, self.max_wall_time)
 
     def to_dict(self) -> dict:
         d = asdict(self)

@@ -155,9 +155,11 @@ class GaitLibrary:
         return len(self.keys)
 
     def serves(self, config: PlannerConfig) -> bool:
-        """Entries are decision vectors: only the same NLP structure can use them."""
+        """Entries are decision vectors of one NLP: only a request with the same
+        structure and disturbance cases can start from them."""
         mine = self.config.with_(method=config.method)
-        return mine.structure_key() == config.structure_key()
+        same_cases = mine.cases == config.cases
+        return same_cases and mine.structure_key() == config.structure_key()
 
     def nearest(self, method: str, start, goal, k: int = 2) -> list:
         ok, tree = self._trees[method]

@@ -85,6 +85,7 @@ def _solver_for(config: PlannerConfig, warm: bool = False):
     if key not in _PROBLEMS:
         _PROBLEMS[key] = build_problem(config)
     problem = _PROBLEMS[key]
+    key = config.solver_key()
     if (key, warm) not in _CACHE:
         opts = {
             "ipopt.print_level": 0,

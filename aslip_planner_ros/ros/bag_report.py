@@ -146,7 +146,7 @@ def plot_bag(contents: BagContents, rows, path) -> None:
 
 
 def cmd_bag_report(ns) -> int:
-    from ..cli import CliError
+    from ..errors import CliError
 
     try:
         contents = read_bag(ns.bag)
