@@ -24,6 +24,8 @@ setup(
         # A machine with a ROS 2 install uses its own rclpy and messages instead.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces", "rosbags"],
         "test": ["pytest", "ruff"],
+        # Library builds on a Dask distributed cluster (aslip library build --scheduler).
+        "cluster": ["dask[distributed]"],
     },
     zip_safe=True,
     maintainer="aslip_planner_ros maintainers",

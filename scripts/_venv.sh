@@ -12,7 +12,7 @@ WANT=$(cat "$ROOT/constraints.txt" "$ROOT/setup.py" | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$STAMP" 2>/dev/null || true)" != "$WANT" ]; then
   echo "installing pinned dependencies into $VENV ..." >&2
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check \
-    -c "$ROOT/constraints.txt" -e "$ROOT[ros,test]"
+    -c "$ROOT/constraints.txt" -e "$ROOT[ros,test,cluster]"
   echo "$WANT" >"$STAMP"
 fi
 export PATH="$VENV/bin:$PATH"

@@ -1,9 +1,16 @@
 """Shared fixtures: plans are solved once per test session (they take ~0.1-1 s)."""
 
-import pytest
+import os
 
-from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.solver import plan_step
+# Single-threaded linear algebra, as in the planner node's solver worker, so a
+# plan solved here and one solved by a node are the same to the last bit.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import pytest  # noqa: E402
+
+from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
+from aslip_planner_ros.core.solver import plan_step  # noqa: E402
 
 # The steady gait the acceptance tests use: apex height 1.1 l0, speed 1.0 sqrt(g l0).
 STEADY = ((1.1, 1.0), (1.1, 1.0))

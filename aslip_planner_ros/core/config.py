@@ -27,6 +27,8 @@ class PlannerConfig:
         from the apex over span_margin times the longest case of the seed.
     robust_effort_weight: weight of the nominal case's effort in the robust
         problem (the paper uses none: a pure constraint-satisfaction problem).
+    control_regularization: weight of the sum of squared shared control values
+        in the robust problem (keeps IPOPT's KKT matrix regular).
     fixed_start_leg: start from a given leg state (r0, r0') instead of a free
         one that the nominal step must return to (periodic leg).
     """
@@ -39,6 +41,7 @@ class PlannerConfig:
     control_points: int = 14
     span_margin: float = 1.25
     robust_effort_weight: float = 0.0
+    control_regularization: float = 0.0
     fixed_start_leg: bool = False
     model: ModelParams = field(default_factory=ModelParams)
     tol: float = 1e-9
@@ -88,6 +91,7 @@ class PlannerConfig:
             self.collocation,
             self.control_points,
             self.robust_effort_weight,
+            self.control_regularization,
             self.fixed_start_leg,
             self.model,
         )

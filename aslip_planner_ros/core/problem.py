@@ -160,8 +160,13 @@ def build_problem(config: PlannerConfig) -> Problem:
     nominal = cases[0]
     if robust:
         start_leg = ca.vertcat(shared["r0_0"], shared["dr0_0"])
+        # Control points past the longest case touch no constraint; a tiny
+        # convex term keeps the KKT matrix regular there (without it IPOPT can
+        # spend most of a solve on Hessian regularisation).
+        values = shared["values"]
+        b.cost = config.control_regularization * ca.sumsqr(values)
         if config.robust_effort_weight > 0:
-            b.cost = config.robust_effort_weight * _effort(nominal)
+            b.cost += config.robust_effort_weight * _effort(nominal)
     else:
         start_leg = nominal.phases["descent"].setpoint[:, 0]
         b.cost = _effort(nominal)

@@ -271,9 +271,24 @@ def plan_step_raw(config: PlannerConfig, start, goal, library=None):
                 return finish(config, raw, start, goal), raw
     if config.method == "min_effort":
         raw = solve_min_effort(config, start, goal)
-    else:
-        raw = solve_robust_cold(config, start, goal)
-    return finish(config, raw, start, goal), raw
+        return finish(config, raw, start, goal), raw
+    return _robust_cold_with_retries(config, start, goal)
+
+
+# Control spans tried, in order, when the configured one does not converge: the
+# span fixes where the shared control points sit, and a converging span was
+# found for every failure of the default one that was looked at.
+RETRY_SPAN_MARGINS = (1.5, 1.1)
+
+
+def _robust_cold_with_retries(config: PlannerConfig, start, goal):
+    margins = [config.span_margin, *(m for m in RETRY_SPAN_MARGINS if m != config.span_margin)]
+    for margin in margins:
+        cfg = config.with_(span_margin=margin)
+        raw = solve_robust_cold(cfg, start, goal)
+        if raw.stats.success or failure_code(raw.stats.status) == "TIMEOUT":
+            break
+    return finish(cfg, raw, start, goal), raw
 
 
 def solve_warm(config: PlannerConfig, start, goal, entry) -> RawSolution:

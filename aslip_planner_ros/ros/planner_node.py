@@ -10,6 +10,7 @@ answered at once with BUSY.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -85,6 +86,10 @@ class PlannerNode(Node):
     def _start_worker(self):
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
+        # One solver thread: steadier latency, and the same plan for the same
+        # request whatever the machine's load (threaded sums reorder roundings).
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
         ctx = multiprocessing.get_context("spawn")  # never fork a process running DDS
         self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
         if self.get_parameter("warm_up").value:
