@@ -37,10 +37,10 @@ def _passive_stance(p, theta, y_td, vx, vy, r0):
         (0.0, 3.0),
         s0,
         events=(liftoff, fall),
-        rtol=1e-8,
-        atol=1e-10,
+        rtol=1e-6,
+        atol=1e-8,
         dense_output=True,
-        max_step=0.02,
+        max_step=0.05,
     )
     if sol.t_events[0].size == 0:
         return None
@@ -51,7 +51,7 @@ def passive_seed(p: mdl.ModelParams, start, goal, nodes) -> dict:
     h0, v0 = start
     best = None
     r0 = SEED_R0
-    for theta in np.linspace(0.05, 0.7, 14):
+    for theta in np.linspace(0.05, 0.7, 8):
         y_td = r0 * math.cos(theta)
         if h0 <= y_td:
             continue
