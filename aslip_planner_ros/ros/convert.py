@@ -22,6 +22,8 @@ from ..core.setpoint import piecewise_linear_accel
 SETPOINT_JOINT = "leg_setpoint"
 TOUCHDOWN_JOINT = "leg_touchdown_angle"
 SAMPLE_DT = 0.01  # nondimensional spacing of the published set-point samples
+# A smoother-than-linear acceleration is carried by linear pieces: sample finer.
+SAMPLE_DT_CURVED = 0.002
 TOUCHDOWN_SAMPLES = 201  # dense enough that linear interpolation matches pchip
 
 
@@ -72,10 +74,15 @@ def odometry_from_apex(height, speed, units: Units, stamp_ns: int, frame="odom")
 def setpoint_times(plan: Plan) -> np.ndarray:
     """Sample times: a fixed grid plus every break of the acceleration, so a
     piecewise-linear acceleration is carried exactly."""
-    t_end = max(max(c.duration for c in plan.cases), plan.setpoint.t_end)
-    grid = np.arange(0.0, t_end + 1e-12, SAMPLE_DT)
+    t_end = max([c.duration for c in plan.cases] + [plan.setpoint.t_end])
     breaks = np.asarray(plan.setpoint.breaks)
-    return np.unique(np.round(np.concatenate([grid, breaks[breaks <= t_end], [t_end]]), 12))
+    breaks = np.append(breaks[breaks <= t_end], t_end)
+    linear = len(plan.setpoint.accel_coeffs) <= 2
+    grid = np.arange(0.0, t_end, SAMPLE_DT if linear else SAMPLE_DT_CURVED)
+    # Grid samples that would land within a microsecond of a break (the same
+    # nanosecond stamp, or nearly) give way to the break.
+    near = np.min(np.abs(grid[:, None] - breaks[None, :]), axis=1) < 1e-6
+    return np.unique(np.concatenate([grid[~near], breaks]))
 
 
 def setpoint_message(plan: Plan, units: Units, stamp_ns: int) -> JointTrajectory:

@@ -167,9 +167,14 @@ class SimulatorNode(Node):
             self.results.append({"step": step, "planning_error": "plan messages missing"})
             return None
         latency = time.perf_counter() - t0
-        plan = convert.plan_from_messages(
-            parts["setpoint"], parts["touchdown"], self.units, apex, goal, self.model.to_dict()
-        )
+        try:
+            plan = convert.plan_from_messages(
+                parts["setpoint"], parts["touchdown"], self.units, apex, goal, self.model.to_dict()
+            )
+        except convert.MessageError as exc:
+            self.get_logger().error(f"step {step}: unusable plan messages: {exc}")
+            self.results.append({"step": step, "planning_error": f"bad plan messages: {exc}"})
+            return None
         res = simulate(plan, offset, self.model)
         self._publish_trace(res, t_ns, x0)
         info = {"latency": latency, "service_s": t_response, "message": response.message}
@@ -264,14 +269,16 @@ def main(args=None):
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
+    code = EXIT_PLAN
     try:
         code = node.run()
     except KeyboardInterrupt:
-        code = EXIT_PLAN
-    path = node.p("summary_path")
-    if path:
-        with open(path, "w") as fh:
-            json.dump({"exit_code": code, "steps": node.results}, fh, indent=1)
+        pass
+    finally:
+        path = node.p("summary_path")
+        if path:  # the steps run so far are kept whatever ended the run
+            with open(path, "w") as fh:
+                json.dump({"exit_code": code, "steps": node.results}, fh, indent=1)
     time.sleep(0.3)  # let the last messages leave
     executor.shutdown()
     node.destroy_node()

@@ -1,0 +1,58 @@
+"""Messages <-> core plans, without a running ROS graph."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("trajectory_msgs")
+
+from aslip_planner_ros.core.model import Units  # noqa: E402
+from aslip_planner_ros.core.plan import Plan, SetpointProfile, TouchdownSchedule  # noqa: E402
+from aslip_planner_ros.core.simulate import simulate  # noqa: E402
+from aslip_planner_ros.ros import convert  # noqa: E402
+
+UNITS = Units(leg_length=0.9, mass=30.0, gravity=9.81)
+
+
+def _ns(msg):
+    return [p.time_from_start.sec * 10**9 + p.time_from_start.nanosec for p in msg.points]
+
+
+@pytest.mark.parametrize("fixture", ["robust_plan", "min_effort_plan", "robust_cubic_plan"])
+def test_plan_survives_the_messages(fixture, request):
+    plan = request.getfixturevalue(fixture)
+    sp = convert.setpoint_message(plan, UNITS, 42)
+    td = convert.touchdown_message(plan, UNITS, 42)
+    assert np.all(np.diff(_ns(sp)) > 0) and np.all(np.diff(_ns(td)) > 0)
+    back = convert.plan_from_messages(sp, td, UNITS, plan.start, plan.goal)
+    for off in (-0.07, 0.0, 0.04):
+        a, b = simulate(plan, off), simulate(back, off)
+        assert a.reason == b.reason
+        tol = 1e-6 if plan.config["linking"] == "linear" else 1e-4
+        assert b.apex_height_error == pytest.approx(a.apex_height_error, abs=tol)
+
+
+def test_breaks_next_to_grid_samples_keep_times_increasing():
+    # A break a hair after a grid sample must not give two equal stamps.
+    breaks = [0.0, 0.5 + 1e-10, 1.0 + 3e-7, 1.4]
+    coeffs = [[1.0, -2.0, 0.5], [0.0, 0.5, -0.5]]
+    plan = Plan(
+        "test",
+        (1.1, 1.0),
+        (1.1, 1.0),
+        SetpointProfile(breaks, coeffs, 0.9, 0.0),
+        TouchdownSchedule([0.0], [0.3]),
+    )
+    plan.cases = []
+    t = convert.setpoint_times(plan)
+    assert set(breaks) <= set(t)
+    assert np.all(np.diff(_ns(convert.setpoint_message(plan, UNITS, 0))) > 0)
+
+
+def test_malformed_trajectories_are_rejected():
+    from trajectory_msgs.msg import JointTrajectory
+
+    bad = JointTrajectory(joint_names=["elbow"])
+    with pytest.raises(convert.MessageError):
+        convert.plan_from_messages(bad, bad, UNITS, (1.1, 1.0), (1.1, 1.0))
