@@ -1,7 +1,6 @@
 """`aslip`: plan, simulate and study ASLIP running steps (nondimensional units).
 
-Exit status: 0 success, 2 bad input, 3 the solver did not converge, 4 a
-simulated step failed where the command requires success.
+Exit status: 0 success, 2 bad input, 3 the solver did not converge.
 """
 
 from __future__ import annotations

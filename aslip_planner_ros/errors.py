@@ -1,6 +1,6 @@
 """Errors the command line turns into one-line messages and exit statuses."""
 
-EXIT_INPUT, EXIT_SOLVER, EXIT_SIM = 2, 3, 4
+EXIT_INPUT, EXIT_SOLVER = 2, 3
 
 
 class CliError(Exception):

@@ -15,8 +15,6 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 # Grid (the paper does not give its values): apex heights 5-25 % above the
 # leg length and speeds around a jog, as a running robot would use them.
 DEFAULT_HEIGHTS = (1.05, 1.10, 1.15, 1.20, 1.25)
@@ -193,8 +191,3 @@ def add_commands(sub) -> None:
     p.add_argument("--json", help="write the numbers as JSON")
     p.add_argument("--figures", help="folder for the PNG figures")
     p.set_defaults(func=cmd_report)
-
-
-def summary_arrays(records, method):
-    recs = [r for r in records if r["method"] == method]
-    return recs, np.array([r.get("wall_time", np.nan) for r in recs if r["solved"]])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import time
 
 from aslip_planner_ros.ros.closed_loop import node_command
@@ -48,6 +47,3 @@ def wait_until(pred, timeout=20.0, step=0.05):
             return True
         time.sleep(step)
     return False
-
-
-PYTHON = sys.executable

@@ -61,7 +61,11 @@ def leg_speed(x, y, vx, vy):
 
 
 def leg_force(p: ModelParams, x, y, vx, vy, r0, dr0):
-    """Axial spring-damper force on the body in stance (positive pushes away)."""
+    """Axial spring-damper force on the body in stance (positive pushes away).
+
+    It is also the lift-off guard: stance ends where this force reaches zero,
+    which because of the damping is not where the spring deflection does.
+    """
     r = leg_length(x, y)
     return p.stiffness * (r0 - r) + p.damping * (dr0 - leg_speed(x, y, vx, vy))
 
@@ -73,10 +77,6 @@ def stance_accel(p: ModelParams, x, y, vx, vy, r0, dr0):
     return x * f / (MASS * r), y * f / (MASS * r) - GRAVITY
 
 
-def flight_accel():
-    return 0.0, -GRAVITY
-
-
 def spring_relaxation_rate(p: ModelParams) -> float:
     """rp' = -(k/b) rp in flight: the massless foot carries no force."""
     return p.stiffness / p.damping
@@ -85,11 +85,6 @@ def spring_relaxation_rate(p: ModelParams) -> float:
 def touchdown_guard(y, r0, rp, cos_theta):
     """Zero when the foot, at a leg angle with this cosine, reaches the ground y = 0."""
     return y - (r0 + rp) * cos_theta
-
-
-def liftoff_guard(p: ModelParams, x, y, vx, vy, r0, dr0):
-    """Zero leg force: lift-off (not zero spring deflection, because of damping)."""
-    return leg_force(p, x, y, vx, vy, r0, dr0)
 
 
 @dataclass(frozen=True)

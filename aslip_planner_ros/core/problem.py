@@ -125,10 +125,6 @@ class Problem:
     basis: TruncatedPowerBasis | None
     n_cases: int
 
-    def var_names(self, case: int, phase: str) -> dict:
-        prefix = f"c{case}_{phase}"
-        return {k: f"{prefix}_{k}" for k in ("body", "setpoint", "accel", "duration")}
-
 
 def build_problem(config: PlannerConfig) -> Problem:
     config.validate()

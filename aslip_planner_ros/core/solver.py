@@ -17,7 +17,7 @@ import numpy as np
 from . import model as mdl
 from .config import PlannerConfig
 from .plan import CaseTrajectory, Plan, SetpointProfile, SolverStats, TouchdownSchedule
-from .problem import N_FIXED_PARAMS, PHASES, Problem, build_problem, profile_expressions
+from .problem import PHASES, Problem, build_problem
 from .seed import passive_seed
 from .setpoint import interpolant, piecewise_linear_accel
 
@@ -426,13 +426,3 @@ def _trajectory(p, offset, case) -> CaseTrajectory:
         duration=t0,
         **cols,
     )
-
-
-__all__ = [
-    "PlanningError",
-    "RequestLimits",
-    "check_apex",
-    "plan_step",
-    "profile_expressions",
-    "N_FIXED_PARAMS",
-]
