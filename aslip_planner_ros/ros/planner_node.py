@@ -193,7 +193,8 @@ class PlannerNode(Node):
         }
         return True, (
             f"method={plan.method} solve_time={s.wall_time:.3f}s latency={latency:.3f}s "
-            f"iterations={s.iterations} warm={str(s.warm_start).lower()} status={s.status}"
+            f"iterations={s.iterations} warm={str(s.warm_start).lower()} status={s.status} "
+            f"apex_stamp_ns={stamp_ns}"
         )
 
     # -- diagnostics ------------------------------------------------------------

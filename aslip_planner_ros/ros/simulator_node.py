@@ -149,12 +149,8 @@ class SimulatorNode(Node):
         return EXIT_OK
 
     def _step(self, step, apex, goal, t_ns, x0, offset):
-        self.pub_goal.publish(convert.odometry_from_apex(*goal, self.units, t_ns))
-        self.pub_apex.publish(convert.odometry_from_apex(*apex, self.units, t_ns))
-        self._publish_clock(t_ns)
-        time.sleep(0.05)  # let the planner's subscriptions take both
         t0 = time.perf_counter()
-        response = self._call_plan()
+        response = self._plan_for(step, apex, goal, t_ns)
         if response is None or not response.success:
             why = response.message if response else "no answer from the plan service"
             self.get_logger().error(f"step {step}: planning failed: {why}")
@@ -179,6 +175,26 @@ class SimulatorNode(Node):
         self._publish_trace(res, t_ns, x0)
         info = {"latency": latency, "service_s": t_response, "message": response.message}
         return res, info
+
+    def _plan_for(self, step, apex, goal, t_ns, attempts=5):
+        """Publish the apex and goal, then call plan until the answer says it
+        planned from this apex: topics and the service are separate channels,
+        so under load the call can overtake the apex_state message."""
+        response = None
+        for attempt in range(1, attempts + 1):
+            self.pub_goal.publish(convert.odometry_from_apex(*goal, self.units, t_ns))
+            self.pub_apex.publish(convert.odometry_from_apex(*apex, self.units, t_ns))
+            self._publish_clock(t_ns)
+            time.sleep(0.05 * attempt)  # let the planner's subscriptions take both
+            response = self._call_plan()
+            if response is None or not response.success:
+                return response
+            if f"apex_stamp_ns={t_ns}" in response.message:
+                return response
+            self.get_logger().warning(f"step {step}: plan was for an earlier apex; asking again")
+        response.success = False
+        response.message = f"STALE: the planner never planned from apex {t_ns} ns"
+        return response
 
     def _call_plan(self):
         future = self.client.call_async(Trigger.Request())
