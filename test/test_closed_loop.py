@@ -39,6 +39,12 @@ def loops(tmp_path_factory):
     return out
 
 
+def _logs(res, chars=1500) -> str:
+    return "\n".join(
+        f"--- {f.name}\n{f.read_text()[-chars:]}" for f in sorted(res.logs.glob("*.log"))
+    )
+
+
 def _nondim_errors(steps):
     h = [abs(s["apex_height_error_m"]) / UNITS.leg_length for s in steps if s["success"]]
     v = [abs(s["apex_speed_error_mps"]) / UNITS.speed for s in steps if s["success"]]
@@ -47,7 +53,7 @@ def _nondim_errors(steps):
 
 def test_robust_loop_runs_twenty_disturbed_steps_without_a_fall(loops):
     res = loops["robust"]
-    assert res.exit_code == 0, (res.logs / "simulator_node.log").read_text()[-2000:]
+    assert res.exit_code == 0, _logs(res)
     assert len(res.steps) == 20 and all(s["success"] for s in res.steps)
     offsets = [s["offset_m"] for s in res.steps]
     assert max(offsets) > 0.05 and min(offsets) < -0.05  # the ground really moved
@@ -58,6 +64,7 @@ def test_robust_loop_runs_twenty_disturbed_steps_without_a_fall(loops):
 def test_min_effort_loop_on_the_same_ground_is_worse(loops):
     rob, me = loops["robust"], loops["min_effort"]
     assert me.steps, "the minimum-effort run reported nothing"
+    assert me.exit_code in (0, 1), _logs(me)  # all steps run, or a fall; never a planning error
     n = len(me.steps)
     assert [s["offset_m"] for s in me.steps] == [s["offset_m"] for s in rob.steps][:n]
     fell = me.exit_code == 1
@@ -126,10 +133,26 @@ def test_hundred_disturbed_steps_with_a_gait_library(tmp_path):
         domain=domain_for_tests(20),
         timeout=900,
     )
-    assert res.exit_code == 0, (res.logs / "simulator_node.log").read_text()[-2000:]
+    assert res.exit_code == 0, _logs(res)
     assert len(res.steps) == 100 and all(s["success"] for s in res.steps)
     h, v = _nondim_errors(res.steps)
     assert h.max() < 1e-3 and v.max() < 1e-3
     rows = step_rows(read_bag(res.bag))
     assert all(r["warm"] == "true" for r in rows)
     assert all(r["latency_s"] > 0 for r in rows)
+
+
+def test_a_planning_failure_is_reported_and_keeps_the_steps_before_it(tmp_path):
+    # A goal the planner must refuse: the run stops with exit 2, and the
+    # summary names the step, its ground offset and the planner's error code.
+    sim = {**SIM, "steps": 3, "goal_height": 5.0}
+    res = run_closed_loop(
+        tmp_path / "run", {"method": "min_effort"}, sim, domain=domain_for_tests(30), timeout=300
+    )
+    assert res.exit_code == 2, _logs(res)
+    (rec,) = res.steps
+    assert rec["step"] == 0 and rec["success"] is False and rec["reason"] == "planning_failed"
+    assert rec["planning_error"].startswith("INVALID_GOAL")
+    assert -0.1 <= rec["offset_m"] <= 0.1
+    rows = step_rows(read_bag(res.bag))
+    assert [r["reason"] for r in rows] == ["planning_failed"]

@@ -27,6 +27,7 @@ from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.solver import plan_step  # noqa: E402
 from aslip_planner_ros.ros import convert  # noqa: E402
 from aslip_planner_ros.ros.planner_node import LATCHED, STATE_QOS  # noqa: E402
+from aslip_planner_ros.ros.spinning import BackgroundSpinner  # noqa: E402
 
 from .ros_harness import domain_for_tests, init_client, start_node, stop, wait_until  # noqa: E402
 
@@ -54,8 +55,7 @@ class Client:
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spinner = BackgroundSpinner(self.executor).start()
 
     def send(self, pub, height, speed, stamp_ns=5_000_000_000, vz=0.0):
         msg = convert.odometry_from_apex(1.0, 1.0, UNITS, stamp_ns)
@@ -89,8 +89,11 @@ def planner(tmp_path_factory):
     proc = start_node("planner_node", {}, log)
     client = Client()
     assert client.plan.wait_for_service(timeout_sec=30), log.read_text()
+    # apex_state and goal are volatile: publish only once the planner reads them.
+    for pub in (client.pub_state, client.pub_goal):
+        assert wait_until(lambda p=pub: p.get_subscription_count() >= 1, timeout=30)
     yield client, proc
-    client.executor.shutdown()
+    assert client.spinner.stop()
     client.node.destroy_node()
     rclpy.try_shutdown()
     stop(proc)
@@ -125,15 +128,16 @@ def test_every_error_code_and_the_node_keeps_serving(planner):
     res = client.call()
     assert _code(res) == "TIMEOUT", res.message
     client.set_param("solve_time_limit", 10.0)
-    # Two calls at once: the second is answered BUSY while the first solves.
+    # Two calls at once: whichever the node takes second is answered BUSY while
+    # the other solves (the order in which they arrive is up to DDS).
     answers = []
     first = threading.Thread(target=lambda: answers.append(client.call()))
     first.start()
-    time.sleep(0.1)
-    busy = client.call()
+    time.sleep(0.05)
+    answers.append(client.call())
     first.join()
-    assert _code(busy) == "BUSY", busy.message
-    assert answers[0].success, answers[0].message
+    codes = sorted("OK" if a.success else _code(a) for a in answers)
+    assert codes == ["BUSY", "OK"], [a.message for a in answers]
     # Still alive and serving a valid request.
     assert proc.poll() is None
     n_before = len(client.setpoints)

@@ -80,8 +80,8 @@ def step_rows(contents: BagContents) -> list:
                 "offset_m": _num(s["offset_m"]),
                 "success": s["success"] == "True",
                 "reason": s["reason"],
-                "apex_height_error_m": _num(s["apex_height_error_m"]),
-                "apex_speed_error_mps": _num(s["apex_speed_error_mps"]),
+                "apex_height_error_m": _num(s.get("apex_height_error_m")),
+                "apex_speed_error_mps": _num(s.get("apex_speed_error_mps")),
                 "solve_time_s": float(m.group(1)) if m else float("nan"),
                 "latency_s": _num(s.get("latency_s")),
                 "warm": w.group(1) if w else "-",
@@ -103,14 +103,16 @@ def format_rows(rows) -> str:
             f"{r['solve_time_s']:>9.3f} {r['latency_s']:>11.3f} {r['warm']:>5}"
         )
     ok = [r for r in rows if r["success"]]
-    falls = len(rows) - len(ok)
+    unplanned = sum(r["reason"] == "planning_failed" for r in rows)
+    falls = len(rows) - len(ok) - unplanned
     if ok:
         he = max(abs(r["apex_height_error_m"]) for r in ok)
         ve = max(abs(r["apex_speed_error_mps"]) for r in ok)
-        st = np.median([r["solve_time_s"] for r in rows])
+        st = np.nanmedian([r["solve_time_s"] for r in ok])
         lines.append(
-            f"steps {len(rows)}, falls {falls}, largest |height error| {he:.2e} m, "
-            f"largest |speed error| {ve:.2e} m/s, median solve {st:.3f} s"
+            f"steps {len(rows)}, falls {falls}, planning failures {unplanned}, "
+            f"largest |height error| {he:.2e} m, largest |speed error| {ve:.2e} m/s, "
+            f"median solve {st:.3f} s"
         )
     return "\n".join(lines)
 

@@ -33,8 +33,12 @@ from ..core.model import ModelParams, Units
 from ..core.simulate import simulate
 from . import convert
 from .planner_node import LATCHED, STATE_QOS
+from .spinning import BackgroundSpinner
 
 EXIT_OK, EXIT_FALL, EXIT_PLAN = 0, 1, 2
+# Answers that mean the planner has not received this step's inputs yet
+# (topics and the service are separate channels): publish again and retry.
+RETRY_CODES = ("NO_STATE", "NO_GOAL", "BUSY")
 SQRT_G = math.sqrt(9.81)
 
 PARAMETERS = {
@@ -118,12 +122,8 @@ class SimulatorNode(Node):
         if not self.client.wait_for_service(timeout_sec=self.p("service_timeout")):
             self.get_logger().error("plan service not available")
             return EXIT_PLAN
-        deadline = time.monotonic() + self.p("service_timeout")
-        while self.pub_apex.get_subscription_count() < self.p("min_subscribers"):
-            if time.monotonic() > deadline:
-                self.get_logger().error("apex_state has too few subscribers")
-                return EXIT_PLAN
-            time.sleep(0.05)
+        if not self._wait_for_subscribers():
+            return EXIT_PLAN
         u = self.units
         apex = (
             u.from_si(self.p("start_height"), "length"),
@@ -135,7 +135,7 @@ class SimulatorNode(Node):
         )
         t_ns, x0 = 1_000_000_000, 0.0
         for step, offset_m in enumerate(self.disturbances()):
-            out = self._step(step, apex, goal, t_ns, x0, u.from_si(offset_m, "length"))
+            out = self._step(step, apex, goal, t_ns, x0, offset_m)
             if out is None:
                 return EXIT_PLAN
             res, plan_info = out
@@ -148,33 +148,47 @@ class SimulatorNode(Node):
             x0 += res.trace["x"][-1]
         return EXIT_OK
 
-    def _step(self, step, apex, goal, t_ns, x0, offset):
+    def _wait_for_subscribers(self) -> bool:
+        # Both inputs of the planner: apex_state and goal are volatile, so a
+        # message sent before its reader is matched is lost (NO_GOAL at step 0).
+        deadline = time.monotonic() + self.p("service_timeout")
+        for pub in (self.pub_apex, self.pub_goal):
+            while pub.get_subscription_count() < self.p("min_subscribers"):
+                if time.monotonic() > deadline:
+                    self.get_logger().error(f"{pub.topic_name} has too few subscribers")
+                    return False
+                time.sleep(0.05)
+        return True
+
+    def _step(self, step, apex, goal, t_ns, x0, offset_m):
         t0 = time.perf_counter()
         response = self._plan_for(step, apex, goal, t_ns)
         if response is None or not response.success:
             why = response.message if response else "no answer from the plan service"
-            self.get_logger().error(f"step {step}: planning failed: {why}")
-            self.results.append({"step": step, "planning_error": why})
-            return None
+            return self._planning_failed(step, offset_m, why)
         t_response = time.perf_counter() - t0
         parts = self._wait_plan(t_ns)
         if parts is None:
-            self.get_logger().error(f"step {step}: no plan stamped with the apex arrived")
-            self.results.append({"step": step, "planning_error": "plan messages missing"})
-            return None
+            return self._planning_failed(step, offset_m, "no plan stamped with the apex arrived")
         latency = time.perf_counter() - t0
         try:
             plan = convert.plan_from_messages(
                 parts["setpoint"], parts["touchdown"], self.units, apex, goal, self.model.to_dict()
             )
         except convert.MessageError as exc:
-            self.get_logger().error(f"step {step}: unusable plan messages: {exc}")
-            self.results.append({"step": step, "planning_error": f"bad plan messages: {exc}"})
-            return None
-        res = simulate(plan, offset, self.model)
+            return self._planning_failed(step, offset_m, f"unusable plan messages: {exc}")
+        res = simulate(plan, self.units.from_si(offset_m, "length"), self.model)
         self._publish_trace(res, t_ns, x0)
         info = {"latency": latency, "service_s": t_response, "message": response.message}
         return res, info
+
+    def _planning_failed(self, step, offset_m, why):
+        self.get_logger().error(f"step {step}: planning failed: {why}")
+        rec = {"step": step, "offset_m": float(offset_m), "success": False}
+        rec.update(reason="planning_failed", planning_error=why)
+        self.results.append(rec)
+        self._publish_result(rec, DiagnosticStatus.ERROR)
+        return None
 
     def _plan_for(self, step, apex, goal, t_ns, attempts=5):
         """Publish the apex and goal, then call plan until the answer says it
@@ -187,13 +201,19 @@ class SimulatorNode(Node):
             self._publish_clock(t_ns)
             time.sleep(0.05 * attempt)  # let the planner's subscriptions take both
             response = self._call_plan()
-            if response is None or not response.success:
+            if response is None:
+                return None
+            if response.success and f"apex_stamp_ns={t_ns}" in response.message:
                 return response
-            if f"apex_stamp_ns={t_ns}" in response.message:
+            if not response.success and _code(response.message) not in RETRY_CODES:
                 return response
-            self.get_logger().warning(f"step {step}: plan was for an earlier apex; asking again")
+            self.get_logger().warning(
+                f"step {step}: planner had not taken this apex yet "
+                f"({response.message.split(';')[0][:60]}); asking again"
+            )
+        last = response.message
         response.success = False
-        response.message = f"STALE: the planner never planned from apex {t_ns} ns"
+        response.message = f"STALE: no plan from apex {t_ns} ns in {attempts} calls (last: {last})"
         return response
 
     def _call_plan(self):
@@ -262,16 +282,22 @@ class SimulatorNode(Node):
             "planner": plan_info["message"],
         }
         self.results.append(rec)
-        level = DiagnosticStatus.OK if res.success else DiagnosticStatus.ERROR
-        msg = DiagnosticArray()
-        msg.header.stamp = convert.ns_to_stamp(0)
-        msg.status = [convert.status("aslip_simulator: step", level, res.reason, rec)]
-        self.pub_result.publish(msg)
+        self._publish_result(rec, DiagnosticStatus.OK if res.success else DiagnosticStatus.ERROR)
         he = rec["apex_height_error_m"]
         self.get_logger().info(
             f"step {step:3d} ground {offset_m:+.3f} m: {res.reason}"
             + (f", apex height error {he:+.2e} m" if he is not None else "")
         )
+
+    def _publish_result(self, rec, level):
+        msg = DiagnosticArray()
+        msg.header.stamp = convert.ns_to_stamp(0)
+        msg.status = [convert.status("aslip_simulator: step", level, rec["reason"], rec)]
+        self.pub_result.publish(msg)
+
+
+def _code(message: str) -> str:
+    return message.split(":", 1)[0]
 
 
 def _si(units, value, kind):
@@ -283,8 +309,7 @@ def main(args=None):
     node = SimulatorNode()
     executor = MultiThreadedExecutor(num_threads=2)
     executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    spinner = BackgroundSpinner(executor).start()
     code = EXIT_PLAN
     try:
         code = node.run()
@@ -296,7 +321,8 @@ def main(args=None):
             with open(path, "w") as fh:
                 json.dump({"exit_code": code, "steps": node.results}, fh, indent=1)
     time.sleep(0.3)  # let the last messages leave
-    executor.shutdown()
+    if not spinner.stop():
+        node.get_logger().warning("executor thread did not stop in time")
     node.destroy_node()
     rclpy.try_shutdown()
     sys.exit(code)
