@@ -18,7 +18,7 @@ import numpy as np
 
 from aslip_planner_ros.core.library import GaitLibrary
 from aslip_planner_ros.core.simulate import simulate_many
-from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solver import PlanningError, plan_step, prepare
 
 
 def timed(cfg, start, goal, lib):
@@ -50,27 +50,43 @@ def main():
     lo, hi = lib.bounds
     rng = np.random.default_rng(1)
     pts = rng.uniform(lo, hi, size=(ns.requests, 4))
-    plan_step(cfg, (1.1, 1.0), (1.1, 1.0))  # build both solvers before timing
-    plan_step(cfg, (1.1, 1.0), (1.1, 1.0), library=lib)
-    warm_t, cold_t, warm_ok, cold_ok, fallbacks, plans = [], [], 0, 0, 0, []
+    exact = cfg.with_(quasi_newton_warm_iter=0)
+    for c in (cfg, exact):  # build every solver before timing
+        prepare(c, lib)
+    # Each request is planned three ways, in alternation, in the same run:
+    # warm (default: L-BFGS attempt, then exact Hessian), warm with the exact
+    # Hessian only, and cold.
+    ways = {"warm": (cfg, lib), "exact": (exact, lib), "cold": (cfg, None)}
+    times = {k: [] for k in ways}
+    solved = dict.fromkeys(ways, 0)
+    fallbacks, quick, plans = 0, 0, []
     for p in pts:
         start, goal = (p[0], p[1]), (p[2], p[3])
-        plan, t = timed(cfg, start, goal, lib)
-        warm_t.append(t)
-        if plan is not None:
-            warm_ok += 1
-            fallbacks += not plan.solver.warm_start
-            plans.append(plan)
-        plan, t = timed(cfg, start, goal, None)
-        cold_t.append(t)
-        cold_ok += plan is not None
+        for name, (c, library) in ways.items():
+            plan, t = timed(c, start, goal, library)
+            times[name].append(t)
+            if plan is None:
+                continue
+            solved[name] += 1
+            if name == "warm":
+                fallbacks += not plan.solver.warm_start
+                quick += plan.solver.hessian == "lbfgs"
+                plans.append(plan)
     print(
         f"{ns.requests} {ns.method} requests inside the library range "
         f"({len(lib)} grid points, {ns.library})"
     )
-    print(row("warm", warm_t, warm_ok, ns.requests) + f"  (cold fallbacks: {fallbacks})")
-    print(row("cold", cold_t, cold_ok, ns.requests))
-    print(f"median speed-up warm/cold: {np.median(cold_t) / np.median(warm_t):.1f}x")
+    print(
+        row("warm", times["warm"], solved["warm"], ns.requests)
+        + f"  (L-BFGS converged: {quick}, cold fallbacks: {fallbacks})"
+    )
+    print(row("exact", times["exact"], solved["exact"], ns.requests) + "  (exact Hessian only)")
+    print(row("cold", times["cold"], solved["cold"], ns.requests))
+    for name in ("warm", "exact"):
+        ratio = np.median(times["cold"]) / np.median(times[name])
+        print(f"median speed-up {name}/cold: {ratio:.1f}x")
+    ratio = np.median(times["exact"]) / np.median(times["warm"])
+    print(f"median speed-up warm/exact: {ratio:.2f}x")
     if not ns.no_sim:
         sims = [r for plan in plans for r in simulate_many(plan)]
         fails = sum(not r.success for r in sims)

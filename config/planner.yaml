@@ -16,5 +16,6 @@ aslip_planner:
     solve_time_limit: 10.0      # [s] per IPOPT solve
     apex_vz_tolerance: 0.05     # [m/s]
     diagnostics_rate: 2.0       # [Hz]
+    quasi_newton_warm_iter: 10  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
     warm_up: true
     library: ""                 # gait library (.npz) for warm starts; "" = cold solves

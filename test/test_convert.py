@@ -56,3 +56,17 @@ def test_malformed_trajectories_are_rejected():
     bad = JointTrajectory(joint_names=["elbow"])
     with pytest.raises(convert.MessageError):
         convert.plan_from_messages(bad, bad, UNITS, (1.1, 1.0), (1.1, 1.0))
+
+
+def test_config_file_gives_every_parameter_its_declared_default():
+    from pathlib import Path
+
+    import yaml
+
+    from aslip_planner_ros.ros.params import PLANNER_PARAMETERS
+
+    path = Path(__file__).parents[1] / "config" / "planner.yaml"
+    params = yaml.safe_load(path.read_text())["aslip_planner"]["ros__parameters"]
+    assert params.keys() == PLANNER_PARAMETERS.keys()
+    for name, (default, _descriptor) in PLANNER_PARAMETERS.items():
+        assert params[name] == pytest.approx(default), name

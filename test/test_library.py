@@ -55,14 +55,17 @@ def test_library_reloads_with_every_point(library):
     assert lib.plan("robust", 3).start == tuple(lib.keys[3][:2])
 
 
+@pytest.mark.parametrize("quasi_newton, hessian", [(10, "lbfgs"), (0, "exact")])
 @pytest.mark.parametrize("start, goal", OFF_GRID)
-def test_warm_plans_pass_the_same_checks_as_cold_plans(library, start, goal):
+def test_warm_plans_pass_the_same_checks_as_cold_plans(library, start, goal, quasi_newton, hessian):
     lib = GaitLibrary.load(library)
-    cfg = PlannerConfig()
+    cfg = PlannerConfig(quasi_newton_warm_iter=quasi_newton)
     warm = plan_step(cfg, start, goal, library=lib)
     cold = plan_step(cfg, start, goal)
     assert warm.solver.warm_start and not cold.solver.warm_start
+    assert warm.solver.hessian == hessian  # the quick L-BFGS attempt converged
     assert warm.solver.iterations < cold.solver.iterations
+    assert warm.solver.constraint_violation < cfg.tol
     for plan in (warm, cold):
         results = simulate_many(plan)
         assert all(r.success for r in results)

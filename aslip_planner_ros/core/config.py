@@ -31,6 +31,11 @@ class PlannerConfig:
         in the robust problem (keeps IPOPT's KKT matrix regular).
     fixed_start_leg: start from a given leg state (r0, r0') instead of a free
         one that the nominal step must return to (periodic leg).
+    quasi_newton_warm_iter: a robust warm start first runs IPOPT with an
+        L-BFGS Hessian for at most this many iterations, then, if that has not
+        converged, with the exact Hessian (0: exact Hessian only). The robust
+        problem has no cost, so its multipliers, and with them the Lagrangian
+        Hessian, are near zero at a solution: evaluating it buys little there.
     """
 
     method: str = "robust"
@@ -44,6 +49,7 @@ class PlannerConfig:
     control_regularization: float = 0.0
     fixed_start_leg: bool = False
     model: ModelParams = field(default_factory=ModelParams)
+    quasi_newton_warm_iter: int = 10
     tol: float = 1e-9
     max_iter: int = 500
     max_wall_time: float = 30.0
@@ -67,6 +73,10 @@ class PlannerConfig:
                 raise ValueError(f"disturbance offset {d!r} must be finite with |offset| < 0.5")
         if not (math.isfinite(self.span_margin) and 1.0 <= self.span_margin <= 3.0):
             raise ValueError(f"span_margin must be in [1, 3], got {self.span_margin}")
+        if not 0 <= self.quasi_newton_warm_iter <= 1000:
+            raise ValueError(
+                f"quasi_newton_warm_iter must be in [0, 1000], got {self.quasi_newton_warm_iter}"
+            )
         if not self.max_wall_time > 0:
             raise ValueError("max_wall_time must be positive")
 
@@ -98,7 +108,13 @@ class PlannerConfig:
 
     def solver_key(self) -> tuple:
         """The NLP's structure plus the IPOPT options set from the config."""
-        return (*self.structure_key(), self.tol, self.max_iter, self.max_wall_time)
+        return (
+            *self.structure_key(),
+            self.tol,
+            self.max_iter,
+            self.max_wall_time,
+            self.quasi_newton_warm_iter,
+        )
 
     def to_dict(self) -> dict:
         d = asdict(self)

@@ -118,6 +118,7 @@ class SolverStats:
     objective: float
     linking_residual: float = 0.0
     warm_start: bool = False
+    hessian: str = "exact"  # or "lbfgs": the Hessian of the solve that converged
 
 
 @dataclass

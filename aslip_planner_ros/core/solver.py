@@ -64,7 +64,7 @@ def check_apex(name: str, apex, limits: RequestLimits = RequestLimits()) -> tupl
 
 
 _PROBLEMS: dict = {}  # built NLPs by structure
-_CACHE: dict = {}  # IPOPT solvers by (structure, warm)
+_CACHE: dict = {}  # IPOPT solvers by (solver key, mode)
 
 
 # IPOPT options of a warm start: start from the given primal-dual point and
@@ -80,25 +80,39 @@ WARM_OPTIONS = {
 }
 
 
-def _solver_for(config: PlannerConfig, warm: bool = False):
+# Solver modes: a cold start, a warm start with the exact Hessian, and a warm
+# start with an L-BFGS Hessian capped at config.quasi_newton_warm_iter iterations.
+COLD, WARM, WARM_LBFGS = "cold", "warm", "warm_lbfgs"
+
+
+def _solver_options(config: PlannerConfig, mode: str) -> dict:
+    opts = {
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.tol": config.tol,
+        "ipopt.constr_viol_tol": config.tol,
+        "ipopt.max_iter": config.max_iter,
+        "ipopt.max_wall_time": config.max_wall_time,
+    }
+    if mode != COLD:
+        opts.update(WARM_OPTIONS)
+    if mode == WARM_LBFGS:
+        opts["ipopt.hessian_approximation"] = "limited-memory"
+        opts["ipopt.max_iter"] = config.quasi_newton_warm_iter
+    return opts
+
+
+def _solver_for(config: PlannerConfig, mode: str = COLD):
     key = config.structure_key()
     if key not in _PROBLEMS:
         _PROBLEMS[key] = build_problem(config)
     problem = _PROBLEMS[key]
     key = config.solver_key()
-    if (key, warm) not in _CACHE:
-        opts = {
-            "ipopt.print_level": 0,
-            "print_time": False,
-            "ipopt.sb": "yes",
-            "ipopt.tol": config.tol,
-            "ipopt.constr_viol_tol": config.tol,
-            "ipopt.max_iter": config.max_iter,
-            "ipopt.max_wall_time": config.max_wall_time,
-            **(WARM_OPTIONS if warm else {}),
-        }
-        _CACHE[key, warm] = ca.nlpsol("aslip", "ipopt", problem.nlp, opts)
-    return problem, _CACHE[key, warm]
+    if (key, mode) not in _CACHE:
+        opts = _solver_options(config, mode)
+        _CACHE[key, mode] = ca.nlpsol("aslip", "ipopt", problem.nlp, opts)
+    return problem, _CACHE[key, mode]
 
 
 @dataclass
@@ -111,9 +125,10 @@ class RawSolution:
     lam_g: np.ndarray
 
 
-def solve_raw(config, params, x0, lam=None) -> RawSolution:
+def solve_raw(config, params, x0, lam=None, mode=None) -> RawSolution:
     """One IPOPT solve; with multipliers lam = (lam_x, lam_g) it is a warm start."""
-    problem, solver = _solver_for(config, warm=lam is not None)
+    mode = mode or (COLD if lam is None else WARM)
+    problem, solver = _solver_for(config, mode)
     bnd = problem.bounds
     args = dict(x0=x0, p=params, **bnd)
     if lam is not None:
@@ -247,6 +262,19 @@ def nominal_accel(case: dict):
     return times[keep], values[keep]
 
 
+def prepare(config: PlannerConfig, library=None) -> None:
+    """Build every NLP and IPOPT solver a request may need, so that none pays
+    for it (building the robust solvers takes seconds): the cold path's, by
+    planning one step, and the warm modes' when the library serves config."""
+    try:
+        plan_step(config, (1.1, 1.0), (1.1, 1.0))
+    except PlanningError:
+        pass  # the solvers are built whether or not this step converges
+    if library is not None and library.serves(config):
+        for mode, _entry in _warm_attempts(config, [None]):
+            _solver_for(config, mode)
+
+
 def plan_step(config: PlannerConfig, start, goal, library=None) -> Plan:
     """Plan one step from an apex to the next. Raises PlanningError.
 
@@ -265,8 +293,8 @@ def plan_step_raw(config: PlannerConfig, start, goal, library=None):
     start = check_apex("start", start)
     goal = check_apex("goal", goal)
     if library is not None and library.serves(config):
-        for entry in library.nearest(config.method, start, goal):
-            raw = solve_warm(config, start, goal, entry)
+        for mode, entry in _warm_attempts(config, library.nearest(config.method, start, goal)):
+            raw = solve_warm(config, start, goal, entry, mode)
             if raw.stats.success:
                 return finish(config, raw, start, goal), raw
     if config.method == "min_effort":
@@ -291,11 +319,21 @@ def _robust_cold_with_retries(config: PlannerConfig, start, goal):
     return finish(cfg, raw, start, goal), raw
 
 
-def solve_warm(config: PlannerConfig, start, goal, entry) -> RawSolution:
+def _warm_attempts(config: PlannerConfig, entries: list) -> list:
+    """(mode, entry) in the order tried: the quick L-BFGS attempt from the
+    nearest entry (robust only, see PlannerConfig), then exact-Hessian starts
+    from each entry."""
+    quick = config.method == "robust" and config.quasi_newton_warm_iter > 0
+    first = [(WARM_LBFGS, entries[0])] if quick and entries else []
+    return first + [(WARM, e) for e in entries]
+
+
+def solve_warm(config: PlannerConfig, start, goal, entry, mode: str = WARM) -> RawSolution:
     """Re-solve from a stored solution: its x, multipliers and control span."""
     params = make_params(config, start, goal, span=entry.span)
-    raw = solve_raw(config, params, entry.x, lam=(entry.lam_x, entry.lam_g))
+    raw = solve_raw(config, params, entry.x, lam=(entry.lam_x, entry.lam_g), mode=mode)
     raw.stats.warm_start = True
+    raw.stats.hessian = "lbfgs" if mode == WARM_LBFGS else "exact"
     return raw
 
 

@@ -48,6 +48,10 @@ PLANNER_PARAMETERS = {
     "solve_time_limit": (10.0, _float(0.001, 600.0, "IPOPT wall-time limit per solve [s]")),
     "apex_vz_tolerance": (0.05, _float(0.0, 10.0, "largest |vz| accepted as an apex [m/s]")),
     "diagnostics_rate": (2.0, _float(0.1, 100.0, "diagnostics publication rate [Hz]")),
+    "quasi_newton_warm_iter": (
+        10,
+        _int(0, 1000, "L-BFGS iterations tried first on a robust warm start (0 = exact only)"),
+    ),
     "warm_up": (True, ParameterDescriptor(description="build the NLP at start-up")),
     "library": (
         "",
@@ -83,6 +87,7 @@ def planner_settings(node) -> PlannerSettings:
         control_points=int(g["control_points"]),
         model=model,
         max_wall_time=float(g["solve_time_limit"]),
+        quasi_newton_warm_iter=int(g["quasi_newton_warm_iter"]),
     )
     config.validate()
     units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])

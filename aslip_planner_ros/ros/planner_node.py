@@ -42,13 +42,11 @@ _LIBRARIES: dict = {}  # in the worker process: loaded gait libraries by path
 
 def solve_in_worker(config: dict, start, goal, library: str = "") -> dict:
     """Runs in the worker process; returns a plan dict or an error dict."""
-    from ..core.library import GaitLibrary, LibraryError
+    from ..core.library import LibraryError
     from ..core.solver import PlanningError, plan_step
 
     try:
-        if library and library not in _LIBRARIES:
-            _LIBRARIES[library] = GaitLibrary.load(library)
-        lib = _LIBRARIES.get(library)
+        lib = _library(library)
         plan = plan_step(PlannerConfig.from_dict(config), start, goal, library=lib)
         return {"plan": plan.to_dict()}
     except LibraryError as exc:
@@ -56,6 +54,26 @@ def solve_in_worker(config: dict, start, goal, library: str = "") -> dict:
     except PlanningError as exc:
         stats = exc.stats.__dict__ if exc.stats else {}
         return {"code": exc.code, "reason": str(exc), "stats": stats}
+
+
+def prepare_in_worker(config: dict, library: str = "") -> None:
+    """Runs in the worker process: load the library, build every solver."""
+    from ..core.library import LibraryError
+    from ..core.solver import prepare
+
+    try:
+        lib = _library(library)
+    except LibraryError:
+        lib = None  # reported by the first plan call, which loads it again
+    prepare(PlannerConfig.from_dict(config), lib)
+
+
+def _library(path: str):
+    from ..core.library import GaitLibrary
+
+    if path and path not in _LIBRARIES:
+        _LIBRARIES[path] = GaitLibrary.load(path)
+    return _LIBRARIES.get(path)
 
 
 class PlannerNode(Node):
@@ -93,11 +111,15 @@ class PlannerNode(Node):
         ctx = multiprocessing.get_context("spawn")  # never fork a process running DDS
         self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
         if self.get_parameter("warm_up").value:
-            # Builds and caches the NLP so the first real request is fast.
+            # Builds and caches every solver so that no real request waits for one.
             s = planner_settings(self)
-            self._pool.submit(
-                solve_in_worker, s.config.to_dict(), (1.1, 1.0), (1.1, 1.0), s.library
-            )
+            future = self._pool.submit(prepare_in_worker, s.config.to_dict(), s.library)
+            future.add_done_callback(self._on_warm_up)
+
+    def _on_warm_up(self, future):
+        exc = None if future.cancelled() else future.exception()
+        if exc is not None:
+            self.get_logger().warning(f"warm-up failed ({type(exc).__name__}: {exc})")
 
     def destroy_node(self):
         if self._pool is not None:
@@ -190,10 +212,12 @@ class PlannerNode(Node):
             "iterations": s.iterations,
             "method": plan.method,
             "warm": s.warm_start,
+            "hessian": s.hessian,
         }
         return True, (
             f"method={plan.method} solve_time={s.wall_time:.3f}s latency={latency:.3f}s "
-            f"iterations={s.iterations} warm={str(s.warm_start).lower()} status={s.status} "
+            f"iterations={s.iterations} warm={str(s.warm_start).lower()} hessian={s.hessian} "
+            f"status={s.status} "
             f"apex_stamp_ns={stamp_ns}"
         )
 
