@@ -5,6 +5,11 @@ Solves run in a worker process, so the node keeps answering (diagnostics,
 subscriptions, BUSY replies) while IPOPT works, and a crashing solve cannot
 take the node down. A plan call that arrives while another is solving is
 answered at once with BUSY.
+
+The node spins a single-threaded executor and the plan service is a coroutine
+that awaits the worker: with rclpy's MultiThreadedExecutor the node at times
+took apex_state messages and plan requests 0.3-3 s late (measured against an
+independent listener that had them within 2 ms).
 """
 
 from __future__ import annotations
@@ -19,10 +24,11 @@ from concurrent.futures import TimeoutError as FutureTimeout
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future as RclpyFuture
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -94,9 +100,7 @@ class PlannerNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_service(Trigger, "plan", self._on_plan, callback_group=group)
         period = 1.0 / self.get_parameter("diagnostics_rate").value
-        self.create_timer(
-            period, self._publish_diagnostics, callback_group=MutuallyExclusiveCallbackGroup()
-        )
+        self.create_timer(period, self._publish_diagnostics)
         self._start_worker()
         self.get_logger().info("ready: call the 'plan' service after apex_state and goal")
 
@@ -134,12 +138,12 @@ class PlannerNode(Node):
         self._goal = msg
 
     # -- the service ------------------------------------------------------------
-    def _on_plan(self, _request, response):
+    async def _on_plan(self, _request, response):
         if not self._lock.acquire(blocking=False):
             response.success, response.message = False, "BUSY: a plan is being solved"
             return response
         try:
-            ok, message = self._plan()
+            ok, message = await self._plan()
         except Exception as exc:  # the node must outlive any failure
             ok, message = False, f"INTERNAL: {type(exc).__name__}: {exc}"
         finally:
@@ -151,7 +155,7 @@ class PlannerNode(Node):
         self._publish_diagnostics()
         return response
 
-    def _plan(self):
+    async def _plan(self):
         try:
             settings = planner_settings(self)
         except ValueError as exc:
@@ -180,16 +184,16 @@ class PlannerNode(Node):
                 check_apex(name, apex)
             except PlanningError as exc:
                 return False, f"{word}: {exc}"
-        return self._solve(settings, start, target, convert.stamp_to_ns(state.header.stamp))
+        return await self._solve(settings, start, target, convert.stamp_to_ns(state.header.stamp))
 
-    def _solve(self, settings, start, target, stamp_ns):
+    async def _solve(self, settings, start, target, stamp_ns):
         t0 = time.perf_counter()
         future = self._pool.submit(
             solve_in_worker, settings.config.to_dict(), start, target, settings.library
         )
         hard_limit = 6.0 * settings.config.max_wall_time + 30.0
         try:
-            out = future.result(timeout=hard_limit)
+            out = await self._wait_for(future, hard_limit)
         except FutureTimeout:
             self._start_worker()
             return False, f"TIMEOUT: no answer from the solver within {hard_limit:.0f} s"
@@ -221,6 +225,26 @@ class PlannerNode(Node):
             f"apex_stamp_ns={stamp_ns}"
         )
 
+    async def _wait_for(self, future, timeout_s: float):
+        """Await a worker future without blocking the executor; FutureTimeout
+        after timeout_s."""
+        done = RclpyFuture(executor=self.executor)
+
+        def finish(*_):  # from the pool's thread, or the timer below
+            if not done.done():
+                done.set_result(None)
+            self.executor.wake()
+
+        future.add_done_callback(finish)
+        timer = self.create_timer(timeout_s, finish)
+        try:
+            await done
+        finally:
+            self.destroy_timer(timer)
+        if not future.done():
+            raise FutureTimeout()
+        return future.result()
+
     # -- diagnostics ------------------------------------------------------------
     def _publish_diagnostics(self):
         busy = self._lock.locked()
@@ -241,7 +265,7 @@ class PlannerNode(Node):
 def main(args=None):
     rclpy.init(args=args)
     node = PlannerNode()
-    executor = MultiThreadedExecutor(num_threads=4)
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         executor.spin()

@@ -22,7 +22,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -307,7 +307,8 @@ def _si(units, value, kind):
 def main(args=None):
     rclpy.init(args=args)
     node = SimulatorNode()
-    executor = MultiThreadedExecutor(num_threads=2)
+    # Its callbacks are short; rclpy's MultiThreadedExecutor took plan answers late.
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = BackgroundSpinner(executor).start()
     code = EXIT_PLAN
