@@ -79,7 +79,11 @@ def test_bag_has_every_topic_and_its_plans_are_the_core_plans(loops):
     contents = read_bag(res.bag)
     for topic in TOPICS:
         assert contents.topics.get(topic, 0) > 0, topic
-    assert len(contents.setpoints) == 20 == len(contents.apex_states)
+    # One plan per apex; the simulator publishes an apex again when it has to
+    # re-ask, so count distinct stamps.
+    apex_stamps = {stamp for stamp, _ in contents.apex_states}
+    assert len(apex_stamps) == 20
+    assert {stamp for stamp, _ in contents.setpoints} == apex_stamps
     states = dict(contents.apex_states)
     goals = dict(contents.goals)
     for stamp, msg in contents.setpoints[:3]:
