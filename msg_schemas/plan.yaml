@@ -6,7 +6,7 @@ direction: serves
 meaning: Plan one step from the latest apex_state to the latest goal.
 fields:
   response.success: {meaning: true when a plan was published, units: "-"}
-  response.message: {meaning: "on success 'method=... solve_time=...s latency=...s iterations=... warm=... status=... apex_stamp_ns=...' (apex_stamp_ns: stamp of the apex_state planned from; a caller that just published a new apex checks it, since a call can overtake the topic); on failure an error code word, a colon, and the reason", units: "-"}
+  response.message: {meaning: "on success 'method=... solve_time=...s latency=...s iterations=... warm=true|false hessian=lbfgs|exact status=... apex_stamp_ns=...' (hessian: of the solve that converged; apex_stamp_ns: stamp of the apex_state planned from; a caller that just published a new apex checks it, since a call can overtake the topic); on failure an error code word, a colon, and the reason", units: "-"}
 errors:
   NO_STATE: no apex_state received yet
   NO_GOAL: no goal received yet

@@ -18,6 +18,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import NodeNameNonExistentError  # noqa: E402
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
@@ -171,6 +172,9 @@ def test_published_plan_is_the_core_plan(planner):
 
 def test_diagnostics_flow_with_solver_statistics(planner):
     client, _ = planner
+    client.send(client.pub_state, 1.1, V)
+    client.send(client.pub_goal, 1.1, V)
+    assert client.call().success  # so that there are statistics of a last plan
     n = len(client.diagnostics)
     time.sleep(1.2)
     assert len(client.diagnostics) >= n + 2  # 2 Hz
@@ -192,6 +196,28 @@ QOS_WORDS = {
 }
 
 
+def _endpoints(node, schema):
+    full = schema["name"] if schema["name"].startswith("/") else "/" + schema["name"]
+    if schema["kind"] == "service":
+        return [
+            name
+            for name, _ in node.get_service_names_and_types_by_node("aslip_planner", "/")
+            if name == full
+        ]
+    if schema["direction"] == "publishes":
+        infos = node.get_publishers_info_by_topic(full)
+    else:
+        infos = node.get_subscriptions_info_by_topic(full)
+    return [i for i in infos if i.node_name == "aslip_planner"]
+
+
+def _graph_has(node, schemas) -> bool:
+    try:
+        return all(_endpoints(node, s) for s in schemas)
+    except NodeNameNonExistentError:
+        return False
+
+
 def test_running_node_matches_msg_schemas(planner):
     client, _ = planner
     node = client.node
@@ -205,19 +231,15 @@ def test_running_node_matches_msg_schemas(planner):
         "touchdown_schedule",
         "/diagnostics",
     }
+    # The graph is discovered, not announced: wait until every endpoint is known.
+    assert wait_until(lambda: _graph_has(node, mine), timeout=30), "endpoints not discovered"
     services = dict(node.get_service_names_and_types_by_node("aslip_planner", "/"))
     for s in mine:
         full = s["name"] if s["name"].startswith("/") else "/" + s["name"]
         if s["kind"] == "service":
             assert services[full] == [s["type"]]
             continue
-        if s["direction"] == "publishes":
-            infos = node.get_publishers_info_by_topic(full)
-        else:
-            infos = node.get_subscriptions_info_by_topic(full)
-        infos = [i for i in infos if i.node_name == "aslip_planner"]
-        assert infos, f"aslip_planner has no endpoint on {full}"
-        info = infos[0]
+        info = _endpoints(node, s)[0]
         assert info.topic_type == s["type"], full
         qos = info.qos_profile
         assert QOS_WORDS["reliability"][qos.reliability] == s["qos"]["reliability"], full
