@@ -15,6 +15,21 @@ def run(*args):
     return subprocess.run(CLI + list(args), capture_output=True, text=True, timeout=300)
 
 
+def plan_min_effort(start, goal, out, *extra):
+    return run(
+        "plan",
+        "--method",
+        "min_effort",
+        "--start",
+        *start,
+        "--goal",
+        *goal,
+        "--out",
+        str(out),
+        *extra,
+    )
+
+
 def one_line_error(res, status):
     assert res.returncode == status, (res.returncode, res.stdout, res.stderr)
     assert "Traceback" not in res.stderr
@@ -25,21 +40,7 @@ def one_line_error(res, status):
 
 def test_plan_then_simulate(tmp_path):
     plan, results, png = tmp_path / "p.json", tmp_path / "r.json", tmp_path / "p.png"
-    res = run(
-        "plan",
-        "--method",
-        "min_effort",
-        "--start",
-        "1.1",
-        "1.0",
-        "--goal",
-        "1.15",
-        "1.05",
-        "--out",
-        str(plan),
-        "--plot",
-        str(png),
-    )
+    res = plan_min_effort(("1.1", "1.0"), ("1.15", "1.05"), plan, "--plot", str(png))
     assert res.returncode == 0, res.stderr
     assert png.stat().st_size > 10_000
     res = run("simulate", str(plan), "--offsets", "0", "0.05", "--out", str(results))
@@ -77,19 +78,7 @@ def test_unknown_method_is_a_usage_error(tmp_path):
 
 
 def test_unreachable_goal_reports_the_solver_status(tmp_path):
-    res = run(
-        "plan",
-        "--method",
-        "min_effort",
-        "--start",
-        "1.1",
-        "1.0",
-        "--goal",
-        "2.0",
-        "3.0",
-        "--out",
-        str(tmp_path / "p.json"),
-    )
+    res = plan_min_effort(("1.1", "1.0"), ("2.0", "3.0"), tmp_path / "p.json")
     line = one_line_error(res, 3)
     assert "INFEASIBLE" in line and "Infeasible_Problem_Detected" in line
     assert not (tmp_path / "p.json").exists()

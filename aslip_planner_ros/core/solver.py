@@ -271,7 +271,7 @@ def prepare(config: PlannerConfig, library=None) -> None:
     except PlanningError:
         pass  # the solvers are built whether or not this step converges
     if library is not None and library.serves(config):
-        for mode, _entry in _warm_attempts(config, [None]):
+        for mode in (WARM_LBFGS, WARM) if _quick_warm(config) else (WARM,):
             _solver_for(config, mode)
 
 
@@ -319,12 +319,15 @@ def _robust_cold_with_retries(config: PlannerConfig, start, goal):
     return finish(cfg, raw, start, goal), raw
 
 
+def _quick_warm(config: PlannerConfig) -> bool:
+    """Whether warm starts begin with the L-BFGS attempt (robust only, see PlannerConfig)."""
+    return config.method == "robust" and config.quasi_newton_warm_iter > 0
+
+
 def _warm_attempts(config: PlannerConfig, entries: list) -> list:
     """(mode, entry) in the order tried: the quick L-BFGS attempt from the
-    nearest entry (robust only, see PlannerConfig), then exact-Hessian starts
-    from each entry."""
-    quick = config.method == "robust" and config.quasi_newton_warm_iter > 0
-    first = [(WARM_LBFGS, entries[0])] if quick and entries else []
+    nearest entry, then exact-Hessian starts from each entry."""
+    first = [(WARM_LBFGS, entries[0])] if _quick_warm(config) and entries else []
     return first + [(WARM, e) for e in entries]
 
 

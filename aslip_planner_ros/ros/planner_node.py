@@ -87,11 +87,13 @@ class PlannerNode(Node):
         super().__init__("aslip_planner")
         declare_planner_parameters(self)
         self._lock = threading.Lock()
-        self._state = None  # (stamp_ns, Odometry)
+        self._state = None  # latest apex_state (Odometry)
         self._goal = None
         self._counts = {"ok": 0, "failed": 0}
         self._last = {}
         self._pool = None
+        # Reentrant, so a call arriving while another awaits its solve is taken
+        # (and answered BUSY) instead of waiting for the group.
         group = ReentrantCallbackGroup()
         self.create_subscription(Odometry, "apex_state", self._on_state, STATE_QOS)
         self.create_subscription(Odometry, "goal", self._on_goal, STATE_QOS)
@@ -221,8 +223,7 @@ class PlannerNode(Node):
         return True, (
             f"method={plan.method} solve_time={s.wall_time:.3f}s latency={latency:.3f}s "
             f"iterations={s.iterations} warm={str(s.warm_start).lower()} hessian={s.hessian} "
-            f"status={s.status} "
-            f"apex_stamp_ns={stamp_ns}"
+            f"status={s.status} apex_stamp_ns={stamp_ns}"
         )
 
     async def _wait_for(self, future, timeout_s: float):

@@ -194,7 +194,6 @@ class SimulatorNode(Node):
         """Publish the apex and goal, then call plan until the answer says it
         planned from this apex: topics and the service are separate channels,
         so under load the call can overtake the apex_state message."""
-        response = None
         for attempt in range(1, attempts + 1):
             self.pub_goal.publish(convert.odometry_from_apex(*goal, self.units, t_ns))
             self.pub_apex.publish(convert.odometry_from_apex(*apex, self.units, t_ns))
@@ -209,7 +208,7 @@ class SimulatorNode(Node):
                 return response
             self.get_logger().warning(
                 f"step {step}: planner had not taken this apex yet "
-                f"({response.message.split(';')[0][:60]}); asking again"
+                f"({response.message[:60]}); asking again"
             )
         last = response.message
         response.success = False
