@@ -193,6 +193,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--disturbance", type=float, default=0.1, help="ground uniform in +-D [m]")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out-dir", default="demo_output/closed_loop")
+    p.add_argument(
+        "--time-budget",
+        type=float,
+        default=-1.0,
+        help="planner time_budget [s] (0 = descending flight; default -1: none, the "
+        "simulation waits for the plan)",
+    )
+    p.add_argument("--fallback", choices=("none", "min_effort", "library"), default="none")
     p.add_argument("--timeout", type=float, default=900.0, help="[s] for the whole run")
     p.add_argument("--library", help="gait library for warm-started plans")
     p.set_defaults(func=_ros_command("closed_loop", "cmd_closed_loop"))

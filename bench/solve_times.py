@@ -1,11 +1,22 @@
-"""Solve-time benchmark: both planners over a fixed sample of start/goal pairs.
+"""Solve-time benchmark: cold plans over the wide sample, and the cost of more cases.
 
-Sample: 24 pairs drawn (seed 0) from the study grid (heights 1.05-1.25,
-speeds 0.8-1.2, 5 values per axis). Each pair is solved --repeats times per
-method; a pair's time is the median of its repeats. Problem construction is
-paid once before timing (the planner caches built problems).
+Table 1 (default): the wide sample of `aslip_planner_ros.core.samples`
+(--pairs pairs, seed 0: apex heights 1.0-1.3 l0, speeds 0.5-1.5 sqrt(g l0),
+one-step changes up to +-0.6 in speed and +-0.15 in height, a third of them at
+the largest change). Each pair is planned cold --repeats times per method (a
+pair's time is the median of its repeats; whole plan_step calls). Every robust
+plan is then simulated on 11 ground offsets in [-0.1, 0.1]. Pairs whose
+minimum-effort plan does not solve are listed apart.
 
-    python bench/solve_times.py [--pairs 24] [--repeats 3]
+Table 2 (--cases): the steady gait and --sweep-pairs pairs of the wide sample,
+robust cold with 3, 5, 9 and 13 cases (evenly spaced ground offsets in
++-0.1): NLP build time, solved, median call time, iterations and time per
+iteration.
+
+Times are medians on this machine; problem construction is paid before timing.
+
+    python bench/solve_times.py [--pairs 48] [--repeats 3]
+    python bench/solve_times.py --cases [--sweep-pairs 3]
 """
 
 from __future__ import annotations
@@ -15,62 +26,112 @@ import time
 
 import numpy as np
 
+from aslip_planner_ros.core import ipopt
 from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.samples import wide_pairs
+from aslip_planner_ros.core.simulate import simulate_many
 from aslip_planner_ros.core.solver import PlanningError, plan_step
-from aslip_planner_ros.experiment import DEFAULT_HEIGHTS, DEFAULT_SPEEDS
 
 
-def sample_pairs(n, seed=0):
-    rng = np.random.default_rng(seed)
-    h, v = np.array(DEFAULT_HEIGHTS), np.array(DEFAULT_SPEEDS)
-    return [
-        ((float(rng.choice(h)), float(rng.choice(v))), (float(rng.choice(h)), float(rng.choice(v))))
-        for _ in range(n)
-    ]
+def timed(cfg, start, goal):
+    t0 = time.perf_counter()
+    try:
+        plan, code = plan_step(cfg, start, goal), ""
+    except PlanningError as exc:
+        plan, code = None, exc.code
+    return plan, code, time.perf_counter() - t0
 
 
-def run(method, pairs, repeats):
-    cfg = PlannerConfig(method=method)
-    plan_step(cfg, (1.1, 1.0), (1.1, 1.0))  # build and cache the NLP
-    solver_times, total_times, iters, solved = [], [], [], 0
-    for start, goal in pairs:
-        st, tt = [], []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            try:
-                plan = plan_step(cfg, start, goal)
-            except PlanningError:
-                break
-            tt.append(time.perf_counter() - t0)
-            st.append(plan.solver.wall_time)
-        else:
-            solved += 1
-            solver_times.append(np.median(st))
-            total_times.append(np.median(tt))
-            iters.append(plan.solver.iterations)
-    return solved, np.array(total_times), np.array(solver_times), np.array(iters)
+def solve_pair(cfg, start, goal, repeats):
+    """(plan or None, error code, median call time over the repeats)."""
+    runs = [timed(cfg, start, goal) for _ in range(repeats)]
+    plan, code, _ = runs[-1]
+    return plan, code, float(np.median([r[2] for r in runs]))
+
+
+def pct(values, q):
+    return float(np.percentile(values, q)) if len(values) else float("nan")
+
+
+def table_wide(pairs, repeats):
+    rows = {}
+    for method in ("min_effort", "robust"):
+        cfg = PlannerConfig(method=method)
+        plan_step(cfg, (1.1, 1.0), (1.1, 1.0))  # build and cache the NLP
+        rows[method] = [solve_pair(cfg, s, g, repeats) for s, g in pairs]
+        done = sum(r[0] is not None for r in rows[method])
+        print(f"  {method}: {done}/{len(pairs)} solved", flush=True)
+    me_ok = [r[0] is not None for r in rows["min_effort"]]
+    print(f"\n{len(pairs)} pairs x {repeats} repeats, whole plan_step calls, seconds")
+    print(f"{'method':<11} {'solved':>9} {'median':>8} {'p95':>8} {'max':>8} {'iters med':>10}")
+    for method, rs in rows.items():
+        times = [r[2] for r, ok in zip(rs, me_ok) if r[0] is not None]
+        iters = [r[0].solver.iterations for r in rs if r[0] is not None]
+        solved = sum(r[0] is not None and ok for r, ok in zip(rs, me_ok))
+        print(
+            f"{method:<11} {solved:>4}/{sum(me_ok):<4} {np.median(times):8.3f} "
+            f"{pct(times, 95):8.3f} {max(times):8.3f} {np.median(iters):10.0f}"
+        )
+    print("(robust solved counts pairs whose minimum-effort plan solves)")
+    for (s, g), r, ok in zip(pairs, rows["robust"], me_ok):
+        if r[0] is None:
+            why = "min-effort fails too" if not ok else "min-effort solves"
+            print(f"  robust failed: {s} -> {g}: {r[1]} after {r[2]:.2f} s ({why})")
+    errors, fails = [], 0
+    for plan, _, _ in rows["robust"]:
+        if plan is None:
+            continue
+        for res in simulate_many(plan):
+            fails += not res.success
+            if res.success:
+                errors.append(max(abs(res.apex_height_error), abs(res.apex_speed_error)))
+    print(
+        f"robust plans over 11 ground offsets: {fails} failures in {len(errors) + fails} runs, "
+        f"largest apex error {max(errors):.2e}, median {np.median(errors):.2e}"
+    )
+
+
+def offsets(n_cases):
+    """n_cases - 1 evenly spaced nonzero ground offsets in [-0.1, 0.1]."""
+    grid = np.linspace(-0.1, 0.1, n_cases)
+    return tuple(float(round(d, 12)) for d in grid if abs(d) > 1e-12)
+
+
+def table_cases(pairs):
+    print(f"\nrobust cold over {len(pairs)} pairs (steady gait first), by number of cases")
+    print(
+        f"{'cases':>5} {'build [s]':>10} {'solved':>7} {'median [s]':>11} "
+        f"{'iters med':>10} {'ms/iter':>8}"
+    )
+    for n in (3, 5, 9, 13):
+        cfg = PlannerConfig(offsets=offsets(n))
+        t0 = time.perf_counter()
+        ipopt.solver_for(cfg)
+        build = time.perf_counter() - t0
+        runs = [timed(cfg, s, g) for s, g in pairs]
+        ok = [(p, t) for p, _, t in runs if p is not None]
+        its = [p.solver.iterations for p, _ in ok]
+        per_it = [1e3 * p.solver.wall_time / max(p.solver.iterations, 1) for p, _ in ok]
+        med = np.median([t for _, t in ok]) if ok else float("nan")
+        print(
+            f"{n:>5} {build:10.2f} {len(ok):>3}/{len(pairs):<3} {med:11.3f} "
+            f"{np.median(its) if its else float('nan'):10.0f} "
+            f"{np.median(per_it) if per_it else float('nan'):8.1f}",
+            flush=True,
+        )
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--pairs", type=int, default=24)
+    ap.add_argument("--pairs", type=int, default=48)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--cases", action="store_true", help="the case-count sweep instead")
+    ap.add_argument("--sweep-pairs", type=int, default=3)
     ns = ap.parse_args()
-    pairs = sample_pairs(ns.pairs)
-    print(f"{len(pairs)} pairs x {ns.repeats} repeats; times in seconds")
-    print(
-        f"{'method':<11} {'solved':>7} {'median':>8} {'p95':>8} {'final NLP median':>17} "
-        f"{'iters median':>13}"
-    )
-    medians = {}
-    for method in ("min_effort", "robust"):
-        solved, total, nlp, iters = run(method, pairs, ns.repeats)
-        medians[method] = np.median(total)
-        print(
-            f"{method:<11} {solved:>3}/{len(pairs):<3} {np.median(total):8.3f} "
-            f"{np.percentile(total, 95):8.3f} {np.median(nlp):17.3f} {np.median(iters):13.0f}"
-        )
-    print(f"robust / min_effort median ratio: {medians['robust'] / medians['min_effort']:.1f}")
+    if ns.cases:
+        table_cases([((1.1, 1.0), (1.1, 1.0)), *wide_pairs(ns.sweep_pairs, seed=3)])
+        return
+    table_wide(wide_pairs(ns.pairs), ns.repeats)
     print("paper (MATLAB, mean): min_effort 0.90 s, robust 4.3 s")
 
 

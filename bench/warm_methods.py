@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from aslip_planner_ros.core import ipopt
 from aslip_planner_ros.core import solver as S
 from aslip_planner_ros.core.library import GaitLibrary
 
@@ -89,12 +90,12 @@ def violation(problem, x, g):
 
 # Each method: (cfg, request, entry, params) -> (converged, iterations).
 def ipopt_exact(cfg, q, entry, params):
-    raw = S.solve_warm(cfg, q[:2], q[2:], entry, S.WARM)
+    raw = S.solve_warm(cfg, q[:2], q[2:], entry, ipopt.WARM)
     return raw.stats.success, raw.stats.iterations
 
 
 def ipopt_lbfgs(cfg, q, entry, params):
-    raw = S.solve_warm(cfg, q[:2], q[2:], entry, S.WARM_LBFGS)
+    raw = S.solve_warm(cfg, q[:2], q[2:], entry, ipopt.WARM_LBFGS)
     if raw.stats.success:
         return True, raw.stats.iterations
     ok, it = ipopt_exact(cfg, q, entry, params)
@@ -109,7 +110,8 @@ def tangent_ipopt(tangent, problem):
         dx, dlam = tangent(entry, p_entry)
         dp = np.asarray(q) - np.asarray(entry.key)
         x0 = np.clip(entry.x + dx @ dp, np.ravel(b["lbx"]), np.ravel(b["ubx"]))
-        raw = S.solve_raw(cfg, params, x0, lam=(entry.lam_x, entry.lam_g + dlam @ dp), mode=S.WARM)
+        lam = (entry.lam_x, entry.lam_g + dlam @ dp)
+        raw = ipopt.solve(cfg, params, x0, lam=lam, mode=ipopt.WARM)
         return raw.stats.success, raw.stats.iterations
 
     return run
@@ -148,7 +150,7 @@ def main():
     lib = GaitLibrary.load(ns.library)
     cfg = lib.config.with_(method="robust")
     S.prepare(cfg, lib)
-    problem, _ = S._solver_for(cfg, S.WARM)
+    problem, _, _ = ipopt.solver_for(cfg, ipopt.WARM)
     methods = {
         "ipopt-exact": ipopt_exact,
         "ipopt-lbfgs": ipopt_lbfgs,

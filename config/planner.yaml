@@ -6,7 +6,7 @@ aslip_planner:
     disturbances: [0.10, 0.05, -0.05, -0.10]   # ground errors of the robust cases [l0]
     linking: linear             # linear | cubic
     nodes: [12, 24, 12]         # descending flight, stance, ascending flight
-    control_points: 14
+    control_points: 20
     leg_length: 1.0             # l0 [m]
     mass: 1.0                   # [kg]
     gravity: 9.81               # [m/s^2]
@@ -14,6 +14,8 @@ aslip_planner:
     damping: 0.89               # [m sqrt(g / l0)]
     accel_limit: 5.0            # |r0''| [g]
     solve_time_limit: 10.0      # [s] per IPOPT solve
+    time_budget: 0.0            # [s] per plan call; 0 = the start apex's descending flight; < 0 = no limit
+    fallback: none              # none | min_effort | library: answered (flagged) when the robust plan is late
     apex_vz_tolerance: 0.05     # [m/s]
     diagnostics_rate: 2.0       # [Hz]
     quasi_newton_warm_iter: 10  # L-BFGS iterations tried first on a robust warm start; 0 = exact only

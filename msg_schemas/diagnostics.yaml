@@ -4,7 +4,7 @@ type: diagnostic_msgs/msg/DiagnosticArray
 node: aslip_planner
 direction: publishes
 qos: {reliability: reliable, durability: volatile, depth: 10}
-meaning: "Solver statistics, at diagnostics_rate and after every plan call. Status name 'aslip_planner: solver'; level WARN once any call failed."
+meaning: "Solver statistics, at diagnostics_rate and after every plan call. Status name 'aslip_planner: solver'; level WARN once any call failed, or while the last plan is a fallback."
 fields:
   status[].values busy: {meaning: a solve is running, units: "-"}
   status[].values plans_ok / plans_failed: {meaning: counts of plan calls, units: "-"}
@@ -13,3 +13,6 @@ fields:
   status[].values latency: {meaning: whole planning time of the last call (seeds included), units: s}
   status[].values iterations: {meaning: IPOPT iterations of the last plan, units: "-"}
   status[].values warm: {meaning: whether the last plan was warm-started, units: "-"}
+  status[].values budget: {meaning: time budget of the last call (-1 = none), units: s}
+  status[].values fallback: {meaning: "none, or the kind of fallback plan the last call published", units: "-"}
+  status[].values robust: {meaning: whether the last plan is a robust plan, units: "-"}

@@ -102,3 +102,25 @@ def test_dask_cluster_builds_the_same_library(library, tmp_path):
             tmp_path / "dask.npz", POINTS, PlannerConfig(), scheduler=cluster.scheduler_address
         )
     assert_same_library(library, out)
+
+
+def test_library_fallback_when_the_budget_runs_out(library):
+    """A budget too short for any solve: TIMEOUT, with the nearest stored robust
+    plan as a flagged fallback."""
+    from aslip_planner_ros.core.solver import PlanningError
+
+    lib = GaitLibrary.load(library)
+    start, goal = OFF_GRID[0]
+    with pytest.raises(PlanningError) as err:
+        plan_step(PlannerConfig(), start, goal, library=lib, budget_s=1e-4, fallback="library")
+    assert err.value.code == "TIMEOUT"
+    plan = err.value.fallback
+    assert plan.fallback == "library" and plan.method == "robust"
+    nearest = lib.nearest("robust", start, goal, k=1)[0]
+    assert plan.start == tuple(nearest.key[:2]) and plan.goal == tuple(nearest.key[2:])
+
+
+def test_libraries_of_another_formulation_are_not_served(library):
+    lib = GaitLibrary.load(library)
+    lib.config = lib.config.with_(formulation=1)
+    assert not lib.serves(PlannerConfig())

@@ -128,14 +128,14 @@ def test_fixed_foot_policy_of_min_effort_plan(min_effort_plan):
 def test_bad_requests_are_rejected_clearly(start, goal, word):
     with pytest.raises(PlanningError) as err:
         plan_step(PlannerConfig(method="min_effort"), start, goal)
-    assert err.value.code == "INVALID_INPUT"
+    assert err.value.code == ("INVALID_GOAL" if start == (1.1, 1.0) else "INVALID_STATE")
     assert word in str(err.value)
 
 
 def test_unknown_method_is_rejected():
     with pytest.raises(PlanningError) as err:
         plan_step(PlannerConfig(method="fastest"), (1.1, 1.0), (1.1, 1.0))
-    assert err.value.code == "INVALID_CONFIG" and "fastest" in str(err.value)
+    assert err.value.code == "INVALID_PARAMETERS" and "fastest" in str(err.value)
 
 
 def test_solver_failure_is_reported_with_its_status():

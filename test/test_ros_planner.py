@@ -13,7 +13,7 @@ import yaml
 
 rclpy = pytest.importorskip("rclpy")
 
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters  # noqa: E402
@@ -74,10 +74,12 @@ class Client:
         assert done.wait(timeout), "no answer"
         return future.result()
 
-    def set_param(self, name, value: float):
-        p = Parameter(
-            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-        )
+    def set_param(self, name, value):
+        if isinstance(value, str):
+            v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        else:
+            v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
+        p = Parameter(name=name, value=v)
         res = self.call(self.params, SetParameters.Request(parameters=[p]))
         assert res.results[0].successful, res.results[0].reason
 
@@ -87,7 +89,8 @@ def planner(tmp_path_factory):
     domain = domain_for_tests(1)
     init_client(domain)
     log = tmp_path_factory.mktemp("planner") / "planner.log"
-    proc = start_node("planner_node", {}, log)
+    # No time budget: these tests time cold robust solves (the deadline has its own).
+    proc = start_node("planner_node", {"time_budget": -1.0}, log)
     client = Client()
     assert client.plan.wait_for_service(timeout_sec=30), log.read_text()
     # apex_state and goal are volatile: publish only once the planner reads them.
@@ -168,6 +171,47 @@ def test_published_plan_is_the_core_plan(planner):
         assert got.accelerations[0] == pytest.approx(want.accelerations[0], abs=1e-7)
     td = stamped(client.touchdowns)[-1]
     assert list(td.joint_names) == ["leg_touchdown_angle"]
+
+
+def _last_diagnostics(client):
+    n = len(client.diagnostics)
+    assert wait_until(lambda: len(client.diagnostics) > n, timeout=5)
+    status = client.diagnostics[-1].status[0]
+    return status, {kv.key: kv.value for kv in status.values}
+
+
+def test_time_budget_gives_timeout_or_a_flagged_fallback(planner):
+    """A cold robust solve that takes seconds, asked with a 0.2 s budget:
+    TIMEOUT when no fallback is allowed; with fallback min_effort, a published
+    minimum-effort plan that the answer and the diagnostics flag as not robust."""
+    client, proc = planner
+    stamp = 9_000_000_000
+    client.send(client.pub_state, 1.11, 0.605 * V, stamp_ns=stamp)
+    client.send(client.pub_goal, 1.163, 1.154 * V)
+    client.set_param("time_budget", 0.2)
+    try:
+        t0 = time.perf_counter()
+        res = client.call()
+        took = time.perf_counter() - t0
+        assert not res.success and _code(res) == "TIMEOUT", res.message
+        assert took < 0.2 + 1.0, took
+        client.set_param("fallback", "min_effort")
+        n_before = len(client.setpoints)
+        t0 = time.perf_counter()
+        res = client.call()
+        took = time.perf_counter() - t0
+        assert res.success and res.message.startswith("TIMEOUT:"), res.message
+        assert "fallback=min_effort (not robust)" in res.message
+        assert "method=min_effort" in res.message and f"apex_stamp_ns={stamp}" in res.message
+        assert took < 0.2 + 1.0, took
+        assert wait_until(lambda: len(client.setpoints) > n_before)
+        status, values = _last_diagnostics(client)
+        assert values["fallback"] == "min_effort" and values["robust"] == "False"
+        assert status.level == DiagnosticStatus.WARN
+    finally:
+        client.set_param("time_budget", -1.0)
+        client.set_param("fallback", "none")
+    assert proc.poll() is None
 
 
 def test_diagnostics_flow_with_solver_statistics(planner):

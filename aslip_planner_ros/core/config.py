@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 from .model import ModelParams
 from .setpoint import LINKING_METHODS
@@ -11,6 +11,16 @@ from .setpoint import LINKING_METHODS
 METHODS = ("robust", "min_effort")
 COLLOCATION_SCHEMES = ("trapezoidal", "hermite_simpson")
 DEFAULT_OFFSETS = (0.10, 0.05, -0.05, -0.10)
+FALLBACKS = ("none", "min_effort", "library")
+# Version of the NLP's transcription: decision vectors (gait libraries) of
+# another version are not reused. 2: no per-node input variables in the robust
+# problem, limits sampled over the whole profile, braking tail.
+FORMULATION = 2
+
+# Field roles, read by structure_key/solver_key: "nlp" fields change the NLP
+# that is built, "solver" fields only the IPOPT options.
+_NLP = {"key": "nlp"}
+_SOLVER = {"key": "solver"}
 
 
 @dataclass(frozen=True)
@@ -31,6 +41,12 @@ class PlannerConfig:
         in the robust problem (keeps IPOPT's KKT matrix regular).
     fixed_start_leg: start from a given leg state (r0, r0') instead of a free
         one that the nominal step must return to (periodic leg).
+    limit_samples: the set point's length limits are imposed at this many
+        evenly spaced times per control interval over the whole profile (robust),
+        with a margin that makes them hold between the samples too.
+    tail_brake: after the plan's end the set point brakes to rest at this
+        fraction of the acceleration limit and then holds (see README).
+    formulation: transcription version (FORMULATION); a gait library records it.
     quasi_newton_warm_iter: a robust warm start first runs IPOPT with an
         L-BFGS Hessian for at most this many iterations, then, if that has not
         converged, with the exact Hessian (0: exact Hessian only). The robust
@@ -38,21 +54,24 @@ class PlannerConfig:
         Hessian, are near zero at a solution: evaluating it buys little there.
     """
 
-    method: str = "robust"
+    method: str = field(default="robust", metadata=_NLP)
     offsets: tuple = DEFAULT_OFFSETS
-    linking: str = "linear"
-    nodes: tuple = (12, 24, 12)
-    collocation: str = "hermite_simpson"
-    control_points: int = 14
+    linking: str = field(default="linear", metadata=_NLP)
+    nodes: tuple = field(default=(12, 24, 12), metadata=_NLP)
+    collocation: str = field(default="hermite_simpson", metadata=_NLP)
+    control_points: int = field(default=20, metadata=_NLP)
     span_margin: float = 1.25
-    robust_effort_weight: float = 0.0
-    control_regularization: float = 0.0
-    fixed_start_leg: bool = False
-    model: ModelParams = field(default_factory=ModelParams)
-    quasi_newton_warm_iter: int = 10
-    tol: float = 1e-9
-    max_iter: int = 500
-    max_wall_time: float = 30.0
+    robust_effort_weight: float = field(default=0.0, metadata=_NLP)
+    control_regularization: float = field(default=0.0, metadata=_NLP)
+    fixed_start_leg: bool = field(default=False, metadata=_NLP)
+    model: ModelParams = field(default_factory=ModelParams, metadata=_NLP)
+    limit_samples: int = field(default=6, metadata=_NLP)
+    tail_brake: float = field(default=1.0, metadata=_NLP)
+    formulation: int = field(default=FORMULATION, metadata=_NLP)
+    quasi_newton_warm_iter: int = field(default=10, metadata=_SOLVER)
+    tol: float = field(default=1e-9, metadata=_SOLVER)
+    max_iter: int = field(default=500, metadata=_SOLVER)
+    max_wall_time: float = field(default=30.0, metadata=_SOLVER)
 
     def validate(self) -> None:
         self.model.validate()
@@ -77,6 +96,10 @@ class PlannerConfig:
             raise ValueError(
                 f"quasi_newton_warm_iter must be in [0, 1000], got {self.quasi_newton_warm_iter}"
             )
+        if not 1 <= self.limit_samples <= 50:
+            raise ValueError(f"limit_samples must be in [1, 50], got {self.limit_samples}")
+        if not (math.isfinite(self.tail_brake) and 0.05 <= self.tail_brake <= 1.0):
+            raise ValueError(f"tail_brake must be in [0.05, 1], got {self.tail_brake}")
         if not self.max_wall_time > 0:
             raise ValueError("max_wall_time must be positive")
 
@@ -92,29 +115,13 @@ class PlannerConfig:
         return replace(self, **changes)
 
     def structure_key(self) -> tuple:
-        """Everything that changes the NLP's structure (offsets are parameters)."""
-        return (
-            self.method,
-            len(self.cases),
-            self.linking,
-            tuple(self.nodes),
-            self.collocation,
-            self.control_points,
-            self.robust_effort_weight,
-            self.control_regularization,
-            self.fixed_start_leg,
-            self.model,
-        )
+        """Everything that changes the NLP's structure (offsets are parameters):
+        the fields marked "nlp", and the number of cases."""
+        return (*_values(self, "nlp"), len(self.cases))
 
     def solver_key(self) -> tuple:
         """The NLP's structure plus the IPOPT options set from the config."""
-        return (
-            *self.structure_key(),
-            self.tol,
-            self.max_iter,
-            self.max_wall_time,
-            self.quasi_newton_warm_iter,
-        )
+        return (*self.structure_key(), *_values(self, "solver"))
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -128,4 +135,9 @@ class PlannerConfig:
         d["model"] = ModelParams(**d.get("model", {}))
         d["offsets"] = tuple(d.get("offsets", DEFAULT_OFFSETS))
         d["nodes"] = tuple(d.get("nodes", (12, 24, 12)))
+        d.setdefault("formulation", 1)  # written before the field existed
         return cls(**d)
+
+
+def _values(config: PlannerConfig, role: str) -> tuple:
+    return tuple(getattr(config, f.name) for f in fields(config) if f.metadata.get("key") == role)

@@ -44,6 +44,7 @@ class LibraryEntry:
     lam_x: np.ndarray
     lam_g: np.ndarray
     span: float
+    index: int = -1  # row in the library
 
 
 def solve_grid_point(config_dict: dict, index: int, key) -> dict:
@@ -65,7 +66,7 @@ def solve_grid_point(config_dict: dict, index: int, key) -> dict:
             "x": raw.x,
             "lam_x": raw.lam_x,
             "lam_g": raw.lam_g,
-            "span": float(raw.params[4]),
+            "span": raw.problem.param(raw.params, "span"),
             "plan": zlib.compress(json.dumps(plan.to_dict()).encode()),
             "wall_time": plan.solver.wall_time,
         }
@@ -176,6 +177,7 @@ class GaitLibrary:
             d[f"{method}_lam_x"][i],
             d[f"{method}_lam_g"][i],
             float(d[f"{method}_span"][i]),
+            i,
         )
 
     def plan(self, method: str, i: int) -> Plan:

@@ -19,7 +19,11 @@ from scipy.interpolate import PchipInterpolator, PPoly
 
 from .setpoint import integrate_setpoint
 
-FORMAT_VERSION = 1
+# 2: the set point ends with its braking tail (plan_end says where the plan
+# itself ends) and a plan may be a fallback. Version 1 files are still read:
+# their set point holds its last velocity after the last break.
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 TOUCHDOWN_INTERPOLATION = ("linear", "pchip")
 
 
@@ -33,13 +37,15 @@ class SetpointProfile:
 
     accel_coeffs[k][j] multiplies (t - breaks[j])^(order - k) on
     [breaks[j], breaks[j+1]] (scipy PPoly layout). Past the last break the
-    set point keeps its final velocity (zero acceleration).
+    set point keeps its final velocity (zero acceleration); a planner's plan
+    brakes to rest before it (its tail, after plan_end), so it holds still.
     """
 
     breaks: list
     accel_coeffs: list
     r0_start: float
     dr0_start: float
+    plan_end: float | None = None  # where the planned profile ends and its tail begins
 
     @cached_property
     def _polys(self):
@@ -131,6 +137,8 @@ class Plan:
     cases: list = field(default_factory=list)
     solver: SolverStats | None = None
     config: dict = field(default_factory=dict)
+    # "" for the plan asked for; else what stood in for it: "min_effort" or "library"
+    fallback: str = ""
 
     @property
     def nominal(self) -> CaseTrajectory:
@@ -147,13 +155,14 @@ class Plan:
             "cases": [asdict(c) for c in self.cases],
             "solver": asdict(self.solver) if self.solver else None,
             "config": self.config,
+            "fallback": self.fallback,
         }
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> Plan:
         try:
-            if d.get("format_version") != FORMAT_VERSION:
+            if d.get("format_version") not in READABLE_VERSIONS:
                 raise PlanFileError(f"unsupported plan format_version {d.get('format_version')!r}")
             sp = SetpointProfile(**d["setpoint"])
             td = TouchdownSchedule(**d["touchdown"])
@@ -166,6 +175,7 @@ class Plan:
                 cases=[CaseTrajectory(**c) for c in d.get("cases", [])],
                 solver=SolverStats(**d["solver"]) if d.get("solver") else None,
                 config=d.get("config", {}),
+                fallback=str(d.get("fallback", "")),
             )
         except PlanFileError:
             raise

@@ -5,12 +5,16 @@ ascending flight) on ground shifted by a disturbance offset. The minimum-effort
 problem has the nominal case only; the robust problem has the nominal case plus
 the disturbance cases, all sharing one set-point profile in absolute time.
 
-Per phase and node the variables are the body state (x, y, vx, vy), the set
-point (r0, r0') and its acceleration u = r0''. Each case's frame has its own
+Per phase and node the variables are the body state (x, y, vx, vy) and the set
+point (r0, r0'); the minimum-effort problem also has the acceleration u = r0''
+at each node. In the robust problem the acceleration is the shared profile
+itself (no per-node copy: linking one would add a constraint that is only C0 in
+the node time, kinked at every control point). Each case's frame has its own
 ground at y = 0, so case c starts at height H0 - offset_c and must reach the
 goal apex height H1 above the ground it ran on.
 
-NLP parameters: [H0, V0, H1, V1, span, r0_start, dr0_start, offset_1..offset_n].
+NLP parameters: PARAMS (start, goal, control span, given leg state), then the
+ground offsets of the disturbance cases. Problem owns both layouts.
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ from .setpoint import TruncatedPowerBasis, node_interval_setpoint
 
 PHASES = ("descent", "stance", "ascent")
 BODY = ("x", "y", "vx", "vy")
-N_FIXED_PARAMS = 7  # H0, V0, H1, V1, span, r0_start, dr0_start
+PARAMS = ("h0", "v0", "h1", "v1", "span", "r0_start", "dr0_start")
+N_FIXED_PARAMS = len(PARAMS)
 
 
 class NlpBuilder:
@@ -36,14 +41,14 @@ class NlpBuilder:
         self._x, self._lbx, self._ubx = [], [], []
         self._g, self._lbg, self._ubg = [], [], []
         self.index = {}
-        self._nx = 0
+        self.size = 0  # length of the decision vector so far
         self.cost = 0
 
     def var(self, name: str, shape, lb, ub) -> ca.SX:
         sym = ca.SX.sym(name, *shape)
         n = sym.numel()
-        self.index[name] = (slice(self._nx, self._nx + n), shape)
-        self._nx += n
+        self.index[name] = (slice(self.size, self.size + n), shape)
+        self.size += n
         self._x.append(ca.vec(sym))
         self._lbx.append(np.broadcast_to(np.asarray(lb, float), shape).ravel(order="F"))
         self._ubx.append(np.broadcast_to(np.asarray(ub, float), shape).ravel(order="F"))
@@ -116,7 +121,7 @@ class Case:
 
 @dataclass
 class Problem:
-    """A built NLP plus what is needed to read its solution."""
+    """A built NLP plus what is needed to fill and read its vectors."""
 
     config: PlannerConfig
     builder: NlpBuilder
@@ -124,6 +129,71 @@ class Problem:
     bounds: dict
     basis: TruncatedPowerBasis | None
     n_cases: int
+
+    @property
+    def robust(self) -> bool:
+        return self.config.method == "robust"
+
+    def zeros(self) -> np.ndarray:
+        """A decision vector of this NLP, all zero."""
+        return np.zeros(self.builder.size)
+
+    def params(self, start, goal, span=1.0, leg=(0.95, 0.0), offsets=None) -> np.ndarray:
+        """The parameter vector; offsets default to the config's cases."""
+        offsets = self.config.cases[1:] if offsets is None else offsets
+        if len(offsets) != self.n_cases - 1:
+            raise ValueError(f"expected {self.n_cases - 1} offsets, got {len(offsets)}")
+        return np.array([*start, *goal, span, *leg, *offsets], float)
+
+    @staticmethod
+    def param(params: np.ndarray, name: str) -> float:
+        return float(params[PARAMS.index(name)])
+
+    def pack(self, x: np.ndarray, name: str, value) -> None:
+        self.builder.pack(x, name, value)
+
+    def unpack(self, x: np.ndarray, name: str) -> np.ndarray:
+        return self.builder.unpack(x, name)
+
+    def has(self, name: str) -> bool:
+        return name in self.builder.index
+
+    def fill_case(self, x: np.ndarray, c: int, seed: dict) -> np.ndarray:
+        """Copy a case seed (per-phase arrays, as read_case gives) into x."""
+        self.pack(x, f"c{c}_theta", seed["theta"])
+        for name in PHASES:
+            ph = seed[name]
+            for key in CASE_ARRAYS:
+                if self.has(f"c{c}_{name}_{key}"):
+                    self.pack(x, f"c{c}_{name}_{key}", ph[key])
+            sp = np.asarray(ph["setpoint"])
+            for j in range(sp.shape[1] - 1):
+                if self.has(f"c{c}_{name}_mid{j}"):
+                    self.pack(x, f"c{c}_{name}_mid{j}", ((sp[:, j] + sp[:, j + 1]) / 2)[:, None])
+        return x
+
+    def read_case(self, x: np.ndarray, c: int) -> dict:
+        """Per-phase arrays of case c; accel is NaN where the NLP has none
+        (robust: the acceleration is the shared profile)."""
+        out = {"theta": float(self.unpack(x, f"c{c}_theta")[0, 0])}
+        for name in PHASES:
+            ph = {key: self.unpack(x, f"c{c}_{name}_{key}") for key in ("body", "setpoint")}
+            ph["duration"] = float(self.unpack(x, f"c{c}_{name}_duration")[0, 0])
+            acc = f"c{c}_{name}_accel"
+            n = ph["body"].shape[1]
+            ph["accel"] = self.unpack(x, acc) if self.has(acc) else np.full((1, n), np.nan)
+            out[name] = ph
+        return out
+
+    def shared_profile(self, x: np.ndarray) -> tuple:
+        """(control values, r0 at the apex, r0' at the apex) of a robust solution."""
+        values = self.unpack(x, "ctrl_accel").ravel()
+        r0_0 = float(self.unpack(x, "ctrl_r0_0")[0, 0])
+        dr0_0 = float(self.unpack(x, "ctrl_dr0_0")[0, 0])
+        return values, r0_0, dr0_0
+
+
+CASE_ARRAYS = ("body", "setpoint", "accel", "duration")
 
 
 def build_problem(config: PlannerConfig) -> Problem:
@@ -143,7 +213,7 @@ def build_problem(config: PlannerConfig) -> Problem:
         def profile(t):
             return profile_expressions(basis, shared, t)
 
-    cases = [_case_variables(b, config, c, offsets[c]) for c in range(n_cases)]
+    cases = [_case_variables(b, config, c, offsets[c], profile) for c in range(n_cases)]
     for case in cases:
         _dynamics(b, config, case, profile)
         _phase_links(b, case, link_setpoint=not robust)
@@ -163,9 +233,13 @@ def build_problem(config: PlannerConfig) -> Problem:
         b.cost = config.control_regularization * ca.sumsqr(values)
         if config.robust_effort_weight > 0:
             b.cost += config.robust_effort_weight * _effort(nominal)
+        _profile_limits(b, config, basis, shared)
     else:
         start_leg = nominal.phases["descent"].setpoint[:, 0]
         b.cost = _effort(nominal)
+        _node_limits(b, config.model, nominal)
+        end = nominal.phases["ascent"].setpoint[:, -1]
+        _stop_in_range(b, config, end[0], end[1])
 
     # Leg state at the apexes (left open by the paper): the step starts either
     # from a given leg state or from a free one it must return to (periodic).
@@ -180,7 +254,7 @@ def build_problem(config: PlannerConfig) -> Problem:
     return Problem(config, b, nlp, bounds, basis, n_cases)
 
 
-def _case_variables(b: NlpBuilder, config: PlannerConfig, c: int, offset) -> Case:
+def _case_variables(b: NlpBuilder, config: PlannerConfig, c: int, offset, profile) -> Case:
     p = config.model
     theta = b.var(f"c{c}_theta", (1, 1), -1.2, 1.2)
     case = Case(c, offset, theta)
@@ -193,9 +267,13 @@ def _case_variables(b: NlpBuilder, config: PlannerConfig, c: int, offset) -> Cas
         pre = f"c{c}_{name}"
         body = b.var(f"{pre}_body", (4, n), body_lb, body_ub)
         sp = b.var(f"{pre}_setpoint", (2, n), sp_lb, sp_ub)
-        acc = b.var(f"{pre}_accel", (1, n), -p.accel_max, p.accel_max)
         dur = b.var(f"{pre}_duration", (1, 1), 0.02, 3.0)
-        case.phases[name] = Phase(name, body, sp, acc, dur, start_time, pre)
+        phase = Phase(name, body, sp, None, dur, start_time, pre)
+        if profile is None:
+            phase.accel = b.var(f"{pre}_accel", (1, n), -p.accel_max, p.accel_max)
+        else:
+            phase.accel = ca.horzcat(*(profile(t)[0] for t in phase.times()))
+        case.phases[name] = phase
         start_time = start_time + dur
     return case
 
@@ -332,14 +410,58 @@ def profile_expressions(basis: TruncatedPowerBasis, shared: dict, t):
 
 
 def _link_to_profile(b: NlpBuilder, case: Case, profile) -> None:
-    """Input linking: every node's input and set point equal the shared profile.
+    """Input linking: every node's set point equals the shared profile.
 
     The paper links only the inputs and lets each case integrate its own set
-    point; linking the set point too (integrated exactly from the shared
-    profile) removes the drift between cases that aliasing otherwise causes.
+    point; linking the set point (integrated exactly from the shared profile)
+    removes the drift between cases that aliasing otherwise causes. The input
+    itself is the profile (see the module docstring).
     """
     for phase in case.phases.values():
         for j, t in enumerate(phase.times()):
-            acc, vel, pos = profile(t)
-            b.equal(phase.accel[0, j], acc)
+            _, vel, pos = profile(t)
             b.equal(phase.setpoint[:, j], ca.vertcat(pos, vel))
+
+
+def _sag(accel_max: float, h):
+    """How far a function with |f''| <= accel_max can leave the chord over an
+    interval of length h: accel_max h^2 / 8. Limits imposed at samples with
+    this margin hold between the samples too."""
+    return accel_max * h**2 / 8
+
+
+def _profile_limits(b: NlpBuilder, config: PlannerConfig, basis, shared) -> None:
+    """r0 in its range over the whole profile [0, span], not only at the nodes:
+    at fixed fractions of the span (linear constraints on the control values),
+    with the margin that covers the gaps; r0'' within its limit at the same
+    samples for cubic linking (linear linking never exceeds its control values)."""
+    p = config.model
+    span = shared["span"]
+    n = (config.control_points - 1) * config.limit_samples + 1
+    margin = _sag(p.accel_max, span / (n - 1))
+    for f in np.linspace(0.0, 1.0, n):
+        acc, _, pos = profile_expressions(basis, shared, f * span)
+        b.constrain(pos - (p.r0_min + margin), 0.0, np.inf)
+        b.constrain((p.r0_max - margin) - pos, 0.0, np.inf)
+        if config.linking != "linear":
+            b.constrain(acc, -p.accel_max, p.accel_max)
+    _, vel, pos = profile_expressions(basis, shared, span)
+    _stop_in_range(b, config, pos, vel)
+
+
+def _node_limits(b: NlpBuilder, p, case: Case) -> None:
+    """r0 in its range between the nodes of an acceleration linear between them."""
+    for phase in case.phases.values():
+        margin = _sag(p.accel_max, phase.step())
+        for j in range(phase.n):
+            r0 = phase.setpoint[0, j]
+            b.constrain(r0 - (p.r0_min + margin), 0.0, np.inf)
+            b.constrain((p.r0_max - margin) - r0, 0.0, np.inf)
+
+
+def _stop_in_range(b: NlpBuilder, config: PlannerConfig, r0, dr0) -> None:
+    """After its end the plan brakes the set point to rest (setpoint.braking_tail);
+    where it comes to rest must be inside the range."""
+    brake = config.tail_brake * config.model.accel_max
+    stop = r0 + dr0 * ca.fabs(dr0) / (2 * brake)
+    b.constrain(stop, config.model.r0_min, config.model.r0_max)

@@ -114,3 +114,34 @@ def piecewise_linear_accel(times: np.ndarray, values: np.ndarray) -> PPoly:
     values = np.asarray(values, float)
     keep = np.concatenate([[True], np.diff(times) > 1e-12])
     return interpolant(times[keep], values[keep], "linear")
+
+
+MIN_BRAKE_TIME = 1e-6  # [sqrt(l0/g)]
+
+
+def braking_tail(accel: PPoly, r0_start: float, dr0_start: float, decel: float, hold: float):
+    """The acceleration with a tail after its last break: the set point brakes
+    to rest at constant deceleration decel, then holds for hold (and after the
+    new last break, r0' = 0: it stays there).
+
+    A plan says nothing about the leg after its own end; a tail of this kind
+    keeps the set point continuous in r0 and r0' and its acceleration within
+    decel, where holding the last velocity (the older rule) could drive it out
+    of its range. The planner constrains where it comes to rest
+    (problem._stop_in_range)."""
+    _, vel = integrate_setpoint(accel, r0_start, dr0_start)
+    t_end = float(accel.x[-1])
+    v_end = float(vel(t_end))
+    order = accel.c.shape[0]
+    breaks, pieces = [], []
+    if v_end != 0.0:
+        # A nearly resting leg brakes more gently over MIN_BRAKE_TIME, so that no
+        # two breaks (and no two samples of a message) fall on the same instant.
+        t_stop = max(abs(v_end) / decel, MIN_BRAKE_TIME)
+        breaks.append(t_end + t_stop)
+        pieces.append(-v_end / t_stop)
+    breaks.append((breaks[-1] if breaks else t_end) + hold)
+    pieces.append(0.0)
+    tail = np.zeros((order, len(pieces)))
+    tail[-1] = pieces
+    return PPoly(np.hstack([accel.c, tail]), np.concatenate([accel.x, breaks]))

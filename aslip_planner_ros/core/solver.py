@@ -1,322 +1,230 @@
-"""Solving: request checks, initial guesses, IPOPT, and reading out a Plan.
+"""Solve strategy: seeds, retries, warm starts, deadlines and fallbacks.
 
-NLPs are built once per structure (PlannerConfig.structure_key) and reused
-with new parameters, since building the robust problem costs far more than
-solving it.
+The other jobs live in their own modules: request checks and error codes in
+`requests` (no CasADi), IPOPT plumbing and caches in `ipopt`, the plan
+read-out in `readout`. This module is the planner's entry point.
 """
 
 from __future__ import annotations
 
-import math
-import time
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
-from . import model as mdl
-from .config import PlannerConfig
-from .plan import CaseTrajectory, Plan, SetpointProfile, SolverStats, TouchdownSchedule
-from .problem import PHASES, Problem, build_problem
+from . import ipopt
+from .config import FALLBACKS, PlannerConfig
+from .ipopt import WARM, WARM_LBFGS, Deadline, RawSolution
+from .plan import Plan
+from .problem import PHASES
+from .readout import extract_plan, nominal_accel
+from .requests import ErrorCode, PlanningError, RequestLimits, check_apex, failure_code
 from .seed import passive_seed
-from .setpoint import interpolant, piecewise_linear_accel
 
+__all__ = [
+    "ErrorCode",
+    "PlanningError",
+    "RequestLimits",
+    "check_apex",
+    "plan_step",
+    "plan_step_raw",
+    "prepare",
+]
 
-class PlanningError(Exception):
-    """A request the planner cannot turn into a plan. code is a short word."""
+# Control spans tried, in order, when the configured cold solve does not
+# converge: the span fixes where the shared control points sit.
+RETRY_SPAN_MARGINS = (1.5, 1.1)
 
-    def __init__(self, code: str, message: str, stats: SolverStats | None = None):
-        super().__init__(message)
-        self.code = code
-        self.stats = stats
+# Time kept back from a request's budget for its fallback plan and read-out [s]:
+# a minimum-effort solve takes about 25 ms here.
+FALLBACK_RESERVE_S = 0.05
 
 
 @dataclass(frozen=True)
-class RequestLimits:
-    """Apex states the planner accepts [l0, sqrt(g l0)]."""
+class Request:
+    """One planning request: where from, where to, and how long it may take."""
 
-    height: tuple = (0.75, 2.0)
-    speed: tuple = (0.0, 3.0)
-
-
-def check_apex(name: str, apex, limits: RequestLimits = RequestLimits()) -> tuple:
-    try:
-        h, v = (float(apex[0]), float(apex[1]))
-    except (TypeError, ValueError, IndexError):
-        raise PlanningError(
-            "INVALID_INPUT", f"{name} must be (height, speed), got {apex!r}"
-        ) from None
-    if not (math.isfinite(h) and math.isfinite(v)):
-        raise PlanningError("INVALID_INPUT", f"{name} has a non-finite value: ({h}, {v})")
-    lo, hi = limits.height
-    if h < lo:
-        raise PlanningError(
-            "INVALID_INPUT", f"{name} apex height {h:g} is too low for the leg (minimum {lo:g})"
-        )
-    if h > hi:
-        raise PlanningError("INVALID_INPUT", f"{name} apex height {h:g} is above {hi:g}")
-    lo, hi = limits.speed
-    if not lo <= v <= hi:
-        raise PlanningError(
-            "INVALID_INPUT", f"{name} forward speed {v:g} is outside [{lo:g}, {hi:g}]"
-        )
-    return h, v
-
-
-_PROBLEMS: dict = {}  # built NLPs by structure
-_CACHE: dict = {}  # IPOPT solvers by (solver key, mode)
-
-
-# IPOPT options of a warm start: start from the given primal-dual point and
-# keep it interior (push it off the bounds as little as possible).
-WARM_OPTIONS = {
-    "ipopt.warm_start_init_point": "yes",
-    "ipopt.warm_start_bound_push": 1e-9,
-    "ipopt.warm_start_bound_frac": 1e-9,
-    "ipopt.warm_start_slack_bound_push": 1e-9,
-    "ipopt.warm_start_slack_bound_frac": 1e-9,
-    "ipopt.warm_start_mult_bound_push": 1e-9,
-    "ipopt.mu_init": 1e-6,
-}
-
-
-# Solver modes: a cold start, a warm start with the exact Hessian, and a warm
-# start with an L-BFGS Hessian capped at config.quasi_newton_warm_iter iterations.
-COLD, WARM, WARM_LBFGS = "cold", "warm", "warm_lbfgs"
-
-
-def _solver_options(config: PlannerConfig, mode: str) -> dict:
-    opts = {
-        "ipopt.print_level": 0,
-        "print_time": False,
-        "ipopt.sb": "yes",
-        "ipopt.tol": config.tol,
-        "ipopt.constr_viol_tol": config.tol,
-        "ipopt.max_iter": config.max_iter,
-        "ipopt.max_wall_time": config.max_wall_time,
-    }
-    if mode != COLD:
-        opts.update(WARM_OPTIONS)
-    if mode == WARM_LBFGS:
-        opts["ipopt.hessian_approximation"] = "limited-memory"
-        opts["ipopt.max_iter"] = config.quasi_newton_warm_iter
-    return opts
-
-
-def _solver_for(config: PlannerConfig, mode: str = COLD):
-    key = config.structure_key()
-    if key not in _PROBLEMS:
-        _PROBLEMS[key] = build_problem(config)
-    problem = _PROBLEMS[key]
-    key = config.solver_key()
-    if (key, mode) not in _CACHE:
-        opts = _solver_options(config, mode)
-        _CACHE[key, mode] = ca.nlpsol("aslip", "ipopt", problem.nlp, opts)
-    return problem, _CACHE[key, mode]
-
-
-@dataclass
-class RawSolution:
-    problem: Problem
-    x: np.ndarray
-    params: np.ndarray
-    stats: SolverStats
-    lam_x: np.ndarray
-    lam_g: np.ndarray
-
-
-def solve_raw(config, params, x0, lam=None, mode=None) -> RawSolution:
-    """One IPOPT solve; with multipliers lam = (lam_x, lam_g) it is a warm start."""
-    mode = mode or (COLD if lam is None else WARM)
-    problem, solver = _solver_for(config, mode)
-    bnd = problem.bounds
-    args = dict(x0=x0, p=params, **bnd)
-    if lam is not None:
-        args.update(lam_x0=lam[0], lam_g0=lam[1])
-    t0 = time.perf_counter()
-    sol = solver(**args)
-    wall = time.perf_counter() - t0
-    st = solver.stats()
-    x = np.asarray(sol["x"]).ravel()
-    g = np.asarray(sol["g"]).ravel()
-    viol = max(
-        float(np.max(np.maximum(bnd["lbg"] - g, 0), initial=0)),
-        float(np.max(np.maximum(g - bnd["ubg"], 0), initial=0)),
-        float(np.max(np.maximum(bnd["lbx"] - x, 0), initial=0)),
-        float(np.max(np.maximum(x - bnd["ubx"], 0), initial=0)),
-    )
-    status = st.get("return_status", "unknown")
-    success = bool(st.get("success", False)) and viol < 1e-6
-    stats = SolverStats(
-        success=success,
-        status=status,
-        iterations=int(st.get("iter_count", -1)),
-        wall_time=wall,
-        constraint_violation=viol,
-        objective=float(sol["f"]),
-    )
-    lam_x = np.asarray(sol["lam_x"]).ravel()
-    lam_g = np.asarray(sol["lam_g"]).ravel()
-    return RawSolution(problem, x, np.asarray(params, float), stats, lam_x, lam_g)
+    start: tuple
+    goal: tuple
+    budget_s: float | None = None  # wall-clock seconds for the whole call; None: no limit
+    fallback: str = "none"  # FALLBACKS: what to return when the robust plan is not ready
 
 
 def make_params(config, start, goal, span=1.0, leg=(0.95, 0.0)) -> np.ndarray:
-    offsets = list(config.cases[1:])
-    return np.array([start[0], start[1], goal[0], goal[1], span, leg[0], leg[1], *offsets])
+    return ipopt.problem_for(config).params(start, goal, span=span, leg=leg)
 
 
-def _min_effort_seed(config: PlannerConfig, start, goal) -> np.ndarray:
-    problem, _ = _solver_for(config)
-    seed = passive_seed(config.model, start, goal, config.nodes)
-    x0 = np.zeros(problem.builder._nx)
-    return fill_case(problem, x0, 0, seed)
-
-
-def fill_case(problem: Problem, x0: np.ndarray, c: int, seed: dict) -> np.ndarray:
-    """Copy a case seed (per-phase arrays) into a decision vector."""
-    b = problem.builder
-    b.pack(x0, f"c{c}_theta", seed["theta"])
-    for name in PHASES:
-        ph = seed[name]
-        for key in ("body", "setpoint", "accel", "duration"):
-            b.pack(x0, f"c{c}_{name}_{key}", ph[key])
-        sp = np.asarray(ph["setpoint"])
-        for j in range(sp.shape[1] - 1):
-            mid = f"c{c}_{name}_mid{j}"
-            if mid in b.index:
-                b.pack(x0, mid, ((sp[:, j] + sp[:, j + 1]) / 2)[:, None])
-    return x0
-
-
-def read_case(problem: Problem, x: np.ndarray, c: int) -> dict:
-    b = problem.builder
-    out = {"theta": float(b.unpack(x, f"c{c}_theta")[0, 0])}
-    for name in PHASES:
-        out[name] = {
-            key: b.unpack(x, f"c{c}_{name}_{key}")
-            for key in ("body", "setpoint", "accel", "duration")
-        }
-        out[name]["duration"] = float(out[name]["duration"][0, 0])
-    return out
-
-
-def solve_min_effort(config, start, goal, leg=None, x0=None) -> RawSolution:
+def solve_min_effort(config, start, goal, leg=None, x0=None, deadline=None) -> RawSolution:
     """Minimum-effort step; from a given leg state if leg is set; x0 seeds it
     (any minimum-effort solution has the same variable layout)."""
     cfg = config.with_(method="min_effort", fixed_start_leg=leg is not None)
+    problem = ipopt.problem_for(cfg)
     if x0 is None:
-        x0 = _min_effort_seed(cfg, start, goal)
-    params = make_params(cfg, start, goal, leg=leg or (0.95, 0.0))
-    return solve_raw(cfg, params, x0)
+        seed = passive_seed(cfg.model, start, goal, cfg.nodes)
+        x0 = problem.fill_case(problem.zeros(), 0, seed)
+    params = problem.params(start, goal, leg=leg or (0.95, 0.0))
+    return ipopt.solve(cfg, params, x0, deadline=deadline)
 
 
-def solve_robust_cold(config: PlannerConfig, start, goal) -> RawSolution:
-    nominal = solve_min_effort(config, start, goal)
+def robust_seed(config: PlannerConfig, start, goal, deadline=None):
+    """(x0, params) of a cold robust solve: each case seeded with its own
+    minimum-effort solution from the nominal leg state."""
+    nominal = solve_min_effort(config, start, goal, deadline=deadline)
     if not nominal.stats.success:
         # Without the nominal step there is no seed, and usually no robust plan.
         st = nominal.stats
+        if st.status == "User_Requested_Stop":
+            raise PlanningError(
+                ErrorCode.TIMEOUT, "the time budget ran out while seeding the robust solve", st
+            )
         raise PlanningError(
             failure_code(st.status),
             f"the nominal step alone did not converge: {st.status} after {st.iterations} "
             f"iterations (max constraint violation {st.constraint_violation:.2e})",
             st,
         )
-    problem, _ = _solver_for(config)
-    x0 = np.zeros(problem.builder._nx)
-    nom_case = read_case(nominal.problem, nominal.x, 0)
+    problem = ipopt.problem_for(config)
+    x0 = problem.zeros()
+    nom_case = nominal.problem.read_case(nominal.x, 0)
     leg = tuple(nom_case["descent"]["setpoint"][:, 0])
     durations = []
     for c, offset in enumerate(config.cases):
-        if c == 0:
-            case = nom_case
-        else:
-            seed = solve_min_effort(
-                config, (start[0] - offset, start[1]), goal, leg=leg, x0=nominal.x
-            )
-            case = read_case(seed.problem, seed.x, 0) if seed.stats.success else nom_case
-        fill_case(problem, x0, c, case)
+        case = nom_case
+        if c:
+            case_start = (start[0] - offset, start[1])
+            seed = solve_min_effort(config, case_start, goal, leg, nominal.x, deadline)
+            if seed.stats.success:
+                case = seed.problem.read_case(seed.x, 0)
+        problem.fill_case(x0, c, case)
         durations.append(sum(case[n]["duration"] for n in PHASES))
     span = config.span_margin * max(durations)
     knots = np.linspace(0.0, span, config.control_points)
-    accel = nominal_accel(nom_case)
-    b = problem.builder
-    b.pack(x0, "ctrl_accel", np.interp(knots, *accel)[:, None])
-    b.pack(x0, "ctrl_r0_0", leg[0])
-    b.pack(x0, "ctrl_dr0_0", leg[1])
-    params = make_params(config, start, goal, span=span)
-    return solve_raw(config, params, x0)
+    problem.pack(x0, "ctrl_accel", np.interp(knots, *nominal_accel(nom_case))[:, None])
+    problem.pack(x0, "ctrl_r0_0", leg[0])
+    problem.pack(x0, "ctrl_dr0_0", leg[1])
+    return x0, problem.params(start, goal, span=span)
 
 
-def nominal_accel(case: dict):
-    """(times, accel) samples of a case over its whole step."""
-    times, values = [], []
-    t0 = 0.0
-    for name in PHASES:
-        ph = case[name]
-        n = ph["accel"].shape[1]
-        times.extend(t0 + np.linspace(0.0, ph["duration"], n))
-        values.extend(ph["accel"][0])
-        t0 += ph["duration"]
-    times, values = np.asarray(times), np.asarray(values)
-    keep = np.concatenate([[True], np.diff(times) > 1e-12])
-    return times[keep], values[keep]
+def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None) -> RawSolution:
+    x0, params = robust_seed(config, start, goal, deadline)
+    return ipopt.solve(config, params, x0, deadline=deadline)
 
 
 def prepare(config: PlannerConfig, library=None) -> None:
     """Build every NLP and IPOPT solver a request may need, so that none pays
     for it (building the robust solvers takes seconds): the cold path's, by
-    planning one step, and the warm modes' when the library serves config."""
+    planning one step, the fallback's, and the warm modes' when the library
+    serves config."""
     try:
         plan_step(config, (1.1, 1.0), (1.1, 1.0))
     except PlanningError:
         pass  # the solvers are built whether or not this step converges
+    ipopt.solver_for(config.with_(method="min_effort"))
     if library is not None and library.serves(config):
         for mode in (WARM_LBFGS, WARM) if _quick_warm(config) else (WARM,):
-            _solver_for(config, mode)
+            ipopt.solver_for(config, mode)
 
 
-def plan_step(config: PlannerConfig, start, goal, library=None) -> Plan:
+def plan_step(
+    config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none"
+) -> Plan:
     """Plan one step from an apex to the next. Raises PlanningError.
 
     With a GaitLibrary built for the same configuration, the solve starts from
     the nearest library solutions (primal and dual); if none of those
     converges it falls back to the cold path, so a library never loses a plan.
+
+    budget_s bounds the whole call (wall clock). When the robust plan is not
+    ready in time the answer is PlanningError TIMEOUT; with fallback
+    "min_effort" or "library" the error carries a fallback plan of that kind
+    (Plan.fallback says which; it is not robust to ground height errors).
     """
-    return plan_step_raw(config, start, goal, library)[0]
+    request = Request(start, goal, budget_s, fallback)
+    return plan_step_raw(config, request.start, request.goal, library, request)[0]
 
 
-def plan_step_raw(config: PlannerConfig, start, goal, library=None):
+def plan_step_raw(config: PlannerConfig, start, goal, library=None, request=None):
     try:
         config.validate()
     except ValueError as exc:
-        raise PlanningError("INVALID_CONFIG", str(exc)) from None
-    start = check_apex("start", start)
-    goal = check_apex("goal", goal)
+        raise PlanningError(ErrorCode.INVALID_PARAMETERS, str(exc)) from None
+    request = request or Request(start, goal)
+    _check_request(request)
+    start, goal = check_apex("start", start), check_apex("goal", goal)
+    robust = config.method == "robust"
+    reserve = FALLBACK_RESERVE_S if robust and request.fallback != "none" else 0.0
+    final = Deadline(request.budget_s)
+    deadline = Deadline(None if request.budget_s is None else request.budget_s - reserve)
+    try:
+        return _solve(config, start, goal, library, deadline)
+    except PlanningError as exc:
+        if robust and exc.code == ErrorCode.TIMEOUT and request.fallback != "none":
+            # The fallback gets what is left, but never less than its reserve:
+            # an answer late by that much beats no plan at all.
+            left = Deadline(max(final.left(), FALLBACK_RESERVE_S))
+            exc.fallback = _fallback(config, start, goal, library, request.fallback, left)
+        raise
+
+
+def _check_request(request: Request) -> None:
+    if request.fallback not in FALLBACKS:
+        raise PlanningError(
+            ErrorCode.INVALID_PARAMETERS,
+            f"fallback must be one of {FALLBACKS}, got {request.fallback!r}",
+        )
+    b = request.budget_s
+    if b is not None and not (np.isfinite(b) and b > 0):
+        raise PlanningError(
+            ErrorCode.INVALID_PARAMETERS, f"time budget must be a positive number, got {b!r}"
+        )
+
+
+def _solve(config, start, goal, library, deadline):
     if library is not None and library.serves(config):
         for mode, entry in _warm_attempts(config, library.nearest(config.method, start, goal)):
-            raw = solve_warm(config, start, goal, entry, mode)
+            raw = solve_warm(config, start, goal, entry, mode, deadline)
             if raw.stats.success:
                 return finish(config, raw, start, goal), raw
+            _raise_if_past(deadline, raw)
     if config.method == "min_effort":
-        raw = solve_min_effort(config, start, goal)
+        raw = solve_min_effort(config, start, goal, deadline=deadline)
         return finish(config, raw, start, goal), raw
-    return _robust_cold_with_retries(config, start, goal)
+    return _robust_cold_with_retries(config, start, goal, deadline)
 
 
-# Control spans tried, in order, when the configured one does not converge: the
-# span fixes where the shared control points sit, and a converging span was
-# found for every failure of the default one that was looked at.
-RETRY_SPAN_MARGINS = (1.5, 1.1)
+def _raise_if_past(deadline: Deadline, raw: RawSolution) -> None:
+    if deadline.passed():
+        raise PlanningError(
+            ErrorCode.TIMEOUT, "the time budget ran out during the warm starts", raw.stats
+        )
 
 
-def _robust_cold_with_retries(config: PlannerConfig, start, goal):
+def _robust_cold_with_retries(config: PlannerConfig, start, goal, deadline: Deadline):
     margins = [config.span_margin, *(m for m in RETRY_SPAN_MARGINS if m != config.span_margin)]
     for margin in margins:
         cfg = config.with_(span_margin=margin)
-        raw = solve_robust_cold(cfg, start, goal)
-        if raw.stats.success or failure_code(raw.stats.status) == "TIMEOUT":
+        raw = solve_robust_cold(cfg, start, goal, deadline)
+        if raw.stats.success or failure_code(raw.stats.status) == ErrorCode.TIMEOUT:
             break
     return finish(cfg, raw, start, goal), raw
+
+
+def _fallback(config, start, goal, library, kind: str, deadline: Deadline) -> Plan | None:
+    """The plan a caller accepts when the robust one is not ready in time."""
+    if kind == "library":
+        if library is None or not library.serves(config):
+            return None
+        entries = library.nearest(config.method, start, goal, k=1)
+        if not entries:
+            return None
+        plan = library.plan(config.method, entries[0].index)
+    else:
+        cfg = config.with_(method="min_effort")
+        raw = solve_min_effort(cfg, start, goal, deadline=deadline)
+        if not raw.stats.success:
+            return None
+        plan = extract_plan(cfg, raw, start, goal)
+    plan.fallback = kind
+    return plan
 
 
 def _quick_warm(config: PlannerConfig) -> bool:
@@ -331,10 +239,11 @@ def _warm_attempts(config: PlannerConfig, entries: list) -> list:
     return first + [(WARM, e) for e in entries]
 
 
-def solve_warm(config: PlannerConfig, start, goal, entry, mode: str = WARM) -> RawSolution:
+def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None) -> RawSolution:
     """Re-solve from a stored solution: its x, multipliers and control span."""
     params = make_params(config, start, goal, span=entry.span)
-    raw = solve_raw(config, params, entry.x, lam=(entry.lam_x, entry.lam_g), mode=mode)
+    lam = (entry.lam_x, entry.lam_g)
+    raw = ipopt.solve(config, params, entry.x, lam=lam, mode=mode, deadline=deadline)
     raw.stats.warm_start = True
     raw.stats.hessian = "lbfgs" if mode == WARM_LBFGS else "exact"
     return raw
@@ -342,128 +251,16 @@ def solve_warm(config: PlannerConfig, start, goal, entry, mode: str = WARM) -> R
 
 def finish(config, raw: RawSolution, start, goal) -> Plan:
     if not raw.stats.success:
-        code = failure_code(raw.stats.status)
+        st = raw.stats
+        where = (
+            f"after {st.iterations} iterations (max constraint violation "
+            f"{st.constraint_violation:.2e})"
+        )
+        if st.status == "User_Requested_Stop":
+            raise PlanningError(
+                ErrorCode.TIMEOUT, f"the time budget ran out: IPOPT stopped {where}", st
+            )
         raise PlanningError(
-            code,
-            f"solver did not converge: {raw.stats.status} after {raw.stats.iterations} "
-            f"iterations (max constraint violation {raw.stats.constraint_violation:.2e})",
-            raw.stats,
+            failure_code(st.status), f"solver did not converge: {st.status} {where}", st
         )
     return extract_plan(config, raw, start, goal)
-
-
-def failure_code(status: str) -> str:
-    if "Time_Exceeded" in status:
-        return "TIMEOUT"
-    if "Infeasible" in status or "Restoration_Failed" in status:
-        return "INFEASIBLE"
-    return "NOT_CONVERGED"
-
-
-def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
-    problem, x = raw.problem, raw.x
-    cases = [read_case(problem, x, c) for c in range(problem.n_cases)]
-    trajectories = [
-        _trajectory(config.model, offset, case) for offset, case in zip(config.cases, cases)
-    ]
-    if problem.config.method == "robust":
-        setpoint, residual = _robust_setpoint(problem, raw, trajectories)
-        raw.stats.linking_residual = residual
-        pts = sorted((t.t_touchdown, t.theta) for t in trajectories)
-        # Cases are few (5 by default): monotone cubic interpolation between them
-        # leaves 10x smaller apex errors at the disturbances in between than linear.
-        touchdown = TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "pchip")
-    else:
-        nom = trajectories[0]
-        t, a = nominal_accel(cases[0])
-        acc = piecewise_linear_accel(t, a)
-        setpoint = _profile_from_ppoly(acc, nom.r0[0], nom.dr0[0])
-        touchdown = fixed_foot_schedule(nom, setpoint, start[1])
-    return Plan(
-        method=problem.config.method,
-        start=tuple(start),
-        goal=tuple(goal),
-        setpoint=setpoint,
-        touchdown=touchdown,
-        cases=trajectories,
-        solver=raw.stats,
-        config=config.to_dict(),
-    )
-
-
-def _profile_from_ppoly(acc, r0_start, dr0_start) -> SetpointProfile:
-    return SetpointProfile(
-        breaks=[float(v) for v in acc.x],
-        accel_coeffs=np.asarray(acc.c).tolist(),
-        r0_start=float(r0_start),
-        dr0_start=float(dr0_start),
-    )
-
-
-def _robust_setpoint(problem: Problem, raw: RawSolution, trajectories):
-    b = problem.builder
-    values = b.unpack(raw.x, "ctrl_accel").ravel()
-    r0_0 = float(b.unpack(raw.x, "ctrl_r0_0")[0, 0])
-    dr0_0 = float(b.unpack(raw.x, "ctrl_dr0_0")[0, 0])
-    span = float(raw.params[4])
-    knots = np.linspace(0.0, span, len(values))
-    acc = interpolant(knots, values, problem.config.linking)
-    setpoint = _profile_from_ppoly(acc, r0_0, dr0_0)
-    # How far each node's input and set point sit from the shared profile.
-    residual = 0.0
-    for tr in trajectories:
-        r, v, a = setpoint.evaluate(np.asarray(tr.time))
-        for got, want in ((tr.accel, a), (tr.r0, r), (tr.dr0, v)):
-            residual = max(residual, float(np.max(np.abs(np.asarray(got) - want))))
-    return setpoint, residual
-
-
-def fixed_foot_schedule(nom: CaseTrajectory, setpoint: SetpointProfile, speed, n=120):
-    """The paper's policy for the minimum-effort plan: the leg points at a fixed
-    horizontal touchdown location. In descending flight x = V t whatever the
-    ground height, so the policy is a function of time alone."""
-    foot_x = nom.x[_touchdown_index(nom)] + nom.r0[_touchdown_index(nom)] * math.sin(nom.theta)
-    t_max = max(2.0 * nom.t_touchdown, nom.t_touchdown + 0.5)
-    times = np.unique(np.concatenate([np.linspace(0.0, t_max, n), [nom.t_touchdown]]))
-    r0, _, _ = setpoint.evaluate(times)
-    s = np.clip((foot_x - speed * times) / r0, -0.99, 0.99)
-    return TouchdownSchedule(times.tolist(), np.arcsin(s).tolist(), "linear")
-
-
-def _touchdown_index(tr: CaseTrajectory) -> int:
-    return tr.phase.index(1) - 1
-
-
-def _trajectory(p, offset, case) -> CaseTrajectory:
-    cols = {k: [] for k in ("time", "phase", "x", "y", "vx", "vy", "r0", "dr0", "accel", "force")}
-    t0 = 0.0
-    foot_x = 0.0
-    for i, name in enumerate(PHASES):
-        ph = case[name]
-        body, sp, acc = ph["body"], ph["setpoint"], ph["accel"]
-        n = body.shape[1]
-        t = t0 + np.linspace(0.0, ph["duration"], n)
-        if name == "stance":
-            foot_x = cols["x"][-1] - body[0, 0]
-        xs = body[0] + (foot_x if name != "descent" else 0.0)
-        force = (
-            mdl.leg_force(p, body[0], body[1], body[2], body[3], sp[0], sp[1])
-            if name == "stance"
-            else np.zeros(n)
-        )
-        for key, val in zip(
-            ("time", "x", "y", "vx", "vy", "r0", "dr0", "accel", "force"),
-            (t, xs, body[1], body[2], body[3], sp[0], sp[1], acc[0], force),
-        ):
-            cols[key].extend(float(v) for v in val)
-        cols["phase"].extend([i] * n)
-        t0 += ph["duration"]
-    d, s = case["descent"]["duration"], case["stance"]["duration"]
-    return CaseTrajectory(
-        offset=float(offset),
-        theta=case["theta"],
-        t_touchdown=d,
-        t_liftoff=d + s,
-        duration=t0,
-        **cols,
-    )

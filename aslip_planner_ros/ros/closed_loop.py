@@ -74,7 +74,9 @@ def run_closed_loop(
 
     try:
         start("recorder_node", {"bag_path": str(bag)})
-        start("planner_node", planner_params or {})
+        # The simulator holds simulated time while the planner works, so the
+        # loop needs no time budget unless one is asked for.
+        start("planner_node", {"time_budget": -1.0, **(planner_params or {})})
         start("simulator_node", sim)
         code = procs["simulator_node"][0].wait(timeout=timeout)
     finally:
@@ -100,7 +102,7 @@ def _stop(proc, grace=10.0):
 def cmd_closed_loop(ns) -> int:
     from .bag_report import format_rows, plot_bag, read_bag, step_rows
 
-    planner = {"method": ns.method}
+    planner = {"method": ns.method, "time_budget": ns.time_budget, "fallback": ns.fallback}
     if ns.library:
         planner["library"] = str(Path(ns.library).resolve())
     sim = {

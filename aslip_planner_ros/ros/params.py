@@ -3,11 +3,12 @@ core settings they map to. Defaults match config/planner.yaml."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from ..core.config import DEFAULT_OFFSETS, PlannerConfig
+from ..core.config import DEFAULT_OFFSETS, FALLBACKS, PlannerConfig
 from ..core.model import ModelParams, Units
 
 
@@ -38,7 +39,7 @@ PLANNER_PARAMETERS = {
             description="collocation nodes: descending flight, stance, ascending flight"
         ),
     ),
-    "control_points": (14, _int(3, 200, "shared control points of the robust input")),
+    "control_points": (20, _int(3, 200, "shared control points of the robust input")),
     "leg_length": (1.0, _float(0.05, 10.0, "l0: maximum set-point length [m]")),
     "mass": (1.0, _float(0.01, 1000.0, "body mass [kg]")),
     "gravity": (9.81, _float(0.1, 100.0, "gravitational acceleration [m/s^2]")),
@@ -46,6 +47,22 @@ PLANNER_PARAMETERS = {
     "damping": (0.89, _float(0.001, 20.0, "leg damping, nondimensional [m sqrt(g / l0)]")),
     "accel_limit": (5.0, _float(0.1, 50.0, "|r0''| limit, nondimensional [g]")),
     "solve_time_limit": (10.0, _float(0.001, 600.0, "IPOPT wall-time limit per solve [s]")),
+    "time_budget": (
+        0.0,
+        _float(
+            -1.0,
+            600.0,
+            "time for one plan call [s]; 0 = the start apex's descending flight "
+            "(sqrt(2 (height - leg_length) / gravity), at least 0.05 s); < 0 = no limit",
+        ),
+    ),
+    "fallback": (
+        "none",
+        ParameterDescriptor(
+            description="plan answered when the robust one is not ready within the budget: "
+            "none | min_effort | library (flagged as not robust)"
+        ),
+    ),
     "apex_vz_tolerance": (0.05, _float(0.0, 10.0, "largest |vz| accepted as an apex [m/s]")),
     "diagnostics_rate": (2.0, _float(0.1, 100.0, "diagnostics publication rate [Hz]")),
     "quasi_newton_warm_iter": (
@@ -67,12 +84,27 @@ def declare_planner_parameters(node) -> None:
         node.declare_parameter(name, default, descriptor)
 
 
+# Shortest budget the descending-flight rule gives [s].
+MIN_DESCENT_BUDGET_S = 0.05
+
+
 @dataclass(frozen=True)
 class PlannerSettings:
     config: PlannerConfig
     units: Units
     apex_vz_tolerance: float
     library: str = ""
+    time_budget: float = 0.0  # the parameter: 0 = descending flight, < 0 = none
+    fallback: str = "none"
+
+    def budget_s(self, start_height: float) -> float | None:
+        """Seconds for a plan call from an apex at start_height [l0]."""
+        if self.time_budget < 0:
+            return None
+        if self.time_budget > 0:
+            return self.time_budget
+        fall = math.sqrt(2.0 * max(start_height - 1.0, 0.0))  # to a full, vertical leg
+        return max(self.units.to_si(fall, "time"), MIN_DESCENT_BUDGET_S)
 
 
 def planner_settings(node) -> PlannerSettings:
@@ -90,6 +122,15 @@ def planner_settings(node) -> PlannerSettings:
         quasi_newton_warm_iter=int(g["quasi_newton_warm_iter"]),
     )
     config.validate()
+    if g["fallback"] not in FALLBACKS:
+        raise ValueError(f"fallback must be one of {FALLBACKS}, got {g['fallback']!r}")
     units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
     units.validate()
-    return PlannerSettings(config, units, float(g["apex_vz_tolerance"]), str(g["library"]))
+    return PlannerSettings(
+        config,
+        units,
+        float(g["apex_vz_tolerance"]),
+        str(g["library"]),
+        float(g["time_budget"]),
+        str(g["fallback"]),
+    )

@@ -46,20 +46,27 @@ STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 _LIBRARIES: dict = {}  # in the worker process: loaded gait libraries by path
 
 
-def solve_in_worker(config: dict, start, goal, library: str = "") -> dict:
-    """Runs in the worker process; returns a plan dict or an error dict."""
+def solve_in_worker(
+    config: dict, start, goal, library: str = "", budget_s=None, fallback="none"
+) -> dict:
+    """Runs in the worker process; returns a plan dict (with the reason when it
+    is a fallback) or an error dict."""
     from ..core.library import LibraryError
     from ..core.solver import PlanningError, plan_step
 
     try:
         lib = _library(library)
-        plan = plan_step(PlannerConfig.from_dict(config), start, goal, library=lib)
+        cfg = PlannerConfig.from_dict(config)
+        plan = plan_step(cfg, start, goal, library=lib, budget_s=budget_s, fallback=fallback)
         return {"plan": plan.to_dict()}
     except LibraryError as exc:
         return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
     except PlanningError as exc:
         stats = exc.stats.__dict__ if exc.stats else {}
-        return {"code": exc.code, "reason": str(exc), "stats": stats}
+        out = {"code": exc.code, "reason": str(exc), "stats": stats}
+        if exc.fallback is not None:
+            out["plan"] = exc.fallback.to_dict()
+        return out
 
 
 def prepare_in_worker(config: dict, library: str = "") -> None:
@@ -176,22 +183,26 @@ class PlannerNode(Node):
             target = convert.apex_from_odometry(goal, settings.units, tol)
         except convert.MessageError as exc:
             return False, f"INVALID_GOAL: {exc}"
-        from ..core.solver import PlanningError, check_apex
+        from ..core.requests import PlanningError, check_apex
 
-        for word, apex, name in (
-            ("INVALID_STATE", start, "start"),
-            ("INVALID_GOAL", target, "goal"),
-        ):
-            try:
-                check_apex(name, apex)
-            except PlanningError as exc:
-                return False, f"{word}: {exc}"
+        try:
+            check_apex("start", start)
+            check_apex("goal", target)
+        except PlanningError as exc:
+            return False, f"{exc.code}: {exc}"
         return await self._solve(settings, start, target, convert.stamp_to_ns(state.header.stamp))
 
     async def _solve(self, settings, start, target, stamp_ns):
         t0 = time.perf_counter()
+        budget = settings.budget_s(start[0])
         future = self._pool.submit(
-            solve_in_worker, settings.config.to_dict(), start, target, settings.library
+            solve_in_worker,
+            settings.config.to_dict(),
+            start,
+            target,
+            settings.library,
+            budget,
+            settings.fallback,
         )
         hard_limit = 6.0 * settings.config.max_wall_time + 30.0
         try:
@@ -203,10 +214,9 @@ class PlannerNode(Node):
             self._start_worker()
             return False, f"INTERNAL: solver worker failed: {type(exc).__name__}: {exc}"
         latency = time.perf_counter() - t0
-        if "code" in out:
+        if "plan" not in out:
             self._last = {"status": out["stats"].get("status", ""), "latency": latency}
-            code = "INVALID_STATE" if out["code"] == "INVALID_INPUT" else out["code"]
-            return False, f"{code}: {out['reason']}"
+            return False, f"{out['code']}: {out['reason']}"
         plan = Plan.from_dict(out["plan"])
         self._pub_setpoint.publish(convert.setpoint_message(plan, settings.units, stamp_ns))
         self._pub_touchdown.publish(convert.touchdown_message(plan, settings.units, stamp_ns))
@@ -219,11 +229,20 @@ class PlannerNode(Node):
             "method": plan.method,
             "warm": s.warm_start,
             "hessian": s.hessian,
+            "budget": -1.0 if budget is None else budget,
+            "fallback": plan.fallback or "none",
+            "robust": plan.method == "robust" and not plan.fallback,
         }
-        return True, (
+        head = ""
+        if plan.fallback:
+            self.get_logger().warning(
+                f"{out['code']}: {out['reason']}; published a {plan.fallback} fallback plan"
+            )
+            head = f"{out['code']}: {out['reason']}; fallback={plan.fallback} (not robust) "
+        return True, head + (
             f"method={plan.method} solve_time={s.wall_time:.3f}s latency={latency:.3f}s "
             f"iterations={s.iterations} warm={str(s.warm_start).lower()} hessian={s.hessian} "
-            f"status={s.status} apex_stamp_ns={stamp_ns}"
+            f"status={s.status} fallback={plan.fallback or 'none'} apex_stamp_ns={stamp_ns}"
         )
 
     async def _wait_for(self, future, timeout_s: float):
@@ -255,7 +274,8 @@ class PlannerNode(Node):
             "plans_failed": self._counts["failed"],
             **self._last,
         }
-        level = DiagnosticStatus.OK if not self._counts["failed"] else DiagnosticStatus.WARN
+        degraded = self._counts["failed"] or self._last.get("fallback", "none") != "none"
+        level = DiagnosticStatus.WARN if degraded else DiagnosticStatus.OK
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         text = "solving" if busy else "idle"

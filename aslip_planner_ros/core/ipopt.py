@@ -1,0 +1,168 @@
+"""IPOPT plumbing: built NLPs and solvers (cached), one solve, and deadlines.
+
+NLPs are built once per structure (PlannerConfig.structure_key) and reused
+with new parameters, since building the robust problem costs far more than
+solving it. Solvers are cached per (PlannerConfig.solver_key, mode).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .config import PlannerConfig
+from .plan import SolverStats
+from .problem import Problem, build_problem
+
+# Solver modes: a cold start, a warm start with the exact Hessian, and a warm
+# start with an L-BFGS Hessian capped at config.quasi_newton_warm_iter iterations.
+COLD, WARM, WARM_LBFGS = "cold", "warm", "warm_lbfgs"
+
+# IPOPT options of a warm start: start from the given primal-dual point and
+# keep it interior (push it off the bounds as little as possible).
+WARM_OPTIONS = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_bound_frac": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9,
+    "ipopt.warm_start_slack_bound_frac": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+    "ipopt.mu_init": 1e-6,
+}
+
+_PROBLEMS: dict = {}  # built NLPs by structure
+_CACHE: dict = {}  # IPOPT solvers by (solver key, mode)
+
+
+class Deadline:
+    """A wall-clock instant (time.perf_counter) after which solves stop.
+
+    IPOPT's own max_wall_time is fixed when a solver is built; a deadline is
+    per request, so it is checked by an iteration callback instead (IPOPT
+    then ends with User_Requested_Stop, reported as TIMEOUT)."""
+
+    def __init__(self, budget_s: float | None = None):
+        self.at = None if budget_s is None else time.perf_counter() + float(budget_s)
+
+    def left(self) -> float:
+        return float("inf") if self.at is None else self.at - time.perf_counter()
+
+    def passed(self) -> bool:
+        return self.left() <= 0.0
+
+
+class _StopAtDeadline(ca.Callback):
+    """IPOPT iteration callback: asks IPOPT to stop once the current deadline passes."""
+
+    def __init__(self, name: str, nx: int, ng: int, np_: int):
+        ca.Callback.__init__(self)
+        self.deadline = Deadline()
+        self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = self._sizes[ca.nlpsol_out(i)]
+        return ca.Sparsity.dense(n, 1)
+
+    def eval(self, _args):
+        return [1 if self.deadline.passed() else 0]
+
+
+def problem_for(config: PlannerConfig) -> Problem:
+    key = config.structure_key()
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = build_problem(config)
+    return _PROBLEMS[key]
+
+
+def _options(config: PlannerConfig, mode: str) -> dict:
+    opts = {
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.tol": config.tol,
+        "ipopt.constr_viol_tol": config.tol,
+        "ipopt.max_iter": config.max_iter,
+        "ipopt.max_wall_time": config.max_wall_time,
+    }
+    if mode != COLD:
+        opts.update(WARM_OPTIONS)
+    if mode == WARM_LBFGS:
+        opts["ipopt.hessian_approximation"] = "limited-memory"
+        opts["ipopt.max_iter"] = config.quasi_newton_warm_iter
+    return opts
+
+
+def solver_for(config: PlannerConfig, mode: str = COLD):
+    """(problem, solver, deadline callback) for this config and mode."""
+    problem = problem_for(config)
+    key = (config.solver_key(), mode)
+    if key not in _CACHE:
+        nlp = problem.nlp
+        stop = _StopAtDeadline(
+            f"stop_{len(_CACHE)}", nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel()
+        )
+        opts = {**_options(config, mode), "iteration_callback": stop}
+        _CACHE[key] = (ca.nlpsol("aslip", "ipopt", nlp, opts), stop)
+    solver, stop = _CACHE[key]
+    return problem, solver, stop
+
+
+@dataclass
+class RawSolution:
+    problem: Problem
+    x: np.ndarray
+    params: np.ndarray
+    stats: SolverStats
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+
+def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = None):
+    """One IPOPT solve; with multipliers lam = (lam_x, lam_g) it is a warm start."""
+    mode = mode or (COLD if lam is None else WARM)
+    problem, solver, stop = solver_for(config, mode)
+    stop.deadline = deadline or Deadline()
+    bnd = problem.bounds
+    args = dict(x0=x0, p=params, **bnd)
+    if lam is not None:
+        args.update(lam_x0=lam[0], lam_g0=lam[1])
+    t0 = time.perf_counter()
+    sol = solver(**args)
+    wall = time.perf_counter() - t0
+    st = solver.stats()
+    x = np.asarray(sol["x"]).ravel()
+    g = np.asarray(sol["g"]).ravel()
+    viol = max(
+        float(np.max(np.maximum(bnd["lbg"] - g, 0), initial=0)),
+        float(np.max(np.maximum(g - bnd["ubg"], 0), initial=0)),
+        float(np.max(np.maximum(bnd["lbx"] - x, 0), initial=0)),
+        float(np.max(np.maximum(x - bnd["ubx"], 0), initial=0)),
+    )
+    success = bool(st.get("success", False)) and viol < 1e-6
+    stats = SolverStats(
+        success=success,
+        status=st.get("return_status", "unknown"),
+        iterations=int(st.get("iter_count", -1)),
+        wall_time=wall,
+        constraint_violation=viol,
+        objective=float(sol["f"]),
+    )
+    lam_x = np.asarray(sol["lam_x"]).ravel()
+    lam_g = np.asarray(sol["lam_g"]).ravel()
+    return RawSolution(problem, x, np.asarray(params, float), stats, lam_x, lam_g)

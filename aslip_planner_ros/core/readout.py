@@ -1,0 +1,144 @@
+"""Reading a Plan out of a converged NLP solution."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import model as mdl
+from .config import PlannerConfig
+from .ipopt import RawSolution
+from .plan import CaseTrajectory, Plan, SetpointProfile, TouchdownSchedule
+from .problem import PHASES, Problem
+from .setpoint import braking_tail, interpolant, piecewise_linear_accel
+
+# How long the published set point shows the held leg state after its tail [sqrt(l0/g)].
+TAIL_HOLD = 0.25
+
+
+def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
+    problem, x = raw.problem, raw.x
+    cases = [problem.read_case(x, c) for c in range(problem.n_cases)]
+    trajectories = [
+        _trajectory(config.model, offset, case) for offset, case in zip(config.cases, cases)
+    ]
+    if problem.robust:
+        setpoint, residual = _robust_setpoint(problem, raw, trajectories)
+        raw.stats.linking_residual = residual
+        pts = sorted((t.t_touchdown, t.theta) for t in trajectories)
+        # Cases are few (5 by default): monotone cubic interpolation between them
+        # leaves 10x smaller apex errors at the disturbances in between than linear.
+        touchdown = TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "pchip")
+    else:
+        nom = trajectories[0]
+        t, a = nominal_accel(cases[0])
+        setpoint = _profile(config, piecewise_linear_accel(t, a), nom.r0[0], nom.dr0[0])
+        touchdown = fixed_foot_schedule(nom, setpoint, start[1])
+    return Plan(
+        method=problem.config.method,
+        start=tuple(start),
+        goal=tuple(goal),
+        setpoint=setpoint,
+        touchdown=touchdown,
+        cases=trajectories,
+        solver=raw.stats,
+        config=config.to_dict(),
+    )
+
+
+def nominal_accel(case: dict):
+    """(times, accel) samples of a case over its whole step."""
+    times, values = [], []
+    t0 = 0.0
+    for name in PHASES:
+        ph = case[name]
+        n = ph["accel"].shape[1]
+        times.extend(t0 + np.linspace(0.0, ph["duration"], n))
+        values.extend(ph["accel"][0])
+        t0 += ph["duration"]
+    times, values = np.asarray(times), np.asarray(values)
+    keep = np.concatenate([[True], np.diff(times) > 1e-12])
+    return times[keep], values[keep]
+
+
+def _profile(config: PlannerConfig, acc, r0_start, dr0_start) -> SetpointProfile:
+    """The published profile: the plan's acceleration, then its braking tail."""
+    decel = config.tail_brake * config.model.accel_max
+    plan_end = float(acc.x[-1])
+    acc = braking_tail(acc, r0_start, dr0_start, decel, TAIL_HOLD)
+    return SetpointProfile(
+        breaks=[float(v) for v in acc.x],
+        accel_coeffs=np.asarray(acc.c).tolist(),
+        r0_start=float(r0_start),
+        dr0_start=float(dr0_start),
+        plan_end=plan_end,
+    )
+
+
+def _robust_setpoint(problem: Problem, raw: RawSolution, trajectories):
+    values, r0_0, dr0_0 = problem.shared_profile(raw.x)
+    knots = np.linspace(0.0, problem.param(raw.params, "span"), len(values))
+    acc = interpolant(knots, values, problem.config.linking)
+    setpoint = _profile(problem.config, acc, r0_0, dr0_0)
+    # The robust input is the profile itself; a node's set point is linked to
+    # it. How far the node set points sit from it:
+    residual = 0.0
+    for tr in trajectories:
+        r, v, a = setpoint.evaluate(np.asarray(tr.time))
+        tr.accel = [float(u) for u in a]
+        for got, want in ((tr.r0, r), (tr.dr0, v)):
+            residual = max(residual, float(np.max(np.abs(np.asarray(got) - want))))
+    return setpoint, residual
+
+
+def fixed_foot_schedule(nom: CaseTrajectory, setpoint: SetpointProfile, speed, n=120):
+    """The paper's policy for the minimum-effort plan: the leg points at a fixed
+    horizontal touchdown location. In descending flight x = V t whatever the
+    ground height, so the policy is a function of time alone."""
+    i = _touchdown_index(nom)
+    foot_x = nom.x[i] + nom.r0[i] * math.sin(nom.theta)
+    t_max = max(2.0 * nom.t_touchdown, nom.t_touchdown + 0.5)
+    times = np.unique(np.concatenate([np.linspace(0.0, t_max, n), [nom.t_touchdown]]))
+    r0, _, _ = setpoint.evaluate(times)
+    s = np.clip((foot_x - speed * times) / r0, -0.99, 0.99)
+    return TouchdownSchedule(times.tolist(), np.arcsin(s).tolist(), "linear")
+
+
+def _touchdown_index(tr: CaseTrajectory) -> int:
+    return tr.phase.index(1) - 1
+
+
+def _trajectory(p, offset, case) -> CaseTrajectory:
+    cols = {k: [] for k in ("time", "phase", "x", "y", "vx", "vy", "r0", "dr0", "accel", "force")}
+    t0 = 0.0
+    foot_x = 0.0
+    for i, name in enumerate(PHASES):
+        ph = case[name]
+        body, sp, acc = ph["body"], ph["setpoint"], ph["accel"]
+        n = body.shape[1]
+        t = t0 + np.linspace(0.0, ph["duration"], n)
+        if name == "stance":
+            foot_x = cols["x"][-1] - body[0, 0]
+        xs = body[0] + (foot_x if name != "descent" else 0.0)
+        force = (
+            mdl.leg_force(p, body[0], body[1], body[2], body[3], sp[0], sp[1])
+            if name == "stance"
+            else np.zeros(n)
+        )
+        for key, val in zip(
+            ("time", "x", "y", "vx", "vy", "r0", "dr0", "accel", "force"),
+            (t, xs, body[1], body[2], body[3], sp[0], sp[1], acc[0], force),
+        ):
+            cols[key].extend(float(v) for v in val)
+        cols["phase"].extend([i] * n)
+        t0 += ph["duration"]
+    d, s = case["descent"]["duration"], case["stance"]["duration"]
+    return CaseTrajectory(
+        offset=float(offset),
+        theta=case["theta"],
+        t_touchdown=d,
+        t_liftoff=d + s,
+        duration=t0,
+        **cols,
+    )

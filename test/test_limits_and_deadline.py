@@ -1,0 +1,118 @@
+"""Limits hold over the whole published set point (between nodes, past the
+last case, through the braking tail), and a time budget ends a plan call."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.model import ModelParams
+from aslip_planner_ros.core.plan import Plan
+from aslip_planner_ros.core.samples import wide_pairs
+from aslip_planner_ros.core.simulate import simulate, simulate_many
+from aslip_planner_ros.core.solver import PlanningError, plan_step
+
+P = ModelParams()
+# Pairs of the wide sample drawn with a seed the defaults were not tuned on.
+PAIRS = wide_pairs(4, seed=7)
+
+
+def dense_limits(plan):
+    """(smallest r0, largest r0, largest |r0''|) sampled every 1e-4 from the
+    apex to well past the plan's end."""
+    t = np.arange(0.0, plan.setpoint.t_end + 1.0, 1e-4)
+    r0, _, acc = plan.setpoint.evaluate(t)
+    return float(r0.min()), float(r0.max()), float(np.abs(acc).max())
+
+
+@pytest.fixture(scope="module", params=range(len(PAIRS)), ids=lambda i: f"pair{i}")
+def pair_plans(request):
+    start, goal = PAIRS[request.param]
+    return [plan_step(PlannerConfig(method=m), start, goal) for m in ("min_effort", "robust")]
+
+
+def test_set_point_stays_in_range_everywhere(pair_plans):
+    for plan in pair_plans:
+        lo, hi, acc = dense_limits(plan)
+        assert lo >= P.r0_min - 1e-9 and hi <= P.r0_max + 1e-9, (plan.method, lo, hi)
+        assert acc <= P.accel_max + 1e-9, (plan.method, acc)
+
+
+def test_plan_ends_at_rest_after_the_longest_case(pair_plans):
+    for plan in pair_plans:
+        sp = plan.setpoint
+        assert sp.plan_end >= max(c.duration for c in plan.cases) - 1e-9
+        r_end, v_end, a_end = sp.evaluate(sp.t_end)
+        later, v_later, a_later = sp.evaluate(sp.t_end + 5.0)
+        assert v_end == pytest.approx(0.0, abs=1e-9) and a_later == 0.0
+        assert later == pytest.approx(r_end, abs=1e-9)  # the leg holds still
+        # No jump where the tail begins: r0 and r0' are continuous there.
+        eps = 1e-9
+        before = sp.evaluate(sp.plan_end - eps)
+        after = sp.evaluate(sp.plan_end + eps)
+        assert abs(before[0] - after[0]) < 1e-8 and abs(before[1] - after[1]) < 1e-7
+
+
+def test_the_simulation_never_leaves_the_leg_range(pair_plans):
+    for plan in pair_plans:
+        for res in simulate_many(plan):
+            assert res.reason != "leg_limit", (plan.method, res.offset)
+
+
+def test_robust_plans_of_the_wide_sample_reach_their_goal(pair_plans):
+    robust = pair_plans[1]
+    for res in simulate_many(robust):
+        assert res.success, res.reason
+        assert max(abs(res.apex_height_error), abs(res.apex_speed_error)) < 1e-3
+
+
+def test_version_1_plan_files_are_still_read(robust_plan):
+    d = robust_plan.to_dict()
+    d["format_version"] = 1
+    d.pop("fallback")
+    d["setpoint"].pop("plan_end")
+    plan = Plan.from_dict(d)
+    assert plan.fallback == "" and plan.setpoint.plan_end is None
+    assert simulate(plan, 0.0).success
+
+
+# A request whose cold robust solve takes seconds here (a 0.6 sqrt(g l0) speed-up).
+SLOW = ((1.11, 0.605), (1.163, 1.154))
+
+
+def test_a_budget_ends_a_cold_robust_solve_with_timeout():
+    t0 = time.perf_counter()
+    with pytest.raises(PlanningError) as err:
+        plan_step(PlannerConfig(), *SLOW, budget_s=0.2)
+    took = time.perf_counter() - t0
+    assert err.value.code == "TIMEOUT" and err.value.fallback is None
+    assert took < 0.2 + 1.0, took  # the cold solve alone takes several seconds
+
+
+def test_a_timeout_can_carry_a_flagged_min_effort_fallback():
+    with pytest.raises(PlanningError) as err:
+        plan_step(PlannerConfig(), *SLOW, budget_s=0.2, fallback="min_effort")
+    plan = err.value.fallback
+    assert err.value.code == "TIMEOUT"
+    assert plan is not None and plan.fallback == "min_effort" and plan.method == "min_effort"
+    assert Plan.from_dict(plan.to_dict()).fallback == "min_effort"
+    res = simulate(plan, 0.0)
+    assert res.success and abs(res.apex_speed_error) < 1e-3
+
+
+def test_a_budget_that_suffices_changes_nothing(robust_plan):
+    plan = plan_step(PlannerConfig(), (1.1, 1.0), (1.1, 1.0), budget_s=60.0, fallback="min_effort")
+    assert plan.fallback == "" and plan.method == "robust"
+    assert plan.setpoint.accel_coeffs == robust_plan.setpoint.accel_coeffs
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"budget_s": -1.0}, {"budget_s": float("nan")}, {"fallback": "anything"}]
+)
+def test_bad_budget_or_fallback_is_rejected(kwargs):
+    with pytest.raises(PlanningError) as err:
+        plan_step(PlannerConfig(), (1.1, 1.0), (1.1, 1.0), **kwargs)
+    assert err.value.code == "INVALID_PARAMETERS"
