@@ -25,11 +25,19 @@ import numpy as np
 
 from .core.config import PlannerConfig
 from .core.library import GaitLibrary, consolidate, save_shard, solve_grid_point
-from .experiment import DEFAULT_HEIGHTS, DEFAULT_SPEEDS
+from .core.samples import WIDE
 
 
-def grid_points(heights, speeds) -> list:
-    return [tuple(float(v) for v in p) for p in itertools.product(heights, speeds, heights, speeds)]
+def grid_points(heights, speeds, max_dheight=math.inf, max_dspeed=math.inf) -> list:
+    """Every (start height, start speed, goal height, goal speed) of the axes
+    whose one-step changes stay within the limits (a step that changes more
+    than a robot asks for is not worth a library entry)."""
+    tol = 1e-9
+    return [
+        tuple(float(v) for v in p)
+        for p in itertools.product(heights, speeds, heights, speeds)
+        if abs(p[2] - p[0]) <= max_dheight + tol and abs(p[3] - p[1]) <= max_dspeed + tol
+    ]
 
 
 def axis(lo_hi, n) -> list:
@@ -96,9 +104,10 @@ def cmd_library_build(ns) -> int:
         speeds = axis([float(v) for v in ns.speeds.split(",")], ns.points_per_axis)
     except ValueError as exc:
         raise CliError(f"--heights and --speeds take LOW,HIGH: {exc}") from None
-    points = grid_points(heights, speeds)
+    points = grid_points(heights, speeds, ns.max_dheight, ns.max_dspeed)
     print(
-        f"{len(points)} grid points ({ns.points_per_axis} per axis), "
+        f"{len(points)} grid points ({ns.points_per_axis} per axis, one-step changes up to "
+        f"{ns.max_dheight:g} in height and {ns.max_dspeed:g} in speed), "
         f"{'Dask at ' + ns.scheduler if ns.scheduler else 'local process pool'}"
     )
     path = build_library(ns.out, points, PlannerConfig(), ns.scheduler, ns.workers)
@@ -132,8 +141,11 @@ def add_commands(sub) -> None:
     b = lsub.add_parser("build", help="solve a grid of start/goal apexes")
     b.add_argument("--out", required=True, help="library file (.npz)")
     b.add_argument("--points-per-axis", type=int, default=5)
-    b.add_argument("--heights", default=f"{DEFAULT_HEIGHTS[0]},{DEFAULT_HEIGHTS[-1]}")
-    b.add_argument("--speeds", default=f"{DEFAULT_SPEEDS[0]},{DEFAULT_SPEEDS[-1]}")
+    # Default: the operating envelope of the wide benchmark sample.
+    b.add_argument("--heights", default=f"{WIDE.height[0]},{WIDE.height[1]}")
+    b.add_argument("--speeds", default=f"{WIDE.speed[0]},{WIDE.speed[1]}")
+    b.add_argument("--max-dheight", type=float, default=WIDE.max_dheight)
+    b.add_argument("--max-dspeed", type=float, default=WIDE.max_dspeed)
     b.add_argument("--workers", type=int, help="local processes (default: one per core)")
     b.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     b.set_defaults(func=cmd_library_build)

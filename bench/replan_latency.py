@@ -1,12 +1,14 @@
 """Re-planning latency: warm starts from a gait library against cold solves.
 
-Requests: --requests random start/goal apexes drawn uniformly (seed 1) inside
-the library's range, so almost never on a grid point. Each request is planned
+Requests: --requests start/goal pairs of the wide envelope
+(`core.samples.wide_pairs`, seed 1, every one-step change drawn uniformly up to
++-0.6 in speed and +-0.15 in height), so almost never on a grid point; pairs
+outside the library's range are skipped (the count is printed). Each request is planned
 warm (library) and cold, in alternation, in the same run; the time is the
 whole plan_step call (seeds, solve and plan read-out). Warm plans are then
 tested in simulation on 11 ground offsets in [-0.1, 0.1].
 
-    python bench/replan_latency.py LIBRARY.npz [--requests 100] [--method robust]
+    python bench/replan_latency.py LIBRARY.npz [--requests 200] [--method robust]
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import time
 import numpy as np
 
 from aslip_planner_ros.core.library import GaitLibrary
+from aslip_planner_ros.core.samples import wide_pairs
 from aslip_planner_ros.core.simulate import simulate_many
 from aslip_planner_ros.core.solver import PlanningError, plan_step, prepare
 
@@ -41,15 +44,17 @@ def row(name, times, solved, n):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("library")
-    ap.add_argument("--requests", type=int, default=100)
+    ap.add_argument("--requests", type=int, default=200)
     ap.add_argument("--method", default="robust", choices=("robust", "min_effort"))
     ap.add_argument("--no-sim", action="store_true", help="skip the simulation check")
     ns = ap.parse_args()
     lib = GaitLibrary.load(ns.library)
     cfg = lib.config.with_(method=ns.method)
     lo, hi = lib.bounds
-    rng = np.random.default_rng(1)
-    pts = rng.uniform(lo, hi, size=(ns.requests, 4))
+    pairs = [(*s, *g) for s, g in wide_pairs(ns.requests, seed=1, extreme=False)]
+    pts = [p for p in pairs if np.all(np.asarray(p) >= lo) and np.all(np.asarray(p) <= hi)]
+    print(f"{len(pts)} of {len(pairs)} requests inside the library's range")
+    ns.requests = len(pts)
     exact = cfg.with_(quasi_newton_warm_iter=0)
     for c in (cfg, exact):  # build every solver before timing
         prepare(c, lib)

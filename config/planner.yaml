@@ -21,3 +21,4 @@ aslip_planner:
     quasi_newton_warm_iter: 10  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
     warm_up: true
     library: ""                 # gait library (.npz) for warm starts; "" = cold solves
+    library_learn: false        # add every cold-solved plan to the library file (atomic rewrite)

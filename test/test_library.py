@@ -61,7 +61,8 @@ def test_warm_plans_pass_the_same_checks_as_cold_plans(library, start, goal, qua
     lib = GaitLibrary.load(library)
     cfg = PlannerConfig(quasi_newton_warm_iter=quasi_newton)
     warm = plan_step(cfg, start, goal, library=lib)
-    cold = plan_step(cfg, start, goal)
+    # The cold reference uses the same kind of Hessian as the warm solve.
+    cold = plan_step(cfg.with_(cold_hessian=hessian), start, goal)
     assert warm.solver.warm_start and not cold.solver.warm_start
     assert warm.solver.hessian == hessian  # the quick L-BFGS attempt converged
     assert warm.solver.iterations < cold.solver.iterations

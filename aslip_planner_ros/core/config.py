@@ -12,6 +12,7 @@ METHODS = ("robust", "min_effort")
 COLLOCATION_SCHEMES = ("trapezoidal", "hermite_simpson")
 DEFAULT_OFFSETS = (0.10, 0.05, -0.05, -0.10)
 FALLBACKS = ("none", "min_effort", "library")
+HESSIANS = ("lbfgs", "exact")
 # Version of the NLP's transcription: decision vectors (gait libraries) of
 # another version are not reused. 2: no per-node input variables in the robust
 # problem, limits sampled over the whole profile, braking tail.
@@ -47,6 +48,11 @@ class PlannerConfig:
     tail_brake: after the plan's end the set point brakes to rest at this
         fraction of the acceleration limit and then holds (see README).
     formulation: transcription version (FORMULATION); a gait library records it.
+    cold_hessian: Hessian of IPOPT in a robust cold solve, "lbfgs" (limited
+        memory) or "exact". On the wide sample L-BFGS solved the same pairs with
+        the same accuracy, its 95th percentile a third of the exact Hessian's
+        (the robust problem has no cost, so the exact Lagrangian Hessian is
+        constraint curvature alone, indefinite and costly to factor).
     quasi_newton_warm_iter: a robust warm start first runs IPOPT with an
         L-BFGS Hessian for at most this many iterations, then, if that has not
         converged, with the exact Hessian (0: exact Hessian only). The robust
@@ -68,10 +74,16 @@ class PlannerConfig:
     limit_samples: int = field(default=6, metadata=_NLP)
     tail_brake: float = field(default=1.0, metadata=_NLP)
     formulation: int = field(default=FORMULATION, metadata=_NLP)
+    cold_hessian: str = field(default="lbfgs", metadata=_SOLVER)
     quasi_newton_warm_iter: int = field(default=10, metadata=_SOLVER)
     tol: float = field(default=1e-9, metadata=_SOLVER)
     max_iter: int = field(default=500, metadata=_SOLVER)
     max_wall_time: float = field(default=30.0, metadata=_SOLVER)
+
+    def __post_init__(self):
+        # Sequences given as lists still make a hashable config (the cache keys).
+        for name in ("offsets", "nodes"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
 
     def validate(self) -> None:
         self.model.validate()
@@ -100,6 +112,8 @@ class PlannerConfig:
             raise ValueError(f"limit_samples must be in [1, 50], got {self.limit_samples}")
         if not (math.isfinite(self.tail_brake) and 0.05 <= self.tail_brake <= 1.0):
             raise ValueError(f"tail_brake must be in [0.05, 1], got {self.tail_brake}")
+        if self.cold_hessian not in HESSIANS:
+            raise ValueError(f"cold_hessian must be one of {HESSIANS}, got {self.cold_hessian!r}")
         if not self.max_wall_time > 0:
             raise ValueError("max_wall_time must be positive")
 

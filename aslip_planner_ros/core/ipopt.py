@@ -102,6 +102,8 @@ def _options(config: PlannerConfig, mode: str) -> dict:
     }
     if mode != COLD:
         opts.update(WARM_OPTIONS)
+    elif config.method == "robust" and config.cold_hessian == "lbfgs":
+        opts["ipopt.hessian_approximation"] = "limited-memory"
     if mode == WARM_LBFGS:
         opts["ipopt.hessian_approximation"] = "limited-memory"
         opts["ipopt.max_iter"] = config.quasi_newton_warm_iter

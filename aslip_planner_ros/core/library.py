@@ -19,6 +19,7 @@ Lookups normalise each coordinate by the grid's range and search a k-d tree.
 from __future__ import annotations
 
 import json
+import os
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +36,15 @@ METHODS = ("robust", "min_effort")
 
 class LibraryError(ValueError):
     pass
+
+
+def _append_row(rows: np.ndarray, row) -> np.ndarray:
+    """rows with one more row: row, or NaN (an unsolved method) of the same width."""
+    width = len(row) if row is not None else rows.shape[1]
+    if rows.shape[1] != width:  # the first solution of this method: widen the NaN rows
+        rows = np.full((rows.shape[0], width), np.nan)
+    new = np.full(width, np.nan) if row is None else np.asarray(row, float)
+    return np.vstack([rows, new[None, :]])
 
 
 @dataclass
@@ -125,14 +135,68 @@ class GaitLibrary:
     def __init__(self, data: dict, path: str = ""):
         self.path = path
         self.config = PlannerConfig.from_dict(json.loads(str(data["config_json"])))
-        self.keys = np.asarray(data["keys"], float)
-        lo, hi = self.keys.min(axis=0), self.keys.max(axis=0)
-        self._lo, self._scale = lo, np.where(hi > lo, hi - lo, 1.0)
         self._data = data
+        self._index()
+
+    def _index(self) -> None:
+        data = self._data
+        self.keys = np.asarray(data["keys"], float).reshape(-1, 4)
+        if len(self.keys):
+            lo, hi = self.keys.min(axis=0), self.keys.max(axis=0)
+        else:
+            lo, hi = np.zeros(4), np.ones(4)
+        self._lo, self._scale = lo, np.where(hi > lo, hi - lo, 1.0)
         self._trees = {}
         for m in METHODS:
             ok = np.flatnonzero(data[f"{m}_ok"])
             self._trees[m] = (ok, cKDTree(self._normalise(self.keys[ok])) if len(ok) else None)
+
+    @classmethod
+    def empty(cls, config: PlannerConfig) -> GaitLibrary:
+        """A library with no entry yet, for solutions added as they come (add)."""
+        data = {
+            "format_version": np.int64(FORMAT_VERSION),
+            "config_json": np.array(json.dumps(config.with_(method="robust").to_dict())),
+            "keys": np.zeros((0, 4)),
+        }
+        for m in METHODS:
+            data[f"{m}_ok"] = np.zeros(0, bool)
+            for f in ("x", "lam_x", "lam_g"):
+                data[f"{m}_{f}"] = np.zeros((0, 0))
+            data[f"{m}_span"] = np.zeros(0)
+            data[f"{m}_plan_blob"] = np.zeros(0, np.uint8)
+            data[f"{m}_plan_offsets"] = np.zeros(1, np.int64)
+        return cls(data)
+
+    def add(self, method: str, key, raw, plan: Plan) -> None:
+        """One more entry: a solution of method for key = (start, goal). New
+        arrays, never changed in place, so a save running meanwhile sees a
+        consistent library."""
+        d = dict(self._data)
+        d["keys"] = np.vstack([d["keys"].reshape(-1, 4), np.asarray(key, float)])
+        row = {"x": raw.x, "lam_x": raw.lam_x, "lam_g": raw.lam_g}
+        blob = np.frombuffer(zlib.compress(json.dumps(plan.to_dict()).encode()), np.uint8)
+        for m in METHODS:
+            mine = m == method
+            d[f"{m}_ok"] = np.append(d[f"{m}_ok"], mine)
+            for f in ("x", "lam_x", "lam_g"):
+                d[f"{m}_{f}"] = _append_row(d[f"{m}_{f}"], row[f] if mine else None)
+            span = raw.problem.param(raw.params, "span") if mine else np.nan
+            d[f"{m}_span"] = np.append(d[f"{m}_span"], span)
+            b = blob if mine else np.zeros(0, np.uint8)
+            d[f"{m}_plan_blob"] = np.concatenate([d[f"{m}_plan_blob"], b])
+            offsets = d[f"{m}_plan_offsets"]
+            d[f"{m}_plan_offsets"] = np.append(offsets, offsets[-1] + len(b))
+        self._data = d
+        self._index()
+
+    def save(self, path) -> Path:
+        """Write the library atomically: a kill during the write leaves the old file."""
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+        np.savez(tmp, **self._data)
+        os.replace(tmp, path)
+        return path
 
     @classmethod
     def load(cls, path) -> GaitLibrary:

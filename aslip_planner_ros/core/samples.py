@@ -32,15 +32,16 @@ def _goal(rng, value, limits, max_change, extreme):
     return rng.uniform(lo, hi)
 
 
-def wide_pairs(n: int = 48, seed: int = 0, envelope: Envelope = WIDE) -> list:
-    """n (start, goal) pairs over the envelope, rounded to 1e-3."""
+def wide_pairs(n: int = 48, seed: int = 0, envelope: Envelope = WIDE, extreme=True) -> list:
+    """n (start, goal) pairs over the envelope, rounded to 1e-3; extreme=False
+    draws every change uniformly (no pair forced to the largest change)."""
     rng = np.random.default_rng(seed)
     pairs = []
     for i in range(n):
-        extreme = i % 3 == 0
+        extreme_pair = extreme and i % 3 == 0
         h0 = rng.uniform(*envelope.height)
         v0 = rng.uniform(*envelope.speed)
-        h1 = _goal(rng, h0, envelope.height, envelope.max_dheight, extreme)
-        v1 = _goal(rng, v0, envelope.speed, envelope.max_dspeed, extreme)
+        h1 = _goal(rng, h0, envelope.height, envelope.max_dheight, extreme_pair)
+        v1 = _goal(rng, v0, envelope.speed, envelope.max_dspeed, extreme_pair)
         pairs.append(((round(h0, 3), round(v0, 3)), (round(h1, 3), round(v1, 3))))
     return pairs

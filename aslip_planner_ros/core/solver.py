@@ -106,7 +106,9 @@ def robust_seed(config: PlannerConfig, start, goal, deadline=None):
 
 def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None) -> RawSolution:
     x0, params = robust_seed(config, start, goal, deadline)
-    return ipopt.solve(config, params, x0, deadline=deadline)
+    raw = ipopt.solve(config, params, x0, deadline=deadline)
+    raw.stats.hessian = config.cold_hessian
+    return raw
 
 
 def prepare(config: PlannerConfig, library=None) -> None:

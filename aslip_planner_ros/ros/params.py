@@ -76,6 +76,13 @@ PLANNER_PARAMETERS = {
             description="gait library file for warm starts ('' = cold solves only)"
         ),
     ),
+    "library_learn": (
+        False,
+        ParameterDescriptor(
+            description="add every plan solved cold to the library file (created if missing; "
+            "rewritten atomically)"
+        ),
+    ),
 }
 
 
@@ -96,6 +103,7 @@ class PlannerSettings:
     library: str = ""
     time_budget: float = 0.0  # the parameter: 0 = descending flight, < 0 = none
     fallback: str = "none"
+    library_learn: bool = False
 
     def budget_s(self, start_height: float) -> float | None:
         """Seconds for a plan call from an apex at start_height [l0]."""
@@ -124,6 +132,8 @@ def planner_settings(node) -> PlannerSettings:
     config.validate()
     if g["fallback"] not in FALLBACKS:
         raise ValueError(f"fallback must be one of {FALLBACKS}, got {g['fallback']!r}")
+    if g["library_learn"] and not g["library"]:
+        raise ValueError("library_learn needs a library file (parameter library)")
     units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
     units.validate()
     return PlannerSettings(
@@ -133,4 +143,5 @@ def planner_settings(node) -> PlannerSettings:
         str(g["library"]),
         float(g["time_budget"]),
         str(g["fallback"]),
+        bool(g["library_learn"]),
     )

@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import sys
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 
 import rclpy
@@ -47,18 +49,19 @@ _LIBRARIES: dict = {}  # in the worker process: loaded gait libraries by path
 
 
 def solve_in_worker(
-    config: dict, start, goal, library: str = "", budget_s=None, fallback="none"
+    config: dict, start, goal, library: str = "", budget_s=None, fallback="none", learn=False
 ) -> dict:
     """Runs in the worker process; returns a plan dict (with the reason when it
-    is a fallback) or an error dict."""
+    is a fallback) or an error dict. With learn, a plan solved cold is added to
+    the library and the file rewritten (atomically) before the next solve."""
     from ..core.library import LibraryError
-    from ..core.solver import PlanningError, plan_step
+    from ..core.solver import PlanningError, Request, plan_step_raw
 
+    cfg = PlannerConfig.from_dict(config)
     try:
-        lib = _library(library)
-        cfg = PlannerConfig.from_dict(config)
-        plan = plan_step(cfg, start, goal, library=lib, budget_s=budget_s, fallback=fallback)
-        return {"plan": plan.to_dict()}
+        lib = _library(library, cfg if learn else None)
+        request = Request(tuple(start), tuple(goal), budget_s, fallback)
+        plan, raw = plan_step_raw(cfg, request.start, request.goal, lib, request)
     except LibraryError as exc:
         return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
     except PlanningError as exc:
@@ -67,25 +70,49 @@ def solve_in_worker(
         if exc.fallback is not None:
             out["plan"] = exc.fallback.to_dict()
         return out
+    if learn and not raw.stats.warm_start and lib.serves(cfg):
+        lib.add(cfg.method, (*plan.start, *plan.goal), raw, plan)
+        _SAVES.submit(lib.save, library)  # in the background: the answer goes first
+    return {"plan": plan.to_dict()}
 
 
-def prepare_in_worker(config: dict, library: str = "") -> None:
+def prepare_in_worker(config: dict, library: str = "", learn=False) -> None:
     """Runs in the worker process: load the library, build every solver."""
     from ..core.library import LibraryError
     from ..core.solver import prepare
 
+    cfg = PlannerConfig.from_dict(config)
     try:
-        lib = _library(library)
+        lib = _library(library, cfg if learn else None)
     except LibraryError:
         lib = None  # reported by the first plan call, which loads it again
-    prepare(PlannerConfig.from_dict(config), lib)
+    prepare(cfg, lib)
 
 
-def _library(path: str):
+def _die_with_parent() -> None:
+    """Worker initializer: on Linux, the kernel kills the worker when the node
+    dies, even by SIGKILL (no orphaned solver holding its memory)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+
+
+# In the worker process: one thread writes library files, in order.
+_SAVES = ThreadPoolExecutor(max_workers=1)
+
+
+def _library(path: str, learn_config: PlannerConfig | None = None):
+    """The library at path (loaded once per worker); with learn_config, a new
+    empty one for that config where the file does not exist yet."""
     from ..core.library import GaitLibrary
 
     if path and path not in _LIBRARIES:
-        _LIBRARIES[path] = GaitLibrary.load(path)
+        if learn_config is not None and not os.path.exists(path):
+            _LIBRARIES[path] = GaitLibrary.empty(learn_config)
+        else:
+            _LIBRARIES[path] = GaitLibrary.load(path)
     return _LIBRARIES.get(path)
 
 
@@ -122,11 +149,15 @@ class PlannerNode(Node):
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
             os.environ.setdefault(var, "1")
         ctx = multiprocessing.get_context("spawn")  # never fork a process running DDS
-        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+        self._pool = ProcessPoolExecutor(
+            max_workers=1, mp_context=ctx, initializer=_die_with_parent
+        )
         if self.get_parameter("warm_up").value:
             # Builds and caches every solver so that no real request waits for one.
             s = planner_settings(self)
-            future = self._pool.submit(prepare_in_worker, s.config.to_dict(), s.library)
+            future = self._pool.submit(
+                prepare_in_worker, s.config.to_dict(), s.library, s.library_learn
+            )
             future.add_done_callback(self._on_warm_up)
 
     def _on_warm_up(self, future):
@@ -203,6 +234,7 @@ class PlannerNode(Node):
             settings.library,
             budget,
             settings.fallback,
+            settings.library_learn,
         )
         hard_limit = 6.0 * settings.config.max_wall_time + 30.0
         try:
