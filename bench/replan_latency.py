@@ -47,9 +47,14 @@ def main():
     ap.add_argument("--requests", type=int, default=200)
     ap.add_argument("--method", default="robust", choices=("robust", "min_effort"))
     ap.add_argument("--no-sim", action="store_true", help="skip the simulation check")
+    ap.add_argument(
+        "--quasi-newton-iter", type=int, help="L-BFGS warm iterations (default: the library's)"
+    )
     ns = ap.parse_args()
     lib = GaitLibrary.load(ns.library)
     cfg = lib.config.with_(method=ns.method)
+    if ns.quasi_newton_iter is not None:
+        cfg = cfg.with_(quasi_newton_warm_iter=ns.quasi_newton_iter)
     lo, hi = lib.bounds
     pairs = [(*s, *g) for s, g in wide_pairs(ns.requests, seed=1, extreme=False)]
     pts = [p for p in pairs if np.all(np.asarray(p) >= lo) and np.all(np.asarray(p) <= hi)]

@@ -145,3 +145,25 @@ def test_solver_failure_is_reported_with_its_status():
     assert err.value.code == "NOT_CONVERGED"
     assert err.value.stats.status == "Maximum_Iterations_Exceeded"
     assert "did not converge" in str(err.value)
+
+
+def test_request_checks_import_without_casadi():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from aslip_planner_ros.core.requests import check_apex, ErrorCode; "
+        "check_apex('start', (1.1, 1.0)); assert 'casadi' not in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_cache_keys_follow_the_config_fields():
+    base = PlannerConfig()
+    # A field that changes the NLP changes the structure key ...
+    assert base.with_(control_points=12).structure_key() != base.structure_key()
+    assert base.with_(tail_brake=0.5).structure_key() != base.structure_key()
+    # ... IPOPT options change only the solver key, the offsets neither.
+    assert base.with_(tol=1e-6).structure_key() == base.structure_key()
+    assert base.with_(tol=1e-6).solver_key() != base.solver_key()
+    assert base.with_(offsets=(0.2, 0.1, -0.1, -0.2)).solver_key() == base.solver_key()
