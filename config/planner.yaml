@@ -18,7 +18,7 @@ aslip_planner:
     fallback: none              # none | min_effort | library: answered (flagged) when the robust plan is late
     apex_vz_tolerance: 0.05     # [m/s]
     diagnostics_rate: 2.0       # [Hz]
-    quasi_newton_warm_iter: 10  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
+    quasi_newton_warm_iter: 25  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
     warm_up: true
     library: ""                 # gait library (.npz) for warm starts; "" = cold solves
     library_learn: false        # add every cold-solved plan to the library file (atomic rewrite)

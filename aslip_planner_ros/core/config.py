@@ -75,7 +75,7 @@ class PlannerConfig:
     tail_brake: float = field(default=1.0, metadata=_NLP)
     formulation: int = field(default=FORMULATION, metadata=_NLP)
     cold_hessian: str = field(default="lbfgs", metadata=_SOLVER)
-    quasi_newton_warm_iter: int = field(default=10, metadata=_SOLVER)
+    quasi_newton_warm_iter: int = field(default=25, metadata=_SOLVER)
     tol: float = field(default=1e-9, metadata=_SOLVER)
     max_iter: int = field(default=500, metadata=_SOLVER)
     max_wall_time: float = field(default=30.0, metadata=_SOLVER)

@@ -66,7 +66,7 @@ PLANNER_PARAMETERS = {
     "apex_vz_tolerance": (0.05, _float(0.0, 10.0, "largest |vz| accepted as an apex [m/s]")),
     "diagnostics_rate": (2.0, _float(0.1, 100.0, "diagnostics publication rate [Hz]")),
     "quasi_newton_warm_iter": (
-        10,
+        25,
         _int(0, 1000, "L-BFGS iterations tried first on a robust warm start (0 = exact only)"),
     ),
     "warm_up": (True, ParameterDescriptor(description="build the NLP at start-up")),
