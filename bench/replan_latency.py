@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.library import GaitLibrary
 from aslip_planner_ros.core.samples import wide_pairs
 from aslip_planner_ros.core.simulate import simulate_many
@@ -48,13 +49,15 @@ def main():
     ap.add_argument("--method", default="robust", choices=("robust", "min_effort"))
     ap.add_argument("--no-sim", action="store_true", help="skip the simulation check")
     ap.add_argument(
-        "--quasi-newton-iter", type=int, help="L-BFGS warm iterations (default: the library's)"
+        "--quasi-newton-iter",
+        type=int,
+        default=PlannerConfig().quasi_newton_warm_iter,
+        help="L-BFGS iterations of the quick warm attempt (default: the planner's default)",
     )
     ns = ap.parse_args()
     lib = GaitLibrary.load(ns.library)
-    cfg = lib.config.with_(method=ns.method)
-    if ns.quasi_newton_iter is not None:
-        cfg = cfg.with_(quasi_newton_warm_iter=ns.quasi_newton_iter)
+    # The library fixes the NLP; the solver settings are the planner's defaults.
+    cfg = lib.config.with_(method=ns.method, quasi_newton_warm_iter=ns.quasi_newton_iter)
     lo, hi = lib.bounds
     pairs = [(*s, *g) for s, g in wide_pairs(ns.requests, seed=1, extreme=False)]
     pts = [p for p in pairs if np.all(np.asarray(p) >= lo) and np.all(np.asarray(p) <= hi)]
