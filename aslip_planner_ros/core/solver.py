@@ -7,8 +7,6 @@ read-out in `readout`. This module is the planner's entry point.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from . import ipopt
@@ -37,16 +35,6 @@ RETRY_SPAN_MARGINS = (1.5, 1.1)
 # Time kept back from a request's budget for its fallback plan and read-out [s]:
 # a minimum-effort solve takes about 25 ms here.
 FALLBACK_RESERVE_S = 0.05
-
-
-@dataclass(frozen=True)
-class Request:
-    """One planning request: where from, where to, and how long it may take."""
-
-    start: tuple
-    goal: tuple
-    budget_s: float | None = None  # wall-clock seconds for the whole call; None: no limit
-    fallback: str = "none"  # FALLBACKS: what to return when the robust plan is not ready
 
 
 def make_params(config, start, goal, span=1.0, leg=(0.95, 0.0)) -> np.ndarray:
@@ -113,14 +101,13 @@ def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None) -> RawS
 
 def prepare(config: PlannerConfig, library=None) -> None:
     """Build every NLP and IPOPT solver a request may need, so that none pays
-    for it (building the robust solvers takes seconds): the cold path's, by
-    planning one step, the fallback's, and the warm modes' when the library
-    serves config."""
+    for it (building the robust solvers takes seconds): the cold path's (which
+    includes the minimum-effort fallback's), by planning one step, and the warm
+    modes' when the library serves config."""
     try:
         plan_step(config, (1.1, 1.0), (1.1, 1.0))
     except PlanningError:
         pass  # the solvers are built whether or not this step converges
-    ipopt.solver_for(config.with_(method="min_effort"))
     if library is not None and library.serves(config):
         for mode in (WARM_LBFGS, WARM) if _quick_warm(config) else (WARM,):
             ipopt.solver_for(config, mode)
@@ -140,40 +127,39 @@ def plan_step(
     "min_effort" or "library" the error carries a fallback plan of that kind
     (Plan.fallback says which; it is not robust to ground height errors).
     """
-    request = Request(start, goal, budget_s, fallback)
-    return plan_step_raw(config, request.start, request.goal, library, request)[0]
+    return plan_step_raw(config, start, goal, library, budget_s, fallback)[0]
 
 
-def plan_step_raw(config: PlannerConfig, start, goal, library=None, request=None):
+def plan_step_raw(config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none"):
+    """plan_step, returning (plan, the RawSolution it was read from)."""
     try:
         config.validate()
     except ValueError as exc:
         raise PlanningError(ErrorCode.INVALID_PARAMETERS, str(exc)) from None
-    request = request or Request(start, goal)
-    _check_request(request)
+    _check_budget(budget_s, fallback)
     start, goal = check_apex("start", start), check_apex("goal", goal)
     robust = config.method == "robust"
-    reserve = FALLBACK_RESERVE_S if robust and request.fallback != "none" else 0.0
-    final = Deadline(request.budget_s)
-    deadline = Deadline(None if request.budget_s is None else request.budget_s - reserve)
+    reserve = FALLBACK_RESERVE_S if robust and fallback != "none" else 0.0
+    final = Deadline(budget_s)
+    deadline = Deadline(None if budget_s is None else budget_s - reserve)
     try:
         return _solve(config, start, goal, library, deadline)
     except PlanningError as exc:
-        if robust and exc.code == ErrorCode.TIMEOUT and request.fallback != "none":
+        if robust and exc.code == ErrorCode.TIMEOUT and fallback != "none":
             # The fallback gets what is left, but never less than its reserve:
             # an answer late by that much beats no plan at all.
             left = Deadline(max(final.left(), FALLBACK_RESERVE_S))
-            exc.fallback = _fallback(config, start, goal, library, request.fallback, left)
+            exc.fallback = _fallback(config, start, goal, library, fallback, left)
         raise
 
 
-def _check_request(request: Request) -> None:
-    if request.fallback not in FALLBACKS:
+def _check_budget(budget_s, fallback: str) -> None:
+    if fallback not in FALLBACKS:
         raise PlanningError(
             ErrorCode.INVALID_PARAMETERS,
-            f"fallback must be one of {FALLBACKS}, got {request.fallback!r}",
+            f"fallback must be one of {FALLBACKS}, got {fallback!r}",
         )
-    b = request.budget_s
+    b = budget_s
     if b is not None and not (np.isfinite(b) and b > 0):
         raise PlanningError(
             ErrorCode.INVALID_PARAMETERS, f"time budget must be a positive number, got {b!r}"

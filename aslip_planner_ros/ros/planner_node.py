@@ -53,15 +53,14 @@ def solve_in_worker(
 ) -> dict:
     """Runs in the worker process; returns a plan dict (with the reason when it
     is a fallback) or an error dict. With learn, a plan solved cold is added to
-    the library and the file rewritten (atomically) before the next solve."""
+    the library, whose file a background thread then rewrites (atomically)."""
     from ..core.library import LibraryError
-    from ..core.solver import PlanningError, Request, plan_step_raw
+    from ..core.solver import PlanningError, plan_step_raw
 
     cfg = PlannerConfig.from_dict(config)
     try:
         lib = _library(library, cfg if learn else None)
-        request = Request(tuple(start), tuple(goal), budget_s, fallback)
-        plan, raw = plan_step_raw(cfg, request.start, request.goal, lib, request)
+        plan, raw = plan_step_raw(cfg, start, goal, lib, budget_s, fallback)
     except LibraryError as exc:
         return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
     except PlanningError as exc:
