@@ -33,8 +33,11 @@ __all__ = [
 RETRY_SPAN_MARGINS = (1.5, 1.1)
 
 # Time kept back from a request's budget for its fallback plan and read-out [s]:
-# a minimum-effort solve takes about 25 ms here.
-FALLBACK_RESERVE_S = 0.05
+# a minimum-effort solve takes 25-65 ms here (the wide sample's large changes).
+FALLBACK_RESERVE_S = 0.1
+# The fallback is stopped no earlier than this after the robust attempt [s]: a
+# plan somewhat late beats none (the budget's end alone cut off slow ones).
+FALLBACK_MIN_S = 0.5
 
 
 def make_params(config, start, goal, span=1.0, leg=(0.95, 0.0)) -> np.ndarray:
@@ -146,9 +149,7 @@ def plan_step_raw(config: PlannerConfig, start, goal, library=None, budget_s=Non
         return _solve(config, start, goal, library, deadline)
     except PlanningError as exc:
         if robust and exc.code == ErrorCode.TIMEOUT and fallback != "none":
-            # The fallback gets what is left, but never less than its reserve:
-            # an answer late by that much beats no plan at all.
-            left = Deadline(max(final.left(), FALLBACK_RESERVE_S))
+            left = Deadline(max(final.left(), FALLBACK_MIN_S))
             exc.fallback = _fallback(config, start, goal, library, fallback, left)
         raise
 
