@@ -6,9 +6,8 @@ ros2 launch aslip_planner_ros planner.launch.py
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch_ros.actions import Node
-
 from launch import LaunchDescription
+from launch_ros.actions import Node
 
 
 def generate_launch_description():

@@ -4,10 +4,12 @@ type: diagnostic_msgs/msg/DiagnosticArray
 node: aslip_planner
 direction: publishes
 qos: {reliability: reliable, durability: volatile, depth: 10}
-meaning: "Solver statistics, at diagnostics_rate and after every plan call. Status name 'aslip_planner: solver'; level WARN once any call failed, or while the last plan is a fallback."
+meaning: "Solver statistics, at diagnostics_rate (also while inactive) and after every plan call. Status name 'aslip_planner: solver'; level WARN once any call failed, or while the last plan is a fallback."
 fields:
+  status[].values active: {meaning: the node is in the lifecycle state active, units: "-"}
   status[].values busy: {meaning: a solve is running, units: "-"}
-  status[].values plans_ok / plans_failed: {meaning: counts of plan calls, units: "-"}
+  status[].values plans_ok: {meaning: plan calls answered SUCCESS, units: "-"}
+  status[].values plans_failed: {meaning: plan calls answered with another code, units: "-"}
   status[].values status: {meaning: IPOPT return status of the last solve, units: "-"}
   status[].values solve_time: {meaning: final NLP solve time of the last plan, units: s}
   status[].values latency: {meaning: whole planning time of the last call (seeds included), units: s}
@@ -16,3 +18,5 @@ fields:
   status[].values budget: {meaning: time budget of the last call (-1 = none), units: s}
   status[].values fallback: {meaning: "none, or the kind of fallback plan the last call published", units: "-"}
   status[].values robust: {meaning: whether the last plan is a robust plan, units: "-"}
+  status[].values worker_pid: {meaning: process id of the solver process (0 when unconfigured), units: "-"}
+  status[].values worker_restarts: {meaning: solver processes started after one ended, units: "-"}

@@ -1,12 +1,12 @@
 name: goal
 kind: topic
-type: nav_msgs/msg/Odometry
+type: aslip_planner_interfaces/msg/ApexState
 node: aslip_planner
 direction: subscribes
 qos: {reliability: reliable, durability: volatile, depth: 10}
-meaning: The desired next apex.
+meaning: The desired next apex, when a PlanStep request names none.
 fields:
-  pose.pose.position.z: {meaning: desired apex height above the ground of the step, units: m}
-  twist.twist.linear.x: {meaning: desired forward speed, units: m/s}
-  twist.twist.linear.z: {meaning: "must be ~0 (an apex)", units: m/s}
+  height: {meaning: desired apex height above the ground of the step, units: m}
+  speed: {meaning: desired forward speed, units: m/s}
+  vertical_speed: {meaning: "must be ~0 (an apex)", units: m/s}
 errors: [NO_GOAL, INVALID_GOAL]

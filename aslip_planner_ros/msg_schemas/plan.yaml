@@ -1,20 +1,41 @@
 name: plan
 kind: service
-type: std_srvs/srv/Trigger
+type: aslip_planner_interfaces/srv/PlanStep
 node: aslip_planner
 direction: serves
-meaning: Plan one step from the latest apex_state to the latest goal.
+meaning: "Plan one step, apex to apex, and publish it on setpoint_trajectory and touchdown_schedule. One plan is solved at a time: a call during a solve is answered BUSY at once (not queued). Answered INACTIVE unless the node is in the lifecycle state active."
 fields:
-  response.success: {meaning: true when a plan was published (possibly a fallback, see message), units: "-"}
-  response.message: {meaning: "on success 'method=... solve_time=...s latency=...s iterations=... warm=true|false hessian=lbfgs|exact status=... fallback=none|min_effort|library apex_stamp_ns=...' (hessian: of the solve that converged; apex_stamp_ns: stamp of the apex_state planned from; a caller that just published a new apex checks it, since a call can overtake the topic); a fallback plan's message starts with 'TIMEOUT: <reason>; fallback=KIND (not robust) '; on failure an error code word, a colon, and the reason", units: "-"}
+  request.start: {meaning: "the start apex (at most one element); empty = the latest apex_state message", units: "see ApexState"}
+  request.goal: {meaning: "the goal apex; empty = the latest goal message", units: "see ApexState"}
+  request.method: {meaning: "robust | min_effort; empty = parameter method", units: "-"}
+  request.time_budget: {meaning: "budget of the whole call (at most one element); 0 = the start apex's descending flight, negative = none; empty = parameter time_budget", units: s}
+  request.fallback: {meaning: "none | min_effort | library: what to answer when the robust plan is not ready within the budget; empty = parameter fallback", units: "-"}
+  response.error_code: {meaning: "SUCCESS (0) or one of the named constants below", units: "-"}
+  response.message: {meaning: "for people; starts with the code's name", units: "-"}
+  response.apex_stamp: {meaning: stamp of the start apex planned from (the plan's time origin), units: s}
+  response.setpoint: {meaning: "the set-point trajectory, as published on setpoint_trajectory (no points without a plan)", units: "see setpoint_trajectory"}
+  response.touchdown: {meaning: "the touchdown schedule, as published on touchdown_schedule", units: "see touchdown_schedule"}
+  response.statistics.method: {meaning: "method of the plan returned", units: "-"}
+  response.statistics.fallback: {meaning: "empty for the plan asked for; min_effort or library when a fallback stood in (not robust)", units: "-"}
+  response.statistics.robust: {meaning: "the plan is robust to the ground-height errors it was planned for", units: "-"}
+  response.statistics.warm_start: {meaning: "solved from a gait-library entry", units: "-"}
+  response.statistics.hessian: {meaning: "exact | lbfgs: IPOPT Hessian of the final NLP", units: "-"}
+  response.statistics.solver_status: {meaning: IPOPT return status of the final NLP, units: "-"}
+  response.statistics.iterations: {meaning: IPOPT iterations of the final NLP, units: "-"}
+  response.statistics.solve_time: {meaning: IPOPT wall time of the final NLP, units: s}
+  response.statistics.latency: {meaning: "the whole call inside the node (seeds, solves, read-out)", units: s}
+  response.statistics.time_budget: {meaning: "budget the call ran under; negative = none", units: s}
+  response.statistics.constraint_violation: {meaning: largest constraint violation of the final NLP, units: "nondimensional"}
 errors:
-  NO_STATE: no apex_state received yet
-  NO_GOAL: no goal received yet
-  INVALID_STATE: apex_state is non-finite, not an apex, or outside the accepted heights (0.75-2.0 l0) and speeds (0-3 sqrt(g l0))
-  INVALID_GOAL: the same for goal
-  INVALID_PARAMETERS: the node's parameters do not form a valid planner configuration
+  NO_STATE: no start in the request and no apex_state received yet
+  NO_GOAL: no goal in the request and no goal received yet
+  INVALID_STATE: the start is non-finite, not an apex, or outside the accepted heights (0.75-2.0 l0) and speeds (0-3 sqrt(g l0))
+  INVALID_GOAL: the same for the goal
+  INVALID_PARAMETERS: the node's parameters, or the request's method, fallback or time_budget, are not valid
   INFEASIBLE: the solver found the step infeasible
   NOT_CONVERGED: the solver stopped without converging (iteration limit, numerical trouble)
-  TIMEOUT: the robust plan was not ready within the time budget (parameter time_budget) or the solve ran past solve_time_limit; with parameter fallback other than none, a flagged fallback plan is published and success is true
-  BUSY: another plan is being solved; call again (the node answers at once, it does not queue)
-  INTERNAL: the solver worker failed; it is restarted for the next call
+  TIMEOUT: "the robust plan was not ready within the time budget or the solve ran past solve_time_limit; with a fallback other than none, the fallback plan is answered (SUCCESS, statistics.fallback set)"
+  BUSY: another plan is being solved; call again
+  INTERNAL: the solver process failed; a new one is started for the next call
+  INACTIVE: the node is not active (configure and activate it through its lifecycle services)
+  CANCELED: the action goal was canceled (plan_step only)

@@ -6,7 +6,7 @@ direction: publishes
 qos: {reliability: reliable, durability: transient_local, depth: 1}
 meaning: The leg set point of the latest plan, over the whole step.
 fields:
-  header.stamp: {meaning: stamp of the apex_state the plan starts from, units: s}
+  header.stamp: {meaning: stamp of the start apex the plan was made from, units: s}
   joint_names: {meaning: "[leg_setpoint]", units: "-"}
   points[].time_from_start: {meaning: time since the apex, units: s}
   points[].positions[0]: {meaning: set-point length r0, units: m}

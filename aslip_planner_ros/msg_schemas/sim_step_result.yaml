@@ -1,15 +1,21 @@
 name: sim/step_result
 kind: topic
-type: diagnostic_msgs/msg/DiagnosticArray
+type: aslip_planner_interfaces/msg/StepResult
 node: aslip_simulator
 direction: publishes
 qos: {reliability: reliable, durability: volatile, depth: 10}
-meaning: "One status 'aslip_simulator: step' per simulated step; level ERROR at a fall."
+meaning: One message per simulated step, also when planning failed (reason planning_failed).
 fields:
-  values step: {meaning: step index from 0, units: "-"}
-  values offset_m: {meaning: ground offset of the step (positive = higher than expected), units: m}
-  values success / reason: {meaning: "whether the next apex was reached, and why not (see core.simulate.REASONS)", units: "-"}
-  values apex_height_error_m: {meaning: reached minus goal apex height, units: m}
-  values apex_speed_error_mps: {meaning: reached minus goal forward speed, units: m/s}
-  values latency_s / service_s: {meaning: time from the plan call to the plan messages / to the service answer, units: s}
-  values planner: {meaning: the plan service's answer, units: "-"}
+  header.stamp: {meaning: the apex the step started from, units: s}
+  step: {meaning: step index from 0, units: "-"}
+  ground_offset: {meaning: ground height error of the step (positive = higher than expected), units: m}
+  success: {meaning: whether the next apex was reached, units: "-"}
+  reason: {meaning: "the simulation outcome (core.simulate.REASONS) or planning_failed", units: "-"}
+  apex_height: {meaning: apex reached, above the ground (NaN when none), units: m}
+  apex_speed: {meaning: forward speed at it, units: m/s}
+  apex_height_error: {meaning: reached minus goal apex height, units: m}
+  apex_speed_error: {meaning: reached minus goal forward speed, units: m/s}
+  latency: {meaning: the plan call as the simulator saw it, units: s}
+  error_code: {meaning: the planner's answer (PlanStep constants), units: "-"}
+  planner_message: {meaning: the planner's message, units: "-"}
+  planner: {meaning: the planner's statistics (PlanStatistics), units: "-"}

@@ -47,3 +47,127 @@ def wait_until(pred, timeout=20.0, step=0.05):
             return True
         time.sleep(step)
     return False
+
+
+class PlannerClient:
+    """A test-side node that talks to the planner the way a robot's controller
+    would: only rclpy and the generated types (no import of this package's
+    ROS layer). Spins in a thread of its own."""
+
+    def __init__(self, name="aslip_test_client"):
+        import rclpy
+        from aslip_planner_interfaces.action import PlanStep as PlanStepAction
+        from aslip_planner_interfaces.msg import ApexState
+        from aslip_planner_interfaces.srv import PlanStep
+        from diagnostic_msgs.msg import DiagnosticArray
+        from lifecycle_msgs.srv import ChangeState, GetState
+        from rclpy.action import ActionClient
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from trajectory_msgs.msg import JointTrajectory
+
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        state_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.node = rclpy.create_node(name)
+        self.pub_state = self.node.create_publisher(ApexState, "apex_state", state_qos)
+        self.pub_goal = self.node.create_publisher(ApexState, "goal", state_qos)
+        self.plan = self.node.create_client(PlanStep, "plan")
+        self.action = ActionClient(self.node, PlanStepAction, "plan_step")
+        self.change_state = self.node.create_client(ChangeState, "/aslip_planner/change_state")
+        self.get_state = self.node.create_client(GetState, "/aslip_planner/get_state")
+        self.setpoints, self.touchdowns, self.diagnostics = [], [], []
+        self.node.create_subscription(
+            JointTrajectory, "setpoint_trajectory", self.setpoints.append, latched
+        )
+        self.node.create_subscription(
+            JointTrajectory, "touchdown_schedule", self.touchdowns.append, latched
+        )
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self._stop = False
+        import threading
+
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while not self._stop:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self):
+        self._stop = True
+        self._thread.join(5)
+        self.action.destroy()
+        self.node.destroy_node()
+
+    # -- calls --------------------------------------------------------------------
+    @staticmethod
+    def wait(future, timeout=60.0):
+        import threading
+
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        assert done.wait(timeout), "no answer"
+        return future.result()
+
+    def transition(self, label: str) -> bool:
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        ids = {
+            "configure": Transition.TRANSITION_CONFIGURE,
+            "activate": Transition.TRANSITION_ACTIVATE,
+            "deactivate": Transition.TRANSITION_DEACTIVATE,
+            "cleanup": Transition.TRANSITION_CLEANUP,
+        }
+        request = ChangeState.Request(transition=Transition(id=ids[label]))
+        return self.wait(self.change_state.call_async(request), timeout=300).success
+
+    def state(self) -> str:
+        from lifecycle_msgs.srv import GetState
+
+        return self.wait(self.get_state.call_async(GetState.Request())).current_state.label
+
+    @staticmethod
+    def apex(height, speed, stamp_ns=5_000_000_000, vz=0.0, frame="map"):
+        """An ApexState in SI from height [m] and speed [m/s]."""
+        from aslip_planner_interfaces.msg import ApexState
+        from builtin_interfaces.msg import Time
+
+        msg = ApexState(height=float(height), speed=float(speed), vertical_speed=float(vz))
+        msg.header.stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+        msg.header.frame_id = frame
+        msg.leg_setpoint = msg.leg_setpoint_rate = float("nan")
+        return msg
+
+    def request(self, start=None, goal=None, **fields):
+        from aslip_planner_interfaces.srv import PlanStep
+
+        req = PlanStep.Request(**fields)
+        req.start = [start] if start is not None else []
+        req.goal = [goal] if goal is not None else []
+        return req
+
+    def call(self, start=None, goal=None, timeout=120.0, **fields):
+        return self.wait(self.plan.call_async(self.request(start, goal, **fields)), timeout)
+
+    def call_async(self, start=None, goal=None, **fields):
+        return self.plan.call_async(self.request(start, goal, **fields))
+
+
+def code_name(response) -> str:
+    """The name of a PlanStep response's (or action result's) error code."""
+    from aslip_planner_interfaces.srv import PlanStep
+
+    return error_codes(PlanStep.Response)[response.error_code]
+
+
+def error_codes(cls) -> dict:
+    """{value: name} of a generated type's constants (they live on its metaclass)."""
+    names = [n for n in dir(type(cls)) if n.isupper() and not n.startswith("_")]
+    return {getattr(cls, n): n for n in names}

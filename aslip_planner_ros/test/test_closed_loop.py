@@ -79,8 +79,7 @@ def test_bag_has_every_topic_and_its_plans_are_the_core_plans(loops):
     contents = read_bag(res.bag)
     for topic in TOPICS:
         assert contents.topics.get(topic, 0) > 0, topic
-    # One plan per apex; the simulator publishes an apex again when it has to
-    # re-ask, so count distinct stamps.
+    # One plan per apex, stamped with it.
     apex_stamps = {stamp for stamp, _ in contents.apex_states}
     assert len(apex_stamps) == 20
     assert {stamp for stamp, _ in contents.setpoints} == apex_stamps
@@ -88,8 +87,8 @@ def test_bag_has_every_topic_and_its_plans_are_the_core_plans(loops):
     goals = dict(contents.goals)
     for stamp, msg in contents.setpoints[:3]:
         st, gl = states[stamp], goals[stamp]
-        start = (st.pose.pose.position.z, st.twist.twist.linear.x / V)
-        goal = (gl.pose.pose.position.z, gl.twist.twist.linear.x / V)
+        start = (st.height, st.speed / V)
+        goal = (gl.height, gl.speed / V)
         core = plan_step(PlannerConfig(), start, goal)
         expect = convert.setpoint_message(core, UNITS, stamp)
         got_r = [p.positions[0] for p in msg.points]

@@ -1,10 +1,12 @@
-"""The planner node over real DDS, in its own process: error codes, the
-documented interface (msg_schemas/), and that it keeps serving."""
+"""The planner node over real DDS, in its own process, driven the way a
+robot's controller would: lifecycle transitions through its services, typed
+PlanStep requests and the plan_step action (ros_harness.PlannerClient uses only
+rclpy and the generated types). Error codes, the documented interface
+(msg_schemas/), and that it keeps serving."""
 
 from __future__ import annotations
 
 import math
-import threading
 import time
 from pathlib import Path
 
@@ -13,75 +15,35 @@ import yaml
 
 rclpy = pytest.importorskip("rclpy")
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
-from rcl_interfaces.srv import SetParameters  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from aslip_planner_interfaces.action import PlanStep as PlanStepAction  # noqa: E402
+from aslip_planner_interfaces.srv import PlanStep  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from rclpy.node import NodeNameNonExistentError  # noqa: E402
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
 from aslip_planner_ros.core.model import Units  # noqa: E402
+from aslip_planner_ros.core.requests import ErrorCode  # noqa: E402
 from aslip_planner_ros.core.solver import plan_step  # noqa: E402
 from aslip_planner_ros.ros import convert  # noqa: E402
-from aslip_planner_ros.ros.planner_node import LATCHED, STATE_QOS  # noqa: E402
-from aslip_planner_ros.ros.spinning import BackgroundSpinner  # noqa: E402
 
-from .ros_harness import domain_for_tests, init_client, start_node, stop, wait_until  # noqa: E402
+from .ros_harness import (  # noqa: E402
+    PlannerClient,
+    code_name,
+    domain_for_tests,
+    error_codes,
+    init_client,
+    start_node,
+    stop,
+    wait_until,
+)
 
 SCHEMAS = Path(__file__).resolve().parents[1] / "msg_schemas"
 UNITS = Units()  # the node's defaults: l0 = 1 m, m = 1 kg, g = 9.81
 V = math.sqrt(9.81)
-
-
-class Client:
-    """A test-side node: publishes apex_state and goal, calls plan, listens."""
-
-    def __init__(self):
-        self.node = rclpy.create_node("aslip_test_client")
-        self.pub_state = self.node.create_publisher(Odometry, "apex_state", STATE_QOS)
-        self.pub_goal = self.node.create_publisher(Odometry, "goal", STATE_QOS)
-        self.plan = self.node.create_client(Trigger, "plan")
-        self.params = self.node.create_client(SetParameters, "/aslip_planner/set_parameters")
-        self.setpoints, self.touchdowns, self.diagnostics = [], [], []
-        self.node.create_subscription(
-            JointTrajectory, "setpoint_trajectory", self.setpoints.append, LATCHED
-        )
-        self.node.create_subscription(
-            JointTrajectory, "touchdown_schedule", self.touchdowns.append, LATCHED
-        )
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.spinner = BackgroundSpinner(self.executor).start()
-
-    def send(self, pub, height, speed, stamp_ns=5_000_000_000, vz=0.0):
-        msg = convert.odometry_from_apex(1.0, 1.0, UNITS, stamp_ns)
-        msg.pose.pose.position.z = float(height)
-        msg.twist.twist.linear.x = float(speed)
-        msg.twist.twist.linear.z = float(vz)
-        pub.publish(msg)
-        time.sleep(0.3)
-
-    def call(self, client=None, request=None, timeout=60.0):
-        client = client or self.plan
-        future = client.call_async(request or Trigger.Request())
-        done = threading.Event()
-        future.add_done_callback(lambda _f: done.set())
-        assert done.wait(timeout), "no answer"
-        return future.result()
-
-    def set_param(self, name, value):
-        if isinstance(value, str):
-            v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-        else:
-            v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
-        p = Parameter(name=name, value=v)
-        res = self.call(self.params, SetParameters.Request(parameters=[p]))
-        assert res.results[0].successful, res.results[0].reason
+STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
+# A one-step change whose cold robust solve takes about a second or more.
+HARD = (PlannerClient.apex(1.11, 0.605 * V), PlannerClient.apex(1.163, 1.154 * V))
 
 
 @pytest.fixture(scope="module")
@@ -89,143 +51,191 @@ def planner(tmp_path_factory):
     domain = domain_for_tests(1)
     init_client(domain)
     log = tmp_path_factory.mktemp("planner") / "planner.log"
-    # No time budget: these tests time cold robust solves (the deadline has its own).
+    # No time budget: these tests time cold robust solves (the budget has its own).
     proc = start_node("planner_node", {"time_budget": -1.0}, log)
-    client = Client()
+    client = PlannerClient()
     assert client.plan.wait_for_service(timeout_sec=30), log.read_text()
-    # apex_state and goal are volatile: publish only once the planner reads them.
-    for pub in (client.pub_state, client.pub_goal):
-        assert wait_until(lambda p=pub: p.get_subscription_count() >= 1, timeout=30)
-    yield client, proc
-    assert client.spinner.stop()
-    client.node.destroy_node()
+    assert client.change_state.wait_for_service(timeout_sec=30)
+    yield client, proc, log
+    client.close()
     rclpy.try_shutdown()
     stop(proc)
 
 
-def _code(response):
-    return response.message.split(":", 1)[0]
-
-
-def test_every_error_code_and_the_node_keeps_serving(planner):
-    client, proc = planner
-    # Nothing received yet.
-    assert _code(client.call()) == "NO_STATE"
-    client.send(client.pub_state, 1.1, V)
-    assert _code(client.call()) == "NO_GOAL"
-    client.send(client.pub_goal, 1.1, V)
-    # Bad apex states and goals: NaN, not an apex, too low, negative speed.
-    for height, speed, vz in ((math.nan, V, 0.0), (1.1, V, 0.5), (0.4, V, 0.0)):
-        client.send(client.pub_state, height, speed, vz=vz)
-        res = client.call()
-        assert not res.success and _code(res) == "INVALID_STATE", res.message
-    client.send(client.pub_state, 1.1, V)
-    client.send(client.pub_goal, 1.1, -1.0)
-    assert _code(client.call()) == "INVALID_GOAL"
-    # Unreachable goal: 2.5 sqrt(g l0) from 1.0 in one step.
-    client.send(client.pub_goal, 1.1, 2.5 * V)
-    res = client.call()
-    assert _code(res) == "INFEASIBLE", res.message
-    # A solve-time limit too short for any solve.
-    client.send(client.pub_goal, 1.1, V)
-    client.set_param("solve_time_limit", 0.002)
-    res = client.call()
-    assert _code(res) == "TIMEOUT", res.message
-    client.set_param("solve_time_limit", 10.0)
-    # Two calls at once: whichever the node takes second is answered BUSY while
-    # the other solves (the order in which they arrive is up to DDS).
-    answers = []
-    first = threading.Thread(target=lambda: answers.append(client.call()))
-    first.start()
-    time.sleep(0.05)
-    answers.append(client.call())
-    first.join()
-    codes = sorted("OK" if a.success else _code(a) for a in answers)
-    assert codes == ["BUSY", "OK"], [a.message for a in answers]
-    # Still alive and serving a valid request.
-    assert proc.poll() is None
-    n_before = len(client.setpoints)
-    res = client.call()
-    assert res.success and res.message.startswith("method=robust"), res.message
-    assert wait_until(lambda: len(client.setpoints) > n_before)
-
-
-def test_published_plan_is_the_core_plan(planner):
-    client, _ = planner
-    stamp = 7_000_000_000
-    client.send(client.pub_state, 1.12, 0.95 * V, stamp_ns=stamp)
-    client.send(client.pub_goal, 1.1, V)
-    assert client.call().success
-
-    def stamped(msgs):
-        return [m for m in msgs if convert.stamp_to_ns(m.header.stamp) == stamp]
-
-    assert wait_until(lambda: stamped(client.setpoints) and stamped(client.touchdowns))
-    msg = stamped(client.setpoints)[-1]
-    core = plan_step(PlannerConfig(), (1.12, 0.95), (1.1, 1.0))
-    expect = convert.setpoint_message(core, UNITS, stamp)
-    assert len(msg.points) == len(expect.points)
-    for got, want in zip(msg.points, expect.points):
-        assert got.time_from_start == want.time_from_start
-        assert got.positions[0] == pytest.approx(want.positions[0], abs=1e-9)
-        assert got.accelerations[0] == pytest.approx(want.accelerations[0], abs=1e-7)
-    td = stamped(client.touchdowns)[-1]
-    assert list(td.joint_names) == ["leg_touchdown_angle"]
-
-
-def _last_diagnostics(client):
+def _diagnostics(client):
     n = len(client.diagnostics)
     assert wait_until(lambda: len(client.diagnostics) > n, timeout=5)
     status = client.diagnostics[-1].status[0]
     return status, {kv.key: kv.value for kv in status.values}
 
 
-def test_time_budget_gives_timeout_or_a_flagged_fallback(planner):
-    """A cold robust solve that takes seconds, asked with a 0.2 s budget:
-    TIMEOUT when no fallback is allowed; with fallback min_effort, a published
-    minimum-effort plan that the answer and the diagnostics flag as not robust."""
-    client, proc = planner
-    stamp = 9_000_000_000
-    client.send(client.pub_state, 1.11, 0.605 * V, stamp_ns=stamp)
-    client.send(client.pub_goal, 1.163, 1.154 * V)
-    client.set_param("time_budget", 0.2)
-    try:
-        t0 = time.perf_counter()
-        res = client.call()
-        took = time.perf_counter() - t0
-        assert not res.success and _code(res) == "TIMEOUT", res.message
-        assert took < 0.2 + 1.0, took
-        client.set_param("fallback", "min_effort")
-        n_before = len(client.setpoints)
-        t0 = time.perf_counter()
-        res = client.call()
-        took = time.perf_counter() - t0
-        assert res.success and res.message.startswith("TIMEOUT:"), res.message
-        assert "fallback=min_effort (not robust)" in res.message
-        assert "method=min_effort" in res.message and f"apex_stamp_ns={stamp}" in res.message
-        assert took < 0.2 + 1.0, took
-        assert wait_until(lambda: len(client.setpoints) > n_before)
-        status, values = _last_diagnostics(client)
-        assert values["fallback"] == "min_effort" and values["robust"] == "False"
-        assert status.level == DiagnosticStatus.WARN
-    finally:
-        client.set_param("time_budget", -1.0)
-        client.set_param("fallback", "none")
+def test_error_code_constants_are_the_core_codes():
+    for cls in (PlanStep.Response, PlanStepAction.Result):
+        names = error_codes(cls)
+        assert sorted(names.values()) == sorted(["SUCCESS", *ErrorCode.ALL])
+        assert len(names) == len(ErrorCode.ALL) + 1  # distinct values
+    assert error_codes(PlanStep.Response) == error_codes(PlanStepAction.Result)
+
+
+def test_lifecycle_from_another_process(planner):
+    client, proc, log = planner
+    assert client.state() == "unconfigured"
+    assert code_name(client.call(*STEADY)) == "INACTIVE"
+    assert client.transition("configure"), log.read_text()  # builds every solver
+    assert client.state() == "inactive"
+    assert code_name(client.call(*STEADY)) == "INACTIVE"
+    assert client.transition("activate")
+    assert client.state() == "active"
+    res = client.call(*STEADY)
+    assert code_name(res) == "SUCCESS", res.message
+    _, values = _diagnostics(client)
+    worker = values["worker_pid"]
+    # Deactivate keeps the solver process (and its built solvers) ...
+    assert client.transition("deactivate")
+    assert code_name(client.call(*STEADY)) == "INACTIVE"
+    assert client.transition("activate")
+    assert code_name(client.call(*STEADY)) == "SUCCESS"
+    assert _diagnostics(client)[1]["worker_pid"] == worker
+    # ... cleanup ends it; configure starts and warms up a new one.
+    assert client.transition("deactivate") and client.transition("cleanup")
+    assert client.state() == "unconfigured"
+    assert client.transition("configure") and client.transition("activate")
+    assert code_name(client.call(*STEADY)) == "SUCCESS"
+    assert _diagnostics(client)[1]["worker_pid"] != worker
     assert proc.poll() is None
 
 
+def test_every_error_code_and_the_node_keeps_serving(planner):
+    client, proc, _ = planner
+    apex = client.apex
+    # Nothing in the request and nothing received on the topics yet.
+    assert code_name(client.call()) == "NO_STATE"
+    client.pub_state.publish(apex(1.1, V, stamp_ns=3_000_000_000))
+    assert wait_until(lambda: code_name(client.call()) == "NO_GOAL", timeout=10)
+    client.pub_goal.publish(apex(1.1, V))
+    # Empty fields fall back to the latest topics.
+    assert wait_until(lambda: code_name(client.call()) == "SUCCESS", timeout=10)
+    assert convert.stamp_to_ns(client.call().apex_stamp) == 3_000_000_000
+    good = apex(1.1, V)
+    # Bad starts: NaN, not an apex, too low, SI values far outside the range.
+    for bad in (apex(math.nan, V), apex(1.1, V, vz=0.5), apex(0.4, V), apex(1.1, 1e9)):
+        res = client.call(bad, good)
+        assert code_name(res) == "INVALID_STATE", res.message
+        assert res.message.startswith("INVALID_STATE:") and not res.setpoint.points
+    res = client.call(good, apex(1.1, -1.0))
+    assert code_name(res) == "INVALID_GOAL", res.message
+    for fields in ({"method": "fastest"}, {"fallback": "maybe"}, {"time_budget": [math.nan]}):
+        res = client.call(good, good, **fields)
+        assert code_name(res) == "INVALID_PARAMETERS", (fields, res.message)
+    # Unreachable goal: 2.5 sqrt(g l0) from 1.0 in one step.
+    res = client.call(good, apex(1.1, 2.5 * V), method="min_effort")
+    assert code_name(res) == "INFEASIBLE", res.message
+    assert res.statistics.solver_status and res.statistics.latency > 0
+    # Two calls at once: whichever the node takes second is answered BUSY while
+    # the other solves (the order in which they arrive is up to DDS).
+    first = client.call_async(*HARD)
+    time.sleep(0.05)
+    second = client.call(*STEADY)
+    answers = sorted([code_name(client.wait(first)), code_name(second)])
+    assert answers == ["BUSY", "SUCCESS"]
+    # Still alive and serving a valid request.
+    assert proc.poll() is None
+    res = client.call(*STEADY)
+    assert code_name(res) == "SUCCESS" and res.statistics.method == "robust"
+    assert res.statistics.robust and not res.statistics.fallback
+
+
+def test_time_budget_gives_timeout_or_a_flagged_fallback(planner):
+    """A cold robust solve that takes a second or more, asked with a 0.2 s
+    budget: TIMEOUT when no fallback is allowed; with fallback min_effort, a
+    minimum-effort plan that the answer and the diagnostics flag as not robust."""
+    client, proc, _ = planner
+    t0 = time.perf_counter()
+    res = client.call(*HARD, time_budget=[0.2])
+    took = time.perf_counter() - t0
+    assert code_name(res) == "TIMEOUT", res.message
+    assert took < 0.2 + 1.0, took
+    assert res.statistics.time_budget == pytest.approx(0.2)
+    n_before = len(client.setpoints)
+    res = client.call(*HARD, time_budget=[0.2], fallback="min_effort")
+    assert code_name(res) == "SUCCESS", res.message
+    s = res.statistics
+    assert s.fallback == "min_effort" and s.method == "min_effort" and not s.robust
+    assert "not robust" in res.message and "TIMEOUT" in res.message
+    assert res.setpoint.points and res.touchdown.points
+    assert wait_until(lambda: len(client.setpoints) > n_before)
+    status, values = _diagnostics(client)
+    assert values["fallback"] == "min_effort" and values["robust"] == "False"
+    assert status.level == DiagnosticStatus.WARN
+    assert proc.poll() is None
+
+
+def test_response_and_topics_carry_the_core_plan(planner):
+    client, _, _ = planner
+    stamp = 7_000_000_000
+    n_before = len(client.setpoints)
+    res = client.call(client.apex(1.12, 0.95 * V, stamp_ns=stamp), client.apex(1.1, V))
+    assert code_name(res) == "SUCCESS", res.message
+    assert convert.stamp_to_ns(res.apex_stamp) == stamp
+    assert convert.stamp_to_ns(res.setpoint.header.stamp) == stamp
+    core = plan_step(PlannerConfig(), (1.12, 0.95), (1.1, 1.0))
+    expect = convert.setpoint_message(core, UNITS, stamp)
+    assert len(res.setpoint.points) == len(expect.points)
+    for got, want in zip(res.setpoint.points, expect.points):
+        assert got.time_from_start == want.time_from_start
+        assert got.positions[0] == pytest.approx(want.positions[0], abs=1e-9)
+        assert got.accelerations[0] == pytest.approx(want.accelerations[0], abs=1e-7)
+    assert list(res.touchdown.joint_names) == ["leg_touchdown_angle"]
+    s = res.statistics
+    assert s.iterations == core.solver.iterations and s.hessian == core.solver.hessian
+    assert s.solve_time > 0 and s.latency >= s.solve_time and s.constraint_violation < 1e-6
+    # The latched topic holds the same trajectory.
+    assert wait_until(lambda: len(client.setpoints) > n_before)
+    assert client.setpoints[-1].points == res.setpoint.points
+
+
+def test_action_reports_progress_and_can_be_canceled(planner):
+    client, proc, _ = planner
+    assert client.action.wait_for_server(timeout_sec=10)
+    goal = PlanStepAction.Goal(start=[HARD[0]], goal=[HARD[1]])
+    feedback = []
+    handle = client.wait(client.action.send_goal_async(goal, feedback_callback=feedback.append))
+    assert handle.accepted
+    result = client.wait(handle.get_result_async()).result
+    assert code_name(result) == "SUCCESS", result.message
+    assert result.setpoint.points and result.statistics.robust
+    assert feedback and max(f.feedback.progress.iteration for f in feedback) > 0
+    assert all(f.feedback.progress.elapsed >= 0 for f in feedback)
+    # Cancel once IPOPT reports progress: the goal ends CANCELED, nothing published.
+    feedback.clear()
+    n_before = len(client.setpoints)
+    goal = PlanStepAction.Goal(start=[HARD[0]], goal=[HARD[1]], method="robust")
+    goal.goal[0].speed = 1.2 * V  # another request than the one above
+    handle = client.wait(client.action.send_goal_async(goal, feedback_callback=feedback.append))
+    assert wait_until(lambda: feedback, timeout=30)
+    t0 = time.perf_counter()
+    client.wait(handle.cancel_goal_async())
+    wrapped = client.wait(handle.get_result_async())
+    assert code_name(wrapped.result) == "CANCELED", wrapped.result.message
+    assert time.perf_counter() - t0 < 5.0
+    from action_msgs.msg import GoalStatus
+
+    assert wrapped.status == GoalStatus.STATUS_CANCELED
+    time.sleep(0.3)
+    assert len(client.setpoints) == n_before
+    assert code_name(client.call(*STEADY)) == "SUCCESS" and proc.poll() is None
+
+
 def test_diagnostics_flow_with_solver_statistics(planner):
-    client, _ = planner
-    client.send(client.pub_state, 1.1, V)
-    client.send(client.pub_goal, 1.1, V)
-    assert client.call().success  # so that there are statistics of a last plan
+    client, _, _ = planner
+    assert code_name(client.call(*STEADY)) == "SUCCESS"
     n = len(client.diagnostics)
     time.sleep(1.2)
     assert len(client.diagnostics) >= n + 2  # 2 Hz
-    status = client.diagnostics[-1].status[0]
-    values = {kv.key: kv.value for kv in status.values}
+    status, values = _diagnostics(client)
     assert status.name == "aslip_planner: solver"
-    assert {"busy", "plans_ok", "plans_failed", "status", "latency"} <= values.keys()
+    assert {"active", "busy", "plans_ok", "plans_failed", "status", "latency"} <= values.keys()
+    assert values["active"] == "True"
 
 
 QOS_WORDS = {
@@ -242,6 +252,11 @@ QOS_WORDS = {
 
 def _endpoints(node, schema):
     full = schema["name"] if schema["name"].startswith("/") else "/" + schema["name"]
+    if schema["kind"] == "action":
+        from rclpy.action import get_action_server_names_and_types_by_node
+
+        found = get_action_server_names_and_types_by_node(node, "aslip_planner", "/")
+        return [name for name, _ in found if name == full]
     if schema["kind"] == "service":
         return [
             name
@@ -263,7 +278,7 @@ def _graph_has(node, schemas) -> bool:
 
 
 def test_running_node_matches_msg_schemas(planner):
-    client, _ = planner
+    client, _, _ = planner
     node = client.node
     schemas = [yaml.safe_load(p.read_text()) for p in sorted(SCHEMAS.glob("*.yaml"))]
     mine = [s for s in schemas if s["node"] == "aslip_planner"]
@@ -271,6 +286,7 @@ def test_running_node_matches_msg_schemas(planner):
         "apex_state",
         "goal",
         "plan",
+        "plan_step",
         "setpoint_trajectory",
         "touchdown_schedule",
         "/diagnostics",
@@ -278,13 +294,60 @@ def test_running_node_matches_msg_schemas(planner):
     # The graph is discovered, not announced: wait until every endpoint is known.
     assert wait_until(lambda: _graph_has(node, mine), timeout=30), "endpoints not discovered"
     services = dict(node.get_service_names_and_types_by_node("aslip_planner", "/"))
+    from rclpy.action import get_action_server_names_and_types_by_node
+
+    actions = dict(get_action_server_names_and_types_by_node(node, "aslip_planner", "/"))
     for s in mine:
         full = s["name"] if s["name"].startswith("/") else "/" + s["name"]
-        if s["kind"] == "service":
-            assert services[full] == [s["type"]]
+        if s["kind"] in ("service", "action"):
+            assert (services if s["kind"] == "service" else actions)[full] == [s["type"]]
             continue
         info = _endpoints(node, s)[0]
         assert info.topic_type == s["type"], full
         qos = info.qos_profile
         assert QOS_WORDS["reliability"][qos.reliability] == s["qos"]["reliability"], full
         assert QOS_WORDS["durability"][qos.durability] == s["qos"]["durability"], full
+
+
+def _fields(cls, prefix=""):
+    """Every field path of a generated type (a.b.c), nested messages expanded."""
+    import importlib
+
+    out = set()
+    for name, kind in cls.get_fields_and_field_types().items():
+        out.add(prefix + name)
+        base = kind.split("<")[-1].rstrip(">").split(",")[0].split("[")[0]
+        if "/" in base:
+            pkg, typ = base.split("/")
+            sub = getattr(importlib.import_module(f"{pkg}.msg"), typ)
+            out |= _fields(sub, f"{prefix}{name}.")
+    return out
+
+
+def _type(type_name):
+    import importlib
+
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def test_msg_schemas_document_only_fields_that_exist():
+    """Every documented field is a field of the type (request., response.,
+    goal., result., feedback. prefixes for services and actions)."""
+    parts = {
+        "service": {"request": "Request", "response": "Response"},
+        "action": {"goal": "Goal", "result": "Result", "feedback": "Feedback"},
+    }
+    import re
+
+    for path in sorted(SCHEMAS.glob("*.yaml")):
+        schema = yaml.safe_load(path.read_text())
+        typ = _type(schema["type"])
+        for text in schema.get("fields", {}):
+            # "points[].positions[0]" -> "points.positions"; "status[].values x" -> "status.values"
+            key = re.sub(r"\[[^\]]*\]", "", text.split(" ")[0])
+            if schema["kind"] == "topic":
+                assert key in _fields(typ), (path.name, key)
+            else:
+                head, rest = key.split(".", 1)
+                assert rest in _fields(getattr(typ, parts[schema["kind"]][head])), (path.name, key)

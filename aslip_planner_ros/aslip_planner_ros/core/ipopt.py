@@ -7,6 +7,8 @@ solving it. Solvers are cached per (PlannerConfig.solver_key, mode).
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import time
 from dataclasses import dataclass
 
@@ -54,12 +56,43 @@ class Deadline:
         return self.left() <= 0.0
 
 
+class Monitor:
+    """Watches the IPOPT solves of one request from outside the solver:
+    on_iteration gets each iteration's progress, and stop_requested() = True
+    stops the solve in progress (IPOPT then ends with User_Requested_Stop).
+    Install one with `monitored`; the default watches nothing."""
+
+    def on_iteration(self, solve: int, iteration: int, objective: float, violation: float):
+        pass
+
+    def stop_requested(self) -> bool:
+        return False
+
+
+_MONITOR: contextvars.ContextVar = contextvars.ContextVar("ipopt_monitor", default=None)
+_SOLVES: contextvars.ContextVar = contextvars.ContextVar("ipopt_solves", default=0)
+
+
+@contextlib.contextmanager
+def monitored(monitor: Monitor):
+    """Every solve inside the block reports to monitor and stops when it asks."""
+    token, count = _MONITOR.set(monitor), _SOLVES.set(0)
+    try:
+        yield monitor
+    finally:
+        _MONITOR.reset(token)
+        _SOLVES.reset(count)
+
+
 class _StopAtDeadline(ca.Callback):
-    """IPOPT iteration callback: asks IPOPT to stop once the current deadline passes."""
+    """IPOPT iteration callback: asks IPOPT to stop once the current deadline
+    passes or the installed Monitor asks, and reports progress to it."""
 
     def __init__(self, name: str, nx: int, ng: int, np_: int):
         ca.Callback.__init__(self)
         self.deadline = Deadline()
+        self.bounds = (None, None)  # (lbg, ubg) of the solve in progress
+        self.iteration = 0
         self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
         self.construct(name, {})
 
@@ -79,8 +112,16 @@ class _StopAtDeadline(ca.Callback):
         n = self._sizes[ca.nlpsol_out(i)]
         return ca.Sparsity.dense(n, 1)
 
-    def eval(self, _args):
-        return [1 if self.deadline.passed() else 0]
+    def eval(self, args):
+        monitor = _MONITOR.get()
+        if monitor is None:
+            return [1 if self.deadline.passed() else 0]
+        g = np.asarray(args[2]).ravel()
+        lbg, ubg = self.bounds
+        viol = float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)) if lbg is not None else 0.0
+        monitor.on_iteration(_SOLVES.get(), self.iteration, float(args[1]), max(viol, 0.0))
+        self.iteration += 1
+        return [1 if self.deadline.passed() or monitor.stop_requested() else 0]
 
 
 def problem_for(config: PlannerConfig) -> Problem:
@@ -141,6 +182,8 @@ def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = N
     problem, solver, stop = solver_for(config, mode)
     stop.deadline = deadline or Deadline()
     bnd = problem.bounds
+    stop.bounds, stop.iteration = (bnd["lbg"], bnd["ubg"]), 0
+    _SOLVES.set(_SOLVES.get() + 1)
     args = dict(x0=x0, p=params, **bnd)
     if lam is not None:
         args.update(lam_x0=lam[0], lam_g0=lam[1])

@@ -20,6 +20,8 @@ class ErrorCode:
     TIMEOUT = "TIMEOUT"  # the time budget ran out before a plan was ready
     BUSY = "BUSY"  # node: a plan is being solved
     INTERNAL = "INTERNAL"  # node: anything unexpected (the node keeps serving)
+    INACTIVE = "INACTIVE"  # node: not in the lifecycle state active
+    CANCELED = "CANCELED"  # node: the caller canceled the request (action)
 
     ALL = (
         NO_STATE,
@@ -32,6 +34,8 @@ class ErrorCode:
         TIMEOUT,
         BUSY,
         INTERNAL,
+        INACTIVE,
+        CANCELED,
     )
 
 

@@ -1,9 +1,10 @@
 """Read a closed-loop bag back: per-step apex errors, falls, plan solve times,
-and a PNG of the run. Uses only `rosbags` (no ROS install needed)."""
+and a PNG of the run. Uses only `rosbags` (no ROS install needed): the bag
+holds the definitions of every type in it, this package's StepResult too."""
 
 from __future__ import annotations
 
-import re
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,16 +20,12 @@ class BagError(ValueError):
 @dataclass
 class BagContents:
     topics: dict  # topic -> message count
-    steps: list = field(default_factory=list)  # dicts from /sim/step_result
+    steps: list = field(default_factory=list)  # StepResult messages from /sim/step_result
     setpoints: list = field(default_factory=list)  # (stamp_ns, msg)
     touchdowns: list = field(default_factory=list)
     apex_states: list = field(default_factory=list)
     goals: list = field(default_factory=list)
     odom: list = field(default_factory=list)  # (t, x, z)
-
-
-def _values(status) -> dict:
-    return {kv.key: kv.value for kv in status.values}
 
 
 def _stamp(msg) -> int:
@@ -46,7 +43,7 @@ def read_bag(path) -> BagContents:
             msg = reader.deserialize(raw, conn.msgtype)
             topic = conn.topic
             if topic == "/sim/step_result":
-                out.steps.extend(_values(s) for s in msg.status)
+                out.steps.append(msg)
             elif topic == "/setpoint_trajectory":
                 out.setpoints.append((_stamp(msg), msg))
             elif topic == "/touchdown_schedule":
@@ -58,33 +55,25 @@ def read_bag(path) -> BagContents:
             elif topic == "/sim/odom":
                 p = msg.pose.pose.position
                 out.odom.append((_stamp(msg) * 1e-9, p.x, p.z))
-    out.steps.sort(key=lambda s: int(s["step"]))
+    out.steps.sort(key=lambda s: s.step)
     return out
-
-
-def _num(text):
-    try:
-        return float(text)
-    except (TypeError, ValueError):
-        return float("nan")
 
 
 def step_rows(contents: BagContents) -> list:
     rows = []
     for s in contents.steps:
-        m = re.search(r"solve_time=([0-9.]+)s", s.get("planner", ""))
-        w = re.search(r"warm=(\w+)", s.get("planner", ""))
+        planned = s.reason != "planning_failed"
         rows.append(
             {
-                "step": int(s["step"]),
-                "offset_m": _num(s["offset_m"]),
-                "success": s["success"] == "True",
-                "reason": s["reason"],
-                "apex_height_error_m": _num(s.get("apex_height_error_m")),
-                "apex_speed_error_mps": _num(s.get("apex_speed_error_mps")),
-                "solve_time_s": float(m.group(1)) if m else float("nan"),
-                "latency_s": _num(s.get("latency_s")),
-                "warm": w.group(1) if w else "-",
+                "step": int(s.step),
+                "offset_m": s.ground_offset,
+                "success": bool(s.success),
+                "reason": s.reason,
+                "apex_height_error_m": s.apex_height_error,
+                "apex_speed_error_mps": s.apex_speed_error,
+                "solve_time_s": s.planner.solve_time if planned else math.nan,
+                "latency_s": s.latency,
+                "warm": str(s.planner.warm_start).lower() if planned else "-",
             }
         )
     return rows

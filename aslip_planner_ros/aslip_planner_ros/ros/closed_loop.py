@@ -77,6 +77,7 @@ def run_closed_loop(
         # The simulator holds simulated time while the planner works, so the
         # loop needs no time budget unless one is asked for.
         start("planner_node", {"time_budget": -1.0, **(planner_params or {})})
+        bring_up(env, logs / "lifecycle.log")
         start("simulator_node", sim)
         code = procs["simulator_node"][0].wait(timeout=timeout)
     finally:
@@ -87,6 +88,16 @@ def run_closed_loop(
                 procs[name][1].close()
     steps = json.loads(summary.read_text())["steps"] if summary.exists() else []
     return LoopResult(code, steps, bag, logs)
+
+
+def bring_up(env, log_path, node="aslip_planner", timeout=600.0) -> None:
+    """Configure and activate the planner through its lifecycle services, from
+    a process of its own (as a robot's lifecycle manager would)."""
+    cmd = [sys.executable, "-m", f"{MODULE}.lifecycle_client", node, "configure", "activate"]
+    with open(log_path, "w") as log:
+        code = subprocess.run(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, timeout=timeout)
+    if code.returncode != 0:
+        raise RuntimeError(f"{node} did not become active: see {log_path}")
 
 
 def _stop(proc, grace=10.0):

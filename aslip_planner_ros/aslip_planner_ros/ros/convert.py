@@ -1,8 +1,9 @@
-"""Messages <-> core data. SI on the wire, nondimensional in the core.
+"""Messages <-> core data: every message the nodes build or read is made here.
+SI on the wire, nondimensional in the core.
 
-Frames: the apex state's pose.position.z is the apex height above the ground
-the robot expects next, twist.linear.x the forward speed. Time of a plan runs
-from header.stamp of the apex state it was planned from.
+Frames: an ApexState's height is above the ground the robot expects next, its
+speed the forward speed. Time of a plan runs from header.stamp of the apex
+state it was planned from.
 """
 
 from __future__ import annotations
@@ -10,9 +11,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from aslip_planner_interfaces.msg import ApexState, PlanStatistics, StepResult
 from builtin_interfaces.msg import Duration, Time
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..core.model import Units
@@ -48,27 +51,84 @@ def duration_to_seconds(d: Duration) -> float:
     return d.sec + d.nanosec * 1e-9
 
 
-def apex_from_odometry(msg: Odometry, units: Units, vz_tolerance: float) -> tuple:
-    """(height, speed) nondimensional from an apex Odometry; MessageError if not one."""
-    z = msg.pose.pose.position.z
-    vx = msg.twist.twist.linear.x
-    vz = msg.twist.twist.linear.z
+def apex_from_msg(msg: ApexState, units: Units, vz_tolerance: float) -> tuple:
+    """(height, speed) nondimensional from an ApexState; MessageError if not an apex."""
+    z, vx, vz = msg.height, msg.speed, msg.vertical_speed
     if not all(math.isfinite(v) for v in (z, vx, vz)):
-        raise MessageError(f"non-finite value (z={z}, vx={vx}, vz={vz})")
+        raise MessageError(f"non-finite value (height={z}, speed={vx}, vertical_speed={vz})")
     if abs(vz) > vz_tolerance:
         raise MessageError(f"not an apex: vertical speed {vz:g} m/s (tolerance {vz_tolerance:g})")
     return units.from_si(z, "length"), units.from_si(vx, "speed")
 
 
-def odometry_from_apex(height, speed, units: Units, stamp_ns: int, frame="odom") -> Odometry:
-    msg = Odometry()
+def apex_msg(height, speed, units: Units, stamp_ns: int, frame="map", leg=None) -> ApexState:
+    """An ApexState from a nondimensional apex; leg = (r0, r0') nondimensional or None."""
+    msg = ApexState()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.header.frame_id = frame
-    msg.child_frame_id = "base_link"
-    msg.pose.pose.position.z = float(units.to_si(height, "length"))
-    msg.pose.pose.orientation.w = 1.0
-    msg.twist.twist.linear.x = float(units.to_si(speed, "speed"))
+    msg.height = float(units.to_si(height, "length"))
+    msg.speed = float(units.to_si(speed, "speed"))
+    r0, dr0 = leg if leg is not None else (math.nan, math.nan)
+    msg.leg_setpoint = float(units.to_si(r0, "length"))
+    msg.leg_setpoint_rate = float(units.to_si(dr0, "speed"))
     return msg
+
+
+def statistics_msg(plan: Plan | None, latency: float, budget, failed_stats=None) -> PlanStatistics:
+    """Statistics of a plan (or, without one, of the failed solve's stats dict)."""
+    msg = PlanStatistics(latency=float(latency), time_budget=-1.0 if budget is None else budget)
+    if plan is not None:
+        s = plan.solver
+        msg.method, msg.fallback = plan.method, plan.fallback or ""
+        msg.robust = plan.method == "robust" and not plan.fallback
+        msg.warm_start, msg.hessian, msg.solver_status = bool(s.warm_start), s.hessian, s.status
+        msg.iterations, msg.solve_time = max(int(s.iterations), 0), float(s.wall_time)
+        msg.constraint_violation = float(s.constraint_violation)
+    elif failed_stats:
+        msg.solver_status = str(failed_stats.get("status", ""))
+        msg.iterations = max(int(failed_stats.get("iterations", 0)), 0)
+        msg.solve_time = float(failed_stats.get("wall_time", 0.0))
+        msg.constraint_violation = float(failed_stats.get("constraint_violation", 0.0))
+    return msg
+
+
+def step_result_msg(rec: dict, units: Units, stamp_ns: int, answer=None) -> StepResult:
+    """A StepResult from the simulator's record (nondimensional apex values)
+    and the planner's answer (a PlanStep response, or None)."""
+    msg = StepResult(step=int(rec["step"]), success=bool(rec["success"]), reason=rec["reason"])
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.ground_offset = float(rec["offset_m"])
+    for name, kind in (("apex_height", "length"), ("apex_speed", "speed")):
+        for field in (name, name + "_error"):
+            value = rec.get(field)
+            value = math.nan if value is None else value
+            setattr(msg, field, float(units.to_si(value, kind)))
+    msg.latency = float(rec.get("latency_s", math.nan))
+    if answer is not None:
+        msg.error_code, msg.planner_message = answer.error_code, answer.message
+        msg.planner = answer.statistics
+    return msg
+
+
+def body_odometry(stamp_ns: int, x, y, vx, vy, units: Units) -> Odometry:
+    """The simulated body in frame odom (x forward, z up), SI."""
+    odom = Odometry()
+    odom.header.stamp = ns_to_stamp(stamp_ns)
+    odom.header.frame_id, odom.child_frame_id = "odom", "base_link"
+    odom.pose.pose.position.x = float(units.to_si(x, "length"))
+    odom.pose.pose.position.z = float(units.to_si(y, "length"))
+    odom.pose.pose.orientation.w = 1.0
+    odom.twist.twist.linear.x = float(units.to_si(vx, "speed"))
+    odom.twist.twist.linear.z = float(units.to_si(vy, "speed"))
+    return odom
+
+
+def leg_joint_state(stamp_ns: int, r0, force, units: Units) -> JointState:
+    js = JointState(name=[SETPOINT_JOINT])
+    js.header.stamp = ns_to_stamp(stamp_ns)
+    js.position = [float(units.to_si(r0, "length"))]
+    js.effort = [float(units.to_si(force, "force"))]
+    return js
 
 
 def setpoint_times(plan: Plan) -> np.ndarray:
@@ -165,6 +225,12 @@ def plan_from_messages(
     plan = Plan("from_messages", tuple(start), tuple(goal), sp, td, config={"model": model or {}})
     plan.check()
     return plan
+
+
+def diagnostics_msg(stamp: Time, statuses: list) -> DiagnosticArray:
+    msg = DiagnosticArray(status=statuses)
+    msg.header.stamp = stamp
+    return msg
 
 
 def key_values(d: dict) -> list:

@@ -69,7 +69,16 @@ PLANNER_PARAMETERS = {
         25,
         _int(0, 1000, "L-BFGS iterations tried first on a robust warm start (0 = exact only)"),
     ),
-    "warm_up": (True, ParameterDescriptor(description="build the NLP at start-up")),
+    "warm_up": (
+        True,
+        ParameterDescriptor(description="build every solver when configured (else on first use)"),
+    ),
+    "autostart": (
+        False,
+        ParameterDescriptor(
+            description="configure and activate at start-up (else wait for lifecycle transitions)"
+        ),
+    ),
     "library": (
         "",
         ParameterDescriptor(
@@ -105,12 +114,16 @@ class PlannerSettings:
     fallback: str = "none"
     library_learn: bool = False
 
-    def budget_s(self, start_height: float) -> float | None:
-        """Seconds for a plan call from an apex at start_height [l0]."""
-        if self.time_budget < 0:
+    def budget_s(self, start_height: float, time_budget: float | None = None) -> float | None:
+        """Seconds for a plan call from an apex at start_height [l0]; time_budget
+        (the request's) in place of the parameter when given."""
+        value = self.time_budget if time_budget is None else time_budget
+        if not math.isfinite(value):
+            raise ValueError(f"time_budget must be finite, got {value}")
+        if value < 0:
             return None
-        if self.time_budget > 0:
-            return self.time_budget
+        if value > 0:
+            return value
         fall = math.sqrt(2.0 * max(start_height - 1.0, 0.0))  # to a full, vertical leg
         return max(self.units.to_si(fall, "time"), MIN_DESCENT_BUDGET_S)
 

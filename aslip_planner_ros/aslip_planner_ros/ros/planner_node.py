@@ -1,287 +1,314 @@
-"""Planner node `aslip_planner`: plans a step on request, from the latest apex
-state to the latest goal, and publishes the set point and touchdown schedule.
+"""Planner node `aslip_planner`: a managed (lifecycle) node that plans one step
+per request and publishes the set point and touchdown schedule.
 
-Solves run in a worker process, so the node keeps answering (diagnostics,
-subscriptions, BUSY replies) while IPOPT works, and a crashing solve cannot
-take the node down. A plan call that arrives while another is solving is
-answered at once with BUSY.
+Lifecycle: configure reads and checks the parameters, starts the solver
+process, loads the gait library and builds every solver (the warm-up);
+activate starts serving; deactivate stops serving and keeps the built
+solvers; cleanup and shutdown end the solver process. Parameter `autostart`
+runs configure and activate at start-up.
 
-The node spins a single-threaded executor and the plan service is a coroutine
-that awaits the worker: with rclpy's MultiThreadedExecutor the node at times
-took apex_state messages and plan requests 0.3-3 s late (measured against an
-independent listener that had them within 2 ms).
+Requests: the `plan` service (PlanStep) and the `plan_step` action (the same
+goal and result, IPOPT progress as feedback, cancelable). A request names its
+start and goal, or takes the latest `apex_state` and `goal` messages. One plan
+is solved at a time; a request that arrives during a solve is answered BUSY at
+once. Solves run in a child process (worker.SolverWorker), so the node keeps
+answering while IPOPT works.
+
+The node spins a single-threaded executor and the handlers are coroutines that
+await the solver: with rclpy's MultiThreadedExecutor the node at times took
+messages and requests 0.3-3 s late.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
-import signal
-import sys
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-from concurrent.futures import TimeoutError as FutureTimeout
+from dataclasses import dataclass, field, replace
 
-import rclpy
+from aslip_planner_interfaces.action import PlanStep as PlanStepAction
+from aslip_planner_interfaces.msg import ApexState, PlanFeedback, PlanStatistics
+from aslip_planner_interfaces.srv import PlanStep
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from nav_msgs.msg import Odometry
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.task import Future as RclpyFuture
-from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.config import PlannerConfig
+from ..core.config import FALLBACKS, METHODS
 from ..core.plan import Plan
+from ..core.requests import PlanningError, check_apex
+from ..worker import SolverWorker, WorkerDied
 from . import convert
 from .params import declare_planner_parameters, planner_settings
+from .qos import DIAGNOSTICS_QOS, LATCHED, STATE_QOS
+from .spinning import run_node
 
-LATCHED = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-
-_LIBRARIES: dict = {}  # in the worker process: loaded gait libraries by path
+CONFIGURE_TIMEOUT_S = 600.0  # longest warm-up (building every solver) accepted
 
 
-def solve_in_worker(
-    config: dict, start, goal, library: str = "", budget_s=None, fallback="none", learn=False
-) -> dict:
-    """Runs in the worker process; returns a plan dict (with the reason when it
-    is a fallback) or an error dict. With learn, a plan solved cold is added to
-    the library, whose file a background thread then rewrites (atomically)."""
-    from ..core.library import LibraryError
-    from ..core.solver import PlanningError, plan_step_raw
+@dataclass
+class Answer:
+    """What a request gets back, before it becomes a response or a result."""
 
-    cfg = PlannerConfig.from_dict(config)
-    try:
-        lib = _library(library, cfg if learn else None)
-        plan, raw = plan_step_raw(cfg, start, goal, lib, budget_s, fallback)
-    except LibraryError as exc:
-        return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
-    except PlanningError as exc:
-        stats = exc.stats.__dict__ if exc.stats else {}
-        out = {"code": exc.code, "reason": str(exc), "stats": stats}
-        if exc.fallback is not None:
-            out["plan"] = exc.fallback.to_dict()
+    code: str
+    message: str
+    stamp: Time = field(default_factory=Time)
+    setpoint: JointTrajectory = field(default_factory=JointTrajectory)
+    touchdown: JointTrajectory = field(default_factory=JointTrajectory)
+    statistics: PlanStatistics = field(default_factory=PlanStatistics)
+
+    def fill(self, out):
+        """Copy into a PlanStep response or action result (the same fields)."""
+        out.error_code = getattr(type(out), self.code)  # constants live on the class
+        out.message = self.message
+        out.apex_stamp, out.statistics = self.stamp, self.statistics
+        out.setpoint, out.touchdown = self.setpoint, self.touchdown
         return out
-    if learn and not raw.stats.warm_start and lib.serves(cfg):
-        lib.add(cfg.method, (*plan.start, *plan.goal), raw, plan)
-        _SAVES.submit(lib.save, library)  # in the background: the answer goes first
-    return {"plan": plan.to_dict()}
 
 
-def prepare_in_worker(config: dict, library: str = "", learn=False) -> None:
-    """Runs in the worker process: load the library, build every solver."""
-    from ..core.library import LibraryError
-    from ..core.solver import prepare
-
-    cfg = PlannerConfig.from_dict(config)
-    try:
-        lib = _library(library, cfg if learn else None)
-    except LibraryError:
-        lib = None  # reported by the first plan call, which loads it again
-    prepare(cfg, lib)
-
-
-def _die_with_parent() -> None:
-    """Worker initializer: on Linux, the kernel kills the worker when the node
-    dies, even by SIGKILL (no orphaned solver holding its memory)."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        pr_set_pdeathsig = 1
-        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
-
-
-# In the worker process: one thread writes library files, in order.
-_SAVES = ThreadPoolExecutor(max_workers=1)
-
-
-def _library(path: str, learn_config: PlannerConfig | None = None):
-    """The library at path (loaded once per worker); with learn_config, a new
-    empty one for that config where the file does not exist yet."""
-    from ..core.library import GaitLibrary
-
-    if path and path not in _LIBRARIES:
-        if learn_config is not None and not os.path.exists(path):
-            _LIBRARIES[path] = GaitLibrary.empty(learn_config)
-        else:
-            _LIBRARIES[path] = GaitLibrary.load(path)
-    return _LIBRARIES.get(path)
-
-
-class PlannerNode(Node):
+class PlannerNode(LifecycleNode):
     def __init__(self):
         super().__init__("aslip_planner")
         declare_planner_parameters(self)
-        self._lock = threading.Lock()
-        self._state = None  # latest apex_state (Odometry)
-        self._goal = None
+        self._busy = threading.Lock()
+        self._worker: SolverWorker | None = None
+        self._active = False
+        self._running_goal = None  # the action goal being solved, if any
+        self._state: ApexState | None = None  # latest apex_state
+        self._goal: ApexState | None = None
         self._counts = {"ok": 0, "failed": 0}
         self._last = {}
-        self._pool = None
-        # Reentrant, so a call arriving while another awaits its solve is taken
-        # (and answered BUSY) instead of waiting for the group.
+        # Reentrant, so a request arriving while another awaits its solve is
+        # taken (and answered BUSY) instead of waiting for the group.
         group = ReentrantCallbackGroup()
-        self.create_subscription(Odometry, "apex_state", self._on_state, STATE_QOS)
-        self.create_subscription(Odometry, "goal", self._on_goal, STATE_QOS)
+        self.create_subscription(ApexState, "apex_state", self._on_state, STATE_QOS)
+        self.create_subscription(ApexState, "goal", self._on_goal, STATE_QOS)
         self._pub_setpoint = self.create_publisher(JointTrajectory, "setpoint_trajectory", LATCHED)
         self._pub_touchdown = self.create_publisher(JointTrajectory, "touchdown_schedule", LATCHED)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_service(Trigger, "plan", self._on_plan, callback_group=group)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.create_service(PlanStep, "plan", self._on_plan, callback_group=group)
+        self._actions = ActionServer(
+            self,
+            PlanStepAction,
+            "plan_step",
+            execute_callback=self._execute,
+            goal_callback=lambda _goal: GoalResponse.ACCEPT,
+            cancel_callback=self._on_cancel,
+            callback_group=group,
+        )
         period = 1.0 / self.get_parameter("diagnostics_rate").value
         self.create_timer(period, self._publish_diagnostics)
-        self._start_worker()
-        self.get_logger().info("ready: call the 'plan' service after apex_state and goal")
+        self.get_logger().info("unconfigured: configure and activate it to serve plans")
 
-    # -- worker ---------------------------------------------------------------
-    def _start_worker(self):
-        if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
-        # One solver thread: steadier latency, and the same plan for the same
-        # request whatever the machine's load (threaded sums reorder roundings).
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-            os.environ.setdefault(var, "1")
-        ctx = multiprocessing.get_context("spawn")  # never fork a process running DDS
-        self._pool = ProcessPoolExecutor(
-            max_workers=1, mp_context=ctx, initializer=_die_with_parent
-        )
-        if self.get_parameter("warm_up").value:
-            # Builds and caches every solver so that no real request waits for one.
-            s = planner_settings(self)
-            future = self._pool.submit(
-                prepare_in_worker, s.config.to_dict(), s.library, s.library_learn
-            )
-            future.add_done_callback(self._on_warm_up)
-
-    def _on_warm_up(self, future):
-        exc = None if future.cancelled() else future.exception()
-        if exc is not None:
-            self.get_logger().warning(f"warm-up failed ({type(exc).__name__}: {exc})")
-
-    def destroy_node(self):
-        if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
-        return super().destroy_node()
-
-    # -- inputs -----------------------------------------------------------------
-    def _on_state(self, msg: Odometry):
-        self._state = msg
-
-    def _on_goal(self, msg: Odometry):
-        self._goal = msg
-
-    # -- the service ------------------------------------------------------------
-    async def _on_plan(self, _request, response):
-        if not self._lock.acquire(blocking=False):
-            response.success, response.message = False, "BUSY: a plan is being solved"
-            return response
-        try:
-            ok, message = await self._plan()
-        except Exception as exc:  # the node must outlive any failure
-            ok, message = False, f"INTERNAL: {type(exc).__name__}: {exc}"
-        finally:
-            self._lock.release()
-        self._counts["ok" if ok else "failed"] += 1
-        if not ok:
-            self.get_logger().warning(message)
-        response.success, response.message = ok, message
-        self._publish_diagnostics()
-        return response
-
-    async def _plan(self):
+    # -- lifecycle ----------------------------------------------------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
             settings = planner_settings(self)
         except ValueError as exc:
-            return False, f"INVALID_PARAMETERS: {exc}"
-        state, goal = self._state, self._goal
-        if state is None:
-            return False, "NO_STATE: no apex_state received yet"
-        if goal is None:
-            return False, "NO_GOAL: no goal received yet"
-        tol = settings.apex_vz_tolerance
-        try:
-            start = convert.apex_from_odometry(state, settings.units, tol)
-        except convert.MessageError as exc:
-            return False, f"INVALID_STATE: {exc}"
-        try:
-            target = convert.apex_from_odometry(goal, settings.units, tol)
-        except convert.MessageError as exc:
-            return False, f"INVALID_GOAL: {exc}"
-        from ..core.requests import PlanningError, check_apex
-
-        try:
-            check_apex("start", start)
-            check_apex("goal", target)
-        except PlanningError as exc:
-            return False, f"{exc.code}: {exc}"
-        return await self._solve(settings, start, target, convert.stamp_to_ns(state.header.stamp))
-
-    async def _solve(self, settings, start, target, stamp_ns):
+            self.get_logger().error(f"configure failed: INVALID_PARAMETERS: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        prepare = None
+        if self.get_parameter("warm_up").value:
+            prepare = {"config": settings.config.to_dict(), "library": settings.library}
+            prepare["learn"] = settings.library_learn
         t0 = time.perf_counter()
-        budget = settings.budget_s(start[0])
-        future = self._pool.submit(
-            solve_in_worker,
-            settings.config.to_dict(),
-            start,
-            target,
-            settings.library,
-            budget,
-            settings.fallback,
-            settings.library_learn,
-        )
+        self._worker = SolverWorker(prepare, on_restart=self.get_logger().warning)
+        try:
+            out = self._worker.prepared.result(timeout=CONFIGURE_TIMEOUT_S)
+            if out.get("code"):
+                raise RuntimeError(f"{out['code']}: {out['reason']}")
+        except Exception as exc:
+            self.get_logger().error(f"configure failed: warm-up: {type(exc).__name__}: {exc}")
+            self._release()
+            return TransitionCallbackReturn.FAILURE
+        self.get_logger().info(f"configured: solvers built in {time.perf_counter() - t0:.1f} s")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = True
+        self.get_logger().info("active: serving 'plan' and 'plan_step'")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._active = False
+        self.get_logger().info("inactive: requests are answered INACTIVE; solvers kept")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _release(self):
+        self._active = False
+        if self._worker is not None:
+            self._worker.close()
+            self._worker = None
+
+    def destroy_node(self):
+        self._release()
+        self._actions.destroy()
+        return super().destroy_node()
+
+    # -- inputs -------------------------------------------------------------------
+    def _on_state(self, msg: ApexState):
+        self._state = msg
+
+    def _on_goal(self, msg: ApexState):
+        self._goal = msg
+
+    # -- requests -----------------------------------------------------------------
+    async def _on_plan(self, request, response):
+        answer = await self._serve(request)
+        return answer.fill(response)
+
+    def _on_cancel(self, goal_handle):
+        if goal_handle is self._running_goal and self._worker is not None:
+            self._worker.cancel_all()
+        return CancelResponse.ACCEPT
+
+    async def _execute(self, goal_handle):
+        def feedback(progress: dict):
+            goal_handle.publish_feedback(PlanStepAction.Feedback(progress=PlanFeedback(**progress)))
+
+        answer = await self._serve(goal_handle.request, feedback, goal_handle)
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif answer.code == "SUCCESS":
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return answer.fill(PlanStepAction.Result())
+
+    async def _serve(self, request, on_progress=None, goal_handle=None) -> Answer:
+        """Answer one request; never raises (the node outlives any failure)."""
+        if not self._active or self._worker is None:
+            return self._count(Answer("INACTIVE", "INACTIVE: the planner is not active"))
+        if not self._busy.acquire(blocking=False):
+            return self._count(Answer("BUSY", "BUSY: a plan is being solved"))
+        self._running_goal = goal_handle
+        try:
+            answer = await self._plan(request, on_progress)
+        except Exception as exc:
+            answer = Answer("INTERNAL", f"INTERNAL: {type(exc).__name__}: {exc}")
+        finally:
+            self._running_goal = None
+            self._busy.release()
+        return self._count(answer)
+
+    def _count(self, answer: Answer) -> Answer:
+        self._counts["ok" if answer.code == "SUCCESS" else "failed"] += 1
+        if answer.code != "SUCCESS":
+            self.get_logger().warning(answer.message)
+        self._publish_diagnostics()
+        return answer
+
+    async def _plan(self, request, on_progress) -> Answer:
+        try:
+            settings = self._request_settings(request)
+        except ValueError as exc:
+            return Answer("INVALID_PARAMETERS", f"INVALID_PARAMETERS: {exc}")
+        start_msg = request.start[0] if request.start else self._state
+        goal_msg = request.goal[0] if request.goal else self._goal
+        if start_msg is None:
+            return Answer("NO_STATE", "NO_STATE: no start in the request and no apex_state yet")
+        if goal_msg is None:
+            return Answer("NO_GOAL", "NO_GOAL: no goal in the request and no goal message yet")
+        units, tol = settings.units, settings.apex_vz_tolerance
+        try:
+            start = check_apex("start", convert.apex_from_msg(start_msg, units, tol))
+        except (convert.MessageError, PlanningError) as exc:
+            return Answer("INVALID_STATE", f"INVALID_STATE: {exc}")
+        try:
+            goal = check_apex("goal", convert.apex_from_msg(goal_msg, units, tol))
+        except (convert.MessageError, PlanningError) as exc:
+            return Answer("INVALID_GOAL", f"INVALID_GOAL: {exc}")
+        budget = request.time_budget[0] if request.time_budget else None
+        try:
+            budget = settings.budget_s(start[0], budget)
+        except ValueError as exc:
+            return Answer("INVALID_PARAMETERS", f"INVALID_PARAMETERS: {exc}")
+        return await self._solve(settings, start, goal, start_msg.header.stamp, budget, on_progress)
+
+    def _request_settings(self, request):
+        """The node's settings with the request's method and fallback, if given."""
+        settings = planner_settings(self)
+        if request.method:
+            if request.method not in METHODS:
+                raise ValueError(f"method must be one of {METHODS}, got {request.method!r}")
+            settings = replace(settings, config=replace(settings.config, method=request.method))
+        if request.fallback:
+            if request.fallback not in FALLBACKS:
+                raise ValueError(f"fallback must be one of {FALLBACKS}, got {request.fallback!r}")
+            settings = replace(settings, fallback=request.fallback)
+        return settings
+
+    async def _solve(self, settings, start, goal, stamp, budget, on_progress) -> Answer:
+        t0 = time.perf_counter()
+        job = {"config": settings.config.to_dict(), "start": start, "goal": goal}
+        job.update(library=settings.library, budget_s=budget, fallback=settings.fallback)
+        job["learn"] = settings.library_learn
         hard_limit = 6.0 * settings.config.max_wall_time + 30.0
         try:
+            future = self._worker.submit("solve", job, on_progress)
             out = await self._wait_for(future, hard_limit)
-        except FutureTimeout:
-            self._start_worker()
-            return False, f"TIMEOUT: no answer from the solver within {hard_limit:.0f} s"
-        except Exception as exc:  # worker died (BrokenProcessPool and the like)
-            self._start_worker()
-            return False, f"INTERNAL: solver worker failed: {type(exc).__name__}: {exc}"
+        except TimeoutError:
+            self._worker.kill()  # a hung solve; the worker starts a new process
+            return Answer("TIMEOUT", f"TIMEOUT: no answer from the solver in {hard_limit:.0f} s")
+        except WorkerDied as exc:
+            return Answer("INTERNAL", f"INTERNAL: {exc}; a new solver process is starting")
         latency = time.perf_counter() - t0
         if "plan" not in out:
             self._last = {"status": out["stats"].get("status", ""), "latency": latency}
-            return False, f"{out['code']}: {out['reason']}"
+            stats = convert.statistics_msg(None, latency, budget, out["stats"])
+            return Answer(out["code"], f"{out['code']}: {out['reason']}", stamp, statistics=stats)
         plan = Plan.from_dict(out["plan"])
-        self._pub_setpoint.publish(convert.setpoint_message(plan, settings.units, stamp_ns))
-        self._pub_touchdown.publish(convert.touchdown_message(plan, settings.units, stamp_ns))
-        s = plan.solver
+        return self._publish_plan(plan, out, settings, stamp, latency, budget)
+
+    def _publish_plan(self, plan, out, settings, stamp, latency, budget) -> Answer:
+        stamp_ns = convert.stamp_to_ns(stamp)
+        setpoint = convert.setpoint_message(plan, settings.units, stamp_ns)
+        touchdown = convert.touchdown_message(plan, settings.units, stamp_ns)
+        self._pub_setpoint.publish(setpoint)
+        self._pub_touchdown.publish(touchdown)
+        stats = convert.statistics_msg(plan, latency, budget)
         self._last = {
-            "status": s.status,
+            "status": stats.solver_status,
             "latency": latency,
-            "solve_time": s.wall_time,
-            "iterations": s.iterations,
-            "method": plan.method,
-            "warm": s.warm_start,
-            "hessian": s.hessian,
-            "budget": -1.0 if budget is None else budget,
-            "fallback": plan.fallback or "none",
-            "robust": plan.method == "robust" and not plan.fallback,
+            "solve_time": stats.solve_time,
+            "iterations": stats.iterations,
+            "method": stats.method,
+            "warm": stats.warm_start,
+            "hessian": stats.hessian,
+            "budget": stats.time_budget,
+            "fallback": stats.fallback or "none",
+            "robust": stats.robust,
         }
-        head = ""
-        if plan.fallback:
-            self.get_logger().warning(
-                f"{out['code']}: {out['reason']}; published a {plan.fallback} fallback plan"
-            )
-            head = f"{out['code']}: {out['reason']}; fallback={plan.fallback} (not robust) "
-        return True, head + (
-            f"method={plan.method} solve_time={s.wall_time:.3f}s latency={latency:.3f}s "
-            f"iterations={s.iterations} warm={str(s.warm_start).lower()} hessian={s.hessian} "
-            f"status={s.status} fallback={plan.fallback or 'none'} apex_stamp_ns={stamp_ns}"
+        message = (
+            f"SUCCESS: {plan.method} plan, solve {stats.solve_time:.3f} s, "
+            f"{stats.iterations} iterations, {'warm' if stats.warm_start else 'cold'}"
         )
+        if plan.fallback:
+            why = f"{out['code']}: {out['reason']}"
+            self.get_logger().warning(f"{why}; published a {plan.fallback} fallback plan")
+            message = f"SUCCESS: {plan.fallback} fallback plan (not robust); {why}"
+        return Answer("SUCCESS", message, stamp, setpoint, touchdown, stats)
 
     async def _wait_for(self, future, timeout_s: float):
-        """Await a worker future without blocking the executor; FutureTimeout
+        """Await a worker future without blocking the executor; TimeoutError
         after timeout_s."""
         done = RclpyFuture(executor=self.executor)
 
-        def finish(*_):  # from the pool's thread, or the timer below
+        def finish(*_):  # from the worker's thread, or the timer below
             if not done.done():
                 done.set_result(None)
             self.executor.wake()
@@ -293,39 +320,36 @@ class PlannerNode(Node):
         finally:
             self.destroy_timer(timer)
         if not future.done():
-            raise FutureTimeout()
+            raise TimeoutError()
         return future.result()
 
-    # -- diagnostics ------------------------------------------------------------
+    # -- diagnostics --------------------------------------------------------------
     def _publish_diagnostics(self):
-        busy = self._lock.locked()
+        busy = self._busy.locked()
         values = {
+            "active": self._active,
             "busy": busy,
             "plans_ok": self._counts["ok"],
             "plans_failed": self._counts["failed"],
+            "worker_pid": self._worker.process.pid if self._worker else 0,
+            "worker_restarts": self._worker.restarts if self._worker else 0,
             **self._last,
         }
         degraded = self._counts["failed"] or self._last.get("fallback", "none") != "none"
         level = DiagnosticStatus.WARN if degraded else DiagnosticStatus.OK
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        text = "solving" if busy else "idle"
-        msg.status = [convert.status("aslip_planner: solver", level, text, values)]
-        self._pub_diag.publish(msg)
+        text = "solving" if busy else ("idle" if self._active else "inactive")
+        status = convert.status("aslip_planner: solver", level, text, values)
+        self._pub_diag.publish(convert.diagnostics_msg(self.get_clock().now().to_msg(), [status]))
+
+
+def _autostart(node: PlannerNode) -> None:
+    if node.get_parameter("autostart").value:
+        node.trigger_configure()
+        node.trigger_activate()
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = PlannerNode()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(PlannerNode, args, setup=_autostart)
 
 
 if __name__ == "__main__":

@@ -3,44 +3,108 @@ directory (MCAP storage, readable by `ros2 bag`), through the `rosbags` package
 because rosbag2 itself is not installable from PyPI.
 
 Messages are taken serialized (raw CDR) and written as they arrive, stamped
-with their receive time. Stop it with SIGINT or SIGTERM: the bag is closed
-cleanly.
+with their receive time. Each topic is stored with the QoS its publishers
+offer (ros/qos.py, so a replay keeps the latched trajectories latched) and
+with the full definition of its type, this package's own types included, so
+the bag opens in MCAP tooling and `rosbags` without this package installed.
+metadata.yaml names the ROS distribution (jazzy). Stop it with SIGINT or
+SIGTERM: the bag is closed cleanly.
 """
 
 from __future__ import annotations
 
-import signal
 import threading
 from pathlib import Path
 
-import rclpy
+import rclpy.logging
+import yaml
+from aslip_planner_interfaces.msg import ApexState, StepResult
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
-from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from .planner_node import LATCHED, STATE_QOS
+from .qos import DIAGNOSTICS_QOS, LATCHED, STATE_QOS, STREAM_QOS
+from .spinning import run_node
 
-# topic: (message class, ROS type name, QoS)
+ROS_DISTRO = "jazzy"  # the distribution whose message definitions the bag holds
+INTERFACES = "aslip_planner_interfaces"
+
+# topic: (message class, QoS its publishers offer)
 TOPICS = {
-    "/apex_state": (Odometry, "nav_msgs/msg/Odometry", STATE_QOS),
-    "/goal": (Odometry, "nav_msgs/msg/Odometry", STATE_QOS),
-    "/setpoint_trajectory": (JointTrajectory, "trajectory_msgs/msg/JointTrajectory", LATCHED),
-    "/touchdown_schedule": (JointTrajectory, "trajectory_msgs/msg/JointTrajectory", LATCHED),
-    "/diagnostics": (DiagnosticArray, "diagnostic_msgs/msg/DiagnosticArray", QoSProfile(depth=50)),
-    "/sim/odom": (Odometry, "nav_msgs/msg/Odometry", QoSProfile(depth=200)),
-    "/sim/joint_states": (JointState, "sensor_msgs/msg/JointState", QoSProfile(depth=200)),
-    "/sim/step_result": (DiagnosticArray, "diagnostic_msgs/msg/DiagnosticArray", STATE_QOS),
-    "/clock": (Clock, "rosgraph_msgs/msg/Clock", QoSProfile(depth=200)),
+    "/apex_state": (ApexState, STATE_QOS),
+    "/goal": (ApexState, STATE_QOS),
+    "/setpoint_trajectory": (JointTrajectory, LATCHED),
+    "/touchdown_schedule": (JointTrajectory, LATCHED),
+    "/diagnostics": (DiagnosticArray, DIAGNOSTICS_QOS),
+    "/sim/odom": (Odometry, STREAM_QOS),
+    "/sim/joint_states": (JointState, STREAM_QOS),
+    "/sim/step_result": (StepResult, STATE_QOS),
+    "/clock": (Clock, STREAM_QOS),
 }
+
+
+def type_name(cls) -> str:
+    """'pkg/msg/Name' of a generated message class."""
+    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+
+def interface_share() -> Path:
+    """share/aslip_planner_interfaces of its install prefix: from the ament
+    index where one is set up, else beside the generated Python package
+    (prefix/lib/python3.X/site-packages/aslip_planner_interfaces), as in .venv."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory(INTERFACES))
+    except (LookupError, OSError):
+        import aslip_planner_interfaces
+
+        return Path(aslip_planner_interfaces.__file__).resolve().parents[4] / "share" / INTERFACES
+
+
+def typestore():
+    """Jazzy's standard types plus this package's, read from its .msg files."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    share = interface_share() / "msg"
+    types = {}
+    for path in sorted(share.glob("*.msg")):
+        types.update(get_types_from_msg(path.read_text(), f"{INTERFACES}/msg/{path.stem}"))
+    store.register(types)
+    return store
+
+
+def bag_qos(profile) -> Qos:
+    """An rclpy QoSProfile as rosbag2 metadata writes it."""
+
+    def t(duration) -> QosTime:
+        ns = duration.nanoseconds
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+    return Qos(
+        history=QosHistory(int(profile.history)),
+        depth=int(profile.depth),
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=t(profile.deadline),
+        lifespan=t(profile.lifespan),
+        liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=t(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
 
 
 class RecorderNode(Node):
@@ -49,19 +113,22 @@ class RecorderNode(Node):
         self.declare_parameter(
             "bag_path", "aslip_bag", ParameterDescriptor(description="rosbag2 directory to create")
         )
-        path = Path(self.get_parameter("bag_path").value)
-        if path.exists():
-            raise SystemExit(f"aslip_recorder: {path} exists; choose a new bag_path")
+        self.path = Path(self.get_parameter("bag_path").value)
+        if self.path.exists():
+            raise SystemExit(f"aslip_recorder: {self.path} exists; choose a new bag_path")
         self._lock = threading.Lock()
-        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.set_custom_data("ros_distro", ROS_DISTRO)
         self.writer.open()
-        store = get_typestore(Stores.ROS2_JAZZY)
+        store = typestore()
         self.counts = {}
-        for topic, (cls, type_name, qos) in TOPICS.items():
-            conn = self.writer.add_connection(topic, type_name, typestore=store)
+        for topic, (cls, qos) in TOPICS.items():
+            conn = self.writer.add_connection(
+                topic, type_name(cls), typestore=store, offered_qos_profiles=[bag_qos(qos)]
+            )
             self.counts[topic] = 0
             self.create_subscription(cls, topic, self._writer_for(topic, conn), qos, raw=True)
-        self.get_logger().info(f"recording {len(TOPICS)} topics into {path}")
+        self.get_logger().info(f"recording {len(TOPICS)} topics into {self.path}")
 
     def _writer_for(self, topic, conn):
         def write(data: bytes):
@@ -75,29 +142,26 @@ class RecorderNode(Node):
 
     def close(self):
         with self._lock:
-            if self.writer is not None:
-                self.writer.close()
-                self.writer = None
-        self.get_logger().info(f"bag closed: {self.counts}")
+            if self.writer is None:
+                return
+            self.writer.close()
+            self.writer = None
+        _name_distro(self.path / "metadata.yaml")
+        # Not the node's logger: after SIGINT its context (and rosout) is gone.
+        rclpy.logging.get_logger("aslip_recorder").info(f"bag closed: {self.counts}")
+
+
+def _name_distro(metadata):
+    """rosbags writes ros_distro 'rosbags'; the bag is Jazzy's."""
+    data = yaml.safe_load(metadata.read_text())
+    data["rosbag2_bagfile_information"]["ros_distro"] = ROS_DISTRO
+    tmp = metadata.with_suffix(".tmp")
+    tmp.write_text(yaml.safe_dump(data, sort_keys=False))
+    tmp.replace(metadata)
 
 
 def main(args=None):
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = RecorderNode()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    try:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
-    finally:
-        node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    return run_node(RecorderNode, args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,330 @@
+"""The solver process of the planner node (no ROS here).
+
+One child process runs the solves, so the node keeps answering while IPOPT
+works and a crashing solve cannot take the node down. Why not a
+ProcessPoolExecutor: a solve here reports IPOPT progress while it runs, can be
+canceled, and a dead child (killed idle or busy) has to be noticed at once and
+replaced with its warm-up redone; the pool does none of these, and its
+shutdown at interpreter exit prints "Bad file descriptor" tracebacks.
+
+Protocol: two pipes. The parent sends ("run", job, kind, kwargs) and
+("cancel", job); the child sends ("progress", job, dict) while a job runs and
+("done", job, result dict) when it ends. A reader thread in the parent resolves
+each job's Future; when the pipe breaks (the child died) it fails the pending
+job with WorkerDied and starts a new child, which redoes the warm-up. The
+child exits when the parent's end of its pipe closes (and, on Linux, is killed
+with the parent).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+
+PROGRESS_PERIOD_S = 0.05  # at most one progress message per this interval
+
+
+class WorkerDied(RuntimeError):
+    """The solver process ended while a job was pending."""
+
+
+@dataclass
+class Job:
+    kind: str  # "solve" | "prepare"
+    kwargs: dict
+    on_progress: object = None  # callable(dict), from the reader thread
+    future: Future = field(default_factory=Future)
+
+
+class SolverWorker:
+    """One solver process, replaced when it dies. submit() returns a Future of
+    the job's result dict; at most one job runs at a time (the node answers a
+    second request BUSY before submitting).
+
+    Every child is started by one long-lived thread, which then reads its
+    replies: Linux's parent-death signal fires when the *thread* that started
+    the child ends, so a child started by a short-lived thread would die with it.
+    """
+
+    def __init__(self, prepare_kwargs: dict | None = None, on_restart=None):
+        self._prepare = prepare_kwargs  # redone by every new child
+        self._on_restart = on_restart  # callable(reason), for the node's log
+        self._lock = threading.Lock()
+        self._jobs: dict[int, Job] = {}
+        self._next = 0
+        self._closing = False
+        self._req = None
+        self.process = None
+        self.restarts = 0
+        self._failed = ""
+        self.prepared: Future = Future()  # the latest child's warm-up: its result dict
+        if prepare_kwargs is None:
+            self.prepared.set_result({})
+        self._started = threading.Event()
+        self._thread = threading.Thread(target=self._supervise, name="solver-worker", daemon=True)
+        self._thread.start()
+        self._started.wait()
+
+    # -- parent side ----------------------------------------------------------
+    def _supervise(self) -> None:
+        try:
+            while True:
+                rep = self._spawn()
+                self._started.set()
+                if rep is None:  # closed meanwhile
+                    return
+                self._read(rep)
+                if not self._child_ended(rep):
+                    return
+        except Exception as exc:  # cannot start a child: every later submit fails
+            self._failed = f"{type(exc).__name__}: {exc}"
+            with self._lock:
+                self._closing = True
+            self._started.set()
+
+    def _spawn(self):
+        ctx = multiprocessing.get_context("spawn")  # never fork a process running DDS
+        req_r, req_w = ctx.Pipe(duplex=False)
+        rep_r, rep_w = ctx.Pipe(duplex=False)
+        # One solver thread: steadier latency, and the same plan for the same
+        # request whatever the machine's load (threaded sums reorder roundings).
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
+        process = ctx.Process(target=_serve, args=(req_r, rep_w), daemon=True)
+        with self._lock:
+            if self._closing:
+                return None
+            process.start()
+            self._req, self.process = req_w, process
+        req_r.close()
+        rep_w.close()
+        if self._prepare is not None:
+            self.prepared = self.submit("prepare", self._prepare)
+        return rep_r
+
+    def submit(self, kind: str, kwargs: dict, on_progress=None) -> Future:
+        job = Job(kind, kwargs, on_progress)
+        with self._lock:
+            if self._closing:
+                raise WorkerDied(self._failed or "the solver process is shut down")
+            self._next += 1
+            self._jobs[self._next] = job
+            try:
+                self._req.send(("run", self._next, kind, kwargs))
+            except OSError as exc:  # the child is gone; the supervisor replaces it
+                self._jobs.pop(self._next)
+                raise WorkerDied(f"the solver process is not running ({exc})") from None
+        return job.future
+
+    def cancel_all(self) -> None:
+        """Ask the running job to stop (its answer comes back CANCELED)."""
+        with self._lock:
+            for job_id in self._jobs:
+                try:
+                    self._req.send(("cancel", job_id))
+                except OSError:
+                    pass
+
+    def kill(self) -> None:
+        """End the child now (a hung solve); the supervisor starts a new one."""
+        with self._lock:
+            if self.process is not None:
+                self.process.kill()
+
+    def _read(self, conn) -> None:
+        while True:
+            try:
+                what, job_id, payload = conn.recv()
+            except (EOFError, OSError):
+                return
+            with self._lock:
+                job = self._jobs.get(job_id)
+                if what == "done":
+                    self._jobs.pop(job_id, None)
+            if job is None:
+                continue
+            if what == "progress" and job.on_progress is not None:
+                job.on_progress(payload)
+            elif what == "done":
+                job.future.set_result(payload)
+
+    def _child_ended(self, conn) -> bool:
+        """Fail the pending jobs; True when a new child is to be started."""
+        conn.close()
+        self.process.join(timeout=5.0)
+        code = self.process.exitcode
+        with self._lock:
+            pending, self._jobs = self._jobs, {}
+            closing = self._closing
+            self._req.close()
+        for job in pending.values():
+            job.future.set_exception(WorkerDied(f"the solver process ended (exit code {code})"))
+        if closing:
+            return False
+        self.restarts += 1
+        if self._on_restart is not None:
+            self._on_restart(f"the solver process ended (exit code {code}); starting a new one")
+        return True
+
+    def close(self, timeout_s: float = 5.0) -> None:
+        """Stop the child (a solve in progress is abandoned) and wait for it."""
+        with self._lock:
+            if self._closing:
+                return
+            self._closing = True
+            process = self.process
+            self._req.close()  # the child sees EOF and exits
+        process.join(timeout_s)
+        if process.is_alive():
+            process.kill()
+            process.join(timeout_s)
+        self._thread.join(timeout_s)
+
+
+# -- child side ---------------------------------------------------------------
+def _serve(req, rep) -> None:
+    _die_with_parent()
+    jobs: queue.Queue = queue.Queue()
+    cancel = threading.Event()
+    current = [None]
+
+    def listen():
+        while True:
+            try:
+                msg = req.recv()
+            except (EOFError, OSError):
+                os._exit(0)  # the parent is gone or closed us: nothing left to serve
+            if msg[0] == "cancel":
+                if msg[1] == current[0]:
+                    cancel.set()
+            else:
+                jobs.put(msg)
+
+    threading.Thread(target=listen, daemon=True).start()
+    while True:
+        _, job_id, kind, kwargs = jobs.get()
+        current[0] = job_id
+        cancel.clear()
+        monitor = _PipeMonitor(rep, job_id, cancel)
+        try:
+            result = _run(kind, kwargs, monitor)
+        except Exception as exc:  # reported, the child keeps serving
+            result = {"code": "INTERNAL", "reason": f"{type(exc).__name__}: {exc}", "stats": {}}
+        if cancel.is_set() and "plan" not in result:
+            result = {"code": "CANCELED", "reason": "canceled by the caller", "stats": {}}
+        current[0] = None
+        rep.send(("done", job_id, result))
+
+
+def _run(kind: str, kwargs: dict, monitor) -> dict:
+    from .core.ipopt import monitored
+
+    with monitored(monitor):
+        if kind == "prepare":
+            prepare(**kwargs)
+            return {}
+        if kind == "solve":
+            return solve(**kwargs)
+    raise ValueError(f"unknown job kind {kind!r}")
+
+
+class _PipeMonitor:
+    """ipopt.Monitor that sends throttled progress over the reply pipe."""
+
+    def __init__(self, rep, job_id: int, cancel: threading.Event):
+        self._rep, self._job, self._cancel = rep, job_id, cancel
+        self._t0 = time.perf_counter()
+        self._last = 0.0
+
+    def on_iteration(self, solve: int, iteration: int, objective: float, violation: float):
+        now = time.perf_counter()
+        if now - self._last < PROGRESS_PERIOD_S:
+            return
+        self._last = now
+        progress = dict(solves=solve, iteration=iteration, objective=objective)
+        progress.update(constraint_violation=violation, elapsed=now - self._t0)
+        self._rep.send(("progress", self._job, progress))
+
+    def stop_requested(self) -> bool:
+        return self._cancel.is_set()
+
+
+def _die_with_parent() -> None:
+    """On Linux the kernel kills this process when the parent dies, even by
+    SIGKILL (no orphaned solver holding its memory)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+
+
+# -- the jobs (in the child) ------------------------------------------------------
+_LIBRARIES: dict = {}  # loaded gait libraries by path
+_SAVES = None  # one thread that writes library files, in order
+
+
+def solve(
+    config: dict, start, goal, library: str = "", budget_s=None, fallback="none", learn=False
+) -> dict:
+    """A plan dict (with the reason when it is a fallback) or an error dict.
+    With learn, a plan solved cold is added to the library, whose file a
+    background thread then rewrites (atomically), after the answer."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .core.config import PlannerConfig
+    from .core.library import LibraryError
+    from .core.solver import PlanningError, plan_step_raw
+
+    global _SAVES
+    cfg = PlannerConfig.from_dict(config)
+    try:
+        lib = _library(library, cfg if learn else None)
+        plan, raw = plan_step_raw(cfg, start, goal, lib, budget_s, fallback)
+    except LibraryError as exc:
+        return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
+    except PlanningError as exc:
+        stats = exc.stats.__dict__ if exc.stats else {}
+        out = {"code": exc.code, "reason": str(exc), "stats": stats}
+        if exc.fallback is not None:
+            out["plan"] = exc.fallback.to_dict()
+        return out
+    if learn and not raw.stats.warm_start and lib.serves(cfg):
+        lib.add(cfg.method, (*plan.start, *plan.goal), raw, plan)
+        _SAVES = _SAVES or ThreadPoolExecutor(max_workers=1)
+        _SAVES.submit(lib.save, library)
+    return {"plan": plan.to_dict()}
+
+
+def prepare(config: dict, library: str = "", learn=False) -> None:
+    """Load the library and build every solver the config can ask for."""
+    from .core.config import PlannerConfig
+    from .core.library import LibraryError
+    from .core.solver import prepare as build_all
+
+    cfg = PlannerConfig.from_dict(config)
+    try:
+        lib = _library(library, cfg if learn else None)
+    except LibraryError:
+        lib = None  # reported by the first plan call, which loads it again
+    build_all(cfg, lib)
+
+
+def _library(path: str, learn_config=None):
+    """The library at path (loaded once per process); with learn_config, a new
+    empty one for that config where the file does not exist yet."""
+    from .core.library import GaitLibrary
+
+    if path and path not in _LIBRARIES:
+        if learn_config is not None and not os.path.exists(path):
+            _LIBRARIES[path] = GaitLibrary.empty(learn_config)
+        else:
+            _LIBRARIES[path] = GaitLibrary.load(path)
+    return _LIBRARIES.get(path)
