@@ -3,13 +3,15 @@
 <package format="3">
   <name>aslip_planner_ros</name>
   <version>0.1.0</version>
-  <description>Disturbance-aware running gaits for the actuated SLIP model: robust and minimum-effort planners, a testing simulation, and ROS 2 planner and simulator nodes.</description>
+  <description>Disturbance-aware running gaits for the actuated SLIP model: robust and minimum-effort planners, a testing simulation, and ROS 2 planner (lifecycle), simulator and recorder nodes.</description>
   <maintainer email="maintainers@example.com">aslip_planner_ros maintainers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <exec_depend>aslip_planner_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -19,6 +19,7 @@ aslip_planner:
     apex_vz_tolerance: 0.05     # [m/s]
     diagnostics_rate: 2.0       # [Hz]
     quasi_newton_warm_iter: 25  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
-    warm_up: true
+    warm_up: true               # configure builds every solver (else the first request does)
+    autostart: false            # configure and activate at start-up (else: lifecycle transitions)
     library: ""                 # gait library (.npz) for warm starts; "" = cold solves
     library_learn: false        # add every cold-solved plan to the library file (atomic rewrite)

@@ -27,7 +27,9 @@ def generate_launch_description():
         package="aslip_planner_ros",
         executable="planner_node",
         name="aslip_planner",
-        parameters=[planner_yaml, {"method": method}],
+        # A managed node: autostart configures and activates it at start-up
+        # (a lifecycle manager would drive the transitions instead).
+        parameters=[planner_yaml, {"method": method, "autostart": True}],
         output="screen",
     )
     simulator = Node(

@@ -159,3 +159,38 @@ def test_a_planning_failure_is_reported_and_keeps_the_steps_before_it(tmp_path):
     assert -0.1 <= rec["offset_m"] <= 0.1
     rows = step_rows(read_bag(res.bag))
     assert [r["reason"] for r in rows] == ["planning_failed"]
+
+
+def test_bag_keeps_qos_distro_and_type_definitions(loops):
+    """The bag replays as recorded and reads without this package: offered
+    QoS per topic (latched plans stay latched), the distribution, and the
+    definitions of every type, this package's own included."""
+    import yaml
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    bag = loops["robust"].bag
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["ros_distro"] == "jazzy"
+    qos = {
+        t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"][0]
+        for t in meta["topics_with_message_count"]
+    }
+    for topic in ("/setpoint_trajectory", "/touchdown_schedule"):
+        assert qos[topic]["durability"] == "transient_local" and qos[topic]["depth"] == 1
+        assert qos[topic]["reliability"] == "reliable"
+    assert qos["/apex_state"]["durability"] == "volatile"
+    with Reader(bag) as reader:
+        defs = {c.topic: c.msgdef for c in reader.connections}
+    assert "PlanStatistics planner" in defs["/sim/step_result"].data
+    assert "MSG: aslip_planner_interfaces/PlanStatistics" in defs["/sim/step_result"].data
+    # A typestore with the standard Jazzy types only: the rest comes from the bag.
+    store = get_typestore(Stores.ROS2_JAZZY)
+    assert "aslip_planner_interfaces/msg/StepResult" not in store.fielddefs
+    with AnyReader([bag], default_typestore=store) as reader:
+        conns = [c for c in reader.connections if c.topic in ("/sim/step_result", "/apex_state")]
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conns)]
+    steps = [m for m in msgs if hasattr(m, "planner")]
+    assert len(steps) == 20 and all(m.planner.robust for m in steps)
+    assert all(m.header.frame_id == "map" for m in msgs if hasattr(m, "vertical_speed"))

@@ -59,7 +59,23 @@ def planner(tmp_path_factory):
     yield client, proc, log
     client.close()
     rclpy.try_shutdown()
-    stop(proc)
+    assert stop(proc) == 0, log.read_text()[-3000:]
+    # A clean exit: no traceback, no "Bad file descriptor" from a process pool.
+    assert "Traceback" not in log.read_text() and "Bad file descriptor" not in log.read_text()
+
+
+@pytest.fixture
+def active(planner):
+    """The planner, brought to active if a test before left it otherwise."""
+    client = planner[0]
+    state = client.state()
+    if state == "unconfigured":
+        assert client.transition("configure")
+        state = client.state()
+    if state == "inactive":
+        assert client.transition("activate")
+    assert client.state() == "active"
+    return planner
 
 
 def _diagnostics(client):
@@ -105,8 +121,8 @@ def test_lifecycle_from_another_process(planner):
     assert proc.poll() is None
 
 
-def test_every_error_code_and_the_node_keeps_serving(planner):
-    client, proc, _ = planner
+def test_every_error_code_and_the_node_keeps_serving(active):
+    client, proc, _ = active
     apex = client.apex
     # Nothing in the request and nothing received on the topics yet.
     assert code_name(client.call()) == "NO_STATE"
@@ -145,11 +161,11 @@ def test_every_error_code_and_the_node_keeps_serving(planner):
     assert res.statistics.robust and not res.statistics.fallback
 
 
-def test_time_budget_gives_timeout_or_a_flagged_fallback(planner):
+def test_time_budget_gives_timeout_or_a_flagged_fallback(active):
     """A cold robust solve that takes a second or more, asked with a 0.2 s
     budget: TIMEOUT when no fallback is allowed; with fallback min_effort, a
     minimum-effort plan that the answer and the diagnostics flag as not robust."""
-    client, proc, _ = planner
+    client, proc, _ = active
     t0 = time.perf_counter()
     res = client.call(*HARD, time_budget=[0.2])
     took = time.perf_counter() - t0
@@ -170,8 +186,8 @@ def test_time_budget_gives_timeout_or_a_flagged_fallback(planner):
     assert proc.poll() is None
 
 
-def test_response_and_topics_carry_the_core_plan(planner):
-    client, _, _ = planner
+def test_response_and_topics_carry_the_core_plan(active):
+    client, _, _ = active
     stamp = 7_000_000_000
     n_before = len(client.setpoints)
     res = client.call(client.apex(1.12, 0.95 * V, stamp_ns=stamp), client.apex(1.1, V))
@@ -194,8 +210,8 @@ def test_response_and_topics_carry_the_core_plan(planner):
     assert client.setpoints[-1].points == res.setpoint.points
 
 
-def test_action_reports_progress_and_can_be_canceled(planner):
-    client, proc, _ = planner
+def test_action_reports_progress_and_can_be_canceled(active):
+    client, proc, _ = active
     assert client.action.wait_for_server(timeout_sec=10)
     goal = PlanStepAction.Goal(start=[HARD[0]], goal=[HARD[1]])
     feedback = []
@@ -226,8 +242,8 @@ def test_action_reports_progress_and_can_be_canceled(planner):
     assert code_name(client.call(*STEADY)) == "SUCCESS" and proc.poll() is None
 
 
-def test_diagnostics_flow_with_solver_statistics(planner):
-    client, _, _ = planner
+def test_diagnostics_flow_with_solver_statistics(active):
+    client, _, _ = active
     assert code_name(client.call(*STEADY)) == "SUCCESS"
     n = len(client.diagnostics)
     time.sleep(1.2)
@@ -277,8 +293,8 @@ def _graph_has(node, schemas) -> bool:
         return False
 
 
-def test_running_node_matches_msg_schemas(planner):
-    client, _, _ = planner
+def test_running_node_matches_msg_schemas(active):
+    client, _, _ = active
     node = client.node
     schemas = [yaml.safe_load(p.read_text()) for p in sorted(SCHEMAS.glob("*.yaml"))]
     mine = [s for s in schemas if s["node"] == "aslip_planner"]

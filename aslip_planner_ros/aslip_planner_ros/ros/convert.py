@@ -11,10 +11,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from aslip_planner_interfaces.msg import ApexState, PlanStatistics, StepResult
+from aslip_planner_interfaces.action import PlanStep as PlanStepAction
+from aslip_planner_interfaces.msg import ApexState, PlanFeedback, PlanStatistics, StepResult
+from aslip_planner_interfaces.srv import PlanStep
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -225,6 +228,21 @@ def plan_from_messages(
     plan = Plan("from_messages", tuple(start), tuple(goal), sp, td, config={"model": model or {}})
     plan.check()
     return plan
+
+
+def clock_msg(stamp_ns: int) -> Clock:
+    return Clock(clock=ns_to_stamp(stamp_ns))
+
+
+def plan_request(start: ApexState, goal: ApexState, method: str = "") -> PlanStep.Request:
+    """A PlanStep request that names its start and goal (the other fields: the
+    planner's parameters)."""
+    return PlanStep.Request(start=[start], goal=[goal], method=method)
+
+
+def feedback_msg(progress: dict) -> PlanStepAction.Feedback:
+    """Action feedback from the solver process's progress dict (PlanFeedback fields)."""
+    return PlanStepAction.Feedback(progress=PlanFeedback(**progress))
 
 
 def diagnostics_msg(stamp: Time, statuses: list) -> DiagnosticArray:

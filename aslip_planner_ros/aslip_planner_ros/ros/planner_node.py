@@ -26,7 +26,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 from aslip_planner_interfaces.action import PlanStep as PlanStepAction
-from aslip_planner_interfaces.msg import ApexState, PlanFeedback, PlanStatistics
+from aslip_planner_interfaces.msg import ApexState, PlanStatistics
 from aslip_planner_interfaces.srv import PlanStep
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -178,7 +178,7 @@ class PlannerNode(LifecycleNode):
 
     async def _execute(self, goal_handle):
         def feedback(progress: dict):
-            goal_handle.publish_feedback(PlanStepAction.Feedback(progress=PlanFeedback(**progress)))
+            goal_handle.publish_feedback(convert.feedback_msg(progress))
 
         answer = await self._serve(goal_handle.request, feedback, goal_handle)
         if goal_handle.is_cancel_requested:

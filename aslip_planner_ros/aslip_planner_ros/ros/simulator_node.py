@@ -172,8 +172,8 @@ class SimulatorNode(Node):
         apex_msg = convert.apex_msg(*apex, self.units, t_ns)
         self.pub_goal.publish(goal_msg)
         self.pub_apex.publish(apex_msg)
-        self.pub_clock.publish(Clock(clock=convert.ns_to_stamp(t_ns)))
-        request = PlanStep.Request(start=[apex_msg], goal=[goal_msg], method=self.p("method"))
+        self.pub_clock.publish(convert.clock_msg(t_ns))
+        request = convert.plan_request(apex_msg, goal_msg, self.p("method"))
         for attempt in range(BUSY_RETRIES + 1):
             answer = self._call(request)
             if answer is None or answer.error_code != PlanStep.Response.BUSY:
@@ -203,7 +203,7 @@ class SimulatorNode(Node):
             x, y, vx, vy = x0 + tr["x"][i], tr["y"][i], tr["vx"][i], tr["vy"][i]
             self.pub_odom.publish(convert.body_odometry(stamp, x, y, vx, vy, u))
             self.pub_joints.publish(convert.leg_joint_state(stamp, tr["r0"][i], tr["force"][i], u))
-            self.pub_clock.publish(Clock(clock=convert.ns_to_stamp(stamp)))
+            self.pub_clock.publish(convert.clock_msg(stamp))
 
     def _report(self, rec, res, t_ns, answer):
         u = self.units
