@@ -203,6 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fallback", choices=("none", "min_effort", "library"), default="none")
     p.add_argument("--timeout", type=float, default=900.0, help="[s] for the whole run")
     p.add_argument("--library", help="gait library for warm-started plans")
+    p.add_argument(
+        "--domain", type=int, help="ROS_DOMAIN_ID of the run (default: one picked per run)"
+    )
     p.set_defaults(func=_ros_command("closed_loop", "cmd_closed_loop"))
 
     p = sub.add_parser("bag-report", help="per-step apex errors, falls and solve times of a bag")

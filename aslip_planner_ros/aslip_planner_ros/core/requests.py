@@ -21,7 +21,9 @@ class ErrorCode:
     BUSY = "BUSY"  # node: a plan is being solved
     INTERNAL = "INTERNAL"  # node: anything unexpected (the node keeps serving)
     INACTIVE = "INACTIVE"  # node: not in the lifecycle state active
-    CANCELED = "CANCELED"  # node: the caller canceled the request (action)
+    CANCELED = "CANCELED"  # node: the caller canceled the request (action), or shutdown
+    INVALID_STAMP = "INVALID_STAMP"  # node: the start apex has no time (header stamp 0)
+    INVALID_FRAME = "INVALID_FRAME"  # node: an apex in a frame other than the documented one
 
     ALL = (
         NO_STATE,
@@ -36,6 +38,8 @@ class ErrorCode:
         INTERNAL,
         INACTIVE,
         CANCELED,
+        INVALID_STAMP,
+        INVALID_FRAME,
     )
 
 
@@ -60,9 +64,11 @@ class RequestLimits:
     speed: tuple = (0.0, 3.0)
 
 
-def check_apex(name: str, apex, limits: RequestLimits = RequestLimits()) -> tuple:
+def check_apex(name: str, apex, limits: RequestLimits = RequestLimits(), units=None) -> tuple:
     """(height, speed) as floats, or PlanningError INVALID_STATE (start) /
-    INVALID_GOAL (anything else)."""
+    INVALID_GOAL (anything else). With units (model.Units), the message quotes
+    the values in SI, as the caller gave them."""
+    q = _quantity(units)
     code = ErrorCode.INVALID_STATE if name == "start" else ErrorCode.INVALID_GOAL
     try:
         h, v = (float(apex[0]), float(apex[1]))
@@ -73,14 +79,35 @@ def check_apex(name: str, apex, limits: RequestLimits = RequestLimits()) -> tupl
     lo, hi = limits.height
     if h < lo:
         raise PlanningError(
-            code, f"{name} apex height {h:g} is too low for the leg (minimum {lo:g})"
+            code,
+            f"{name} apex height {q(h, 'length')} is too low for the leg "
+            f"(minimum {q(lo, 'length')})",
         )
     if h > hi:
-        raise PlanningError(code, f"{name} apex height {h:g} is above {hi:g}")
+        raise PlanningError(code, f"{name} apex height {q(h, 'length')} is above {q(hi, 'length')}")
     lo, hi = limits.speed
     if not lo <= v <= hi:
-        raise PlanningError(code, f"{name} forward speed {v:g} is outside [{lo:g}, {hi:g}]")
+        raise PlanningError(
+            code,
+            f"{name} forward speed {q(v, 'speed')} is outside [{q(lo, 'speed')}, {q(hi, 'speed')}]",
+        )
     return h, v
+
+
+_SI_UNIT = {"length": "m", "speed": "m/s"}
+_NONDIM_UNIT = {"length": "l0", "speed": "sqrt(g l0)"}
+
+
+def _quantity(units):
+    """Formats a nondimensional value: as is, or in SI with the scale beside it."""
+
+    def fmt(value: float, kind: str) -> str:
+        if units is None:
+            return f"{value:g}"
+        si = units.to_si(value, kind)
+        return f"{si:.4g} {_SI_UNIT[kind]} ({value:.4g} {_NONDIM_UNIT[kind]})"
+
+    return fmt
 
 
 def failure_code(status: str) -> str:

@@ -79,6 +79,29 @@ def step_rows(contents: BagContents) -> list:
     return rows
 
 
+def summary_rows(steps: list) -> list:
+    """The same rows from the simulator's own record (its summary file)."""
+    nan = math.nan
+    return [
+        {
+            "step": int(s["step"]),
+            "offset_m": s["offset_m"],
+            "success": bool(s["success"]),
+            "reason": s["reason"],
+            "apex_height_error_m": _or_nan(s.get("apex_height_error_m")),
+            "apex_speed_error_mps": _or_nan(s.get("apex_speed_error_mps")),
+            "solve_time_s": _or_nan(s.get("solve_time_s", nan)),
+            "latency_s": _or_nan(s.get("latency_s")),
+            "warm": str(s["warm"]).lower() if "warm" in s else "-",
+        }
+        for s in steps
+    ]
+
+
+def _or_nan(value) -> float:
+    return math.nan if value is None else float(value)
+
+
 def format_rows(rows) -> str:
     head = (
         f"{'step':>4} {'ground [m]':>10} {'result':<16} {'height err [m]':>14} "
@@ -106,14 +129,14 @@ def format_rows(rows) -> str:
     return "\n".join(lines)
 
 
-def plot_bag(contents: BagContents, rows, path) -> None:
+def plot_bag(contents: BagContents | None, rows, path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), constrained_layout=True)
-    if contents.odom:
+    if contents is not None and contents.odom:
         t, x, z = np.array(contents.odom).T
         axes[0].plot(x, z, lw=0.8)
     axes[0].set(xlabel="x [m]", ylabel="height above ground [m]", title="body path")

@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,10 +23,11 @@ MODULE = "aslip_planner_ros.ros"
 
 @dataclass
 class LoopResult:
-    exit_code: int
-    steps: list
+    exit_code: int  # the simulator's (its record is the run's truth)
+    steps: list  # the simulator's record, one dict per step
     bag: Path
     logs: Path
+    recorder_exit: int | None = None  # None: stopped by the runner; else it ended by itself
 
 
 def free_domain() -> int:
@@ -48,8 +50,11 @@ def node_command(name: str, params: dict, params_file: str | None = None) -> lis
 
 
 def run_closed_loop(
-    out_dir, planner_params=None, sim_params=None, domain=None, timeout=600.0
+    out_dir, planner_params=None, sim_params=None, domain=None, timeout=600.0, while_running=None
 ) -> LoopResult:
+    """Run the three nodes to the simulator's end. while_running(procs), if
+    given, runs in a thread once the simulator has started, with the
+    processes by node name (fault injection)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     domain = free_domain() if domain is None else domain
@@ -79,15 +84,19 @@ def run_closed_loop(
         start("planner_node", {"time_budget": -1.0, **(planner_params or {})})
         bring_up(env, logs / "lifecycle.log")
         start("simulator_node", sim)
+        if while_running is not None:
+            running = {name: proc for name, (proc, _) in procs.items()}
+            threading.Thread(target=while_running, args=(running,), daemon=True).start()
         code = procs["simulator_node"][0].wait(timeout=timeout)
     finally:
         time.sleep(0.5)  # the recorder takes the last messages
+        recorder_exit = procs["recorder_node"][0].poll() if "recorder_node" in procs else None
         for name in ("recorder_node", "planner_node", "simulator_node"):
             if name in procs:
                 _stop(procs[name][0])
                 procs[name][1].close()
     steps = json.loads(summary.read_text())["steps"] if summary.exists() else []
-    return LoopResult(code, steps, bag, logs)
+    return LoopResult(code, steps, bag, logs, recorder_exit)
 
 
 def bring_up(env, log_path, node="aslip_planner", timeout=600.0) -> None:
@@ -111,7 +120,8 @@ def _stop(proc, grace=10.0):
 
 
 def cmd_closed_loop(ns) -> int:
-    from .bag_report import format_rows, plot_bag, read_bag, step_rows
+    from ..errors import CliError
+    from .bag_report import format_rows, plot_bag, summary_rows
 
     planner = {"method": ns.method, "time_budget": ns.time_budget, "fallback": ns.fallback}
     if ns.library:
@@ -128,14 +138,33 @@ def cmd_closed_loop(ns) -> int:
         f"[-{ns.disturbance}, {ns.disturbance}] m (seed {ns.seed}) ...",
         flush=True,
     )
-    res = run_closed_loop(out, planner, sim, timeout=ns.timeout)
-    contents = read_bag(res.bag)
-    rows = step_rows(contents)
+    try:
+        res = run_closed_loop(out, planner, sim, domain=ns.domain, timeout=ns.timeout)
+    except (ValueError, FileExistsError, RuntimeError) as exc:
+        raise CliError(str(exc)) from None
+    rows = summary_rows(res.steps)  # the simulator's record, not the bag
     print(format_rows(rows))
+    contents, bag_state = _bag_state(res)
     plot = out / "closed_loop.png"
     plot_bag(contents, rows, plot)
     verdict = {0: "all steps done", 1: "FALL", 2: "planning failed"}.get(res.exit_code, "error")
-    print(
-        f"simulator: {verdict} (exit {res.exit_code}); bag {res.bag}; plot {plot}; logs {res.logs}"
-    )
+    print(f"simulator: {verdict} (exit {res.exit_code}), {len(res.steps)} steps recorded")
+    print(f"recorder: {bag_state}")
+    print(f"plot {plot}; logs {res.logs}")
     return res.exit_code
+
+
+def _bag_state(res: LoopResult):
+    """(bag contents or None, a line on the recorder and its bag)."""
+    from .bag_report import BagError, read_bag
+
+    ended = "" if res.recorder_exit is None else f"ended early (exit {res.recorder_exit}); "
+    try:
+        contents = read_bag(res.bag)
+    except (BagError, Exception) as exc:  # any unreadable bag is reported, never raised
+        return None, f"{ended}bag {res.bag} unreadable: {type(exc).__name__}: {exc}"
+    n = sum(contents.topics.values())
+    return contents, (
+        f"{ended}bag {res.bag}: {n} messages, {len(contents.steps)} of "
+        f"{len(res.steps)} step results"
+    )

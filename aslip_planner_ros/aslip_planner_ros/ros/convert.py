@@ -54,6 +54,30 @@ def duration_to_seconds(d: Duration) -> float:
     return d.sec + d.nanosec * 1e-9
 
 
+APEX_FRAMES = ("map", "")  # the frames an ApexState may name
+
+
+class HeaderError(MessageError):
+    """A header that does not say what the interface needs; code is the ErrorCode."""
+
+    def __init__(self, code: str, message: str):
+        super().__init__(message)
+        self.code = code
+
+
+def check_header(name: str, msg: ApexState, stamped: bool) -> None:
+    """The frame must be one of APEX_FRAMES; with stamped, the stamp must be
+    set (it is the plan's time origin: 0 would publish a plan from 1970)."""
+    if msg.header.frame_id not in APEX_FRAMES:
+        raise HeaderError(
+            "INVALID_FRAME",
+            f"{name} is in frame {msg.header.frame_id!r}; the planner takes 'map' or ''",
+        )
+    if stamped and stamp_to_ns(msg.header.stamp) == 0:
+        why = f"{name} has header stamp 0; stamp it with the apex time"
+        raise HeaderError("INVALID_STAMP", why)
+
+
 def apex_from_msg(msg: ApexState, units: Units, vz_tolerance: float) -> tuple:
     """(height, speed) nondimensional from an ApexState; MessageError if not an apex."""
     z, vx, vz = msg.height, msg.speed, msg.vertical_speed

@@ -18,8 +18,19 @@ PEERS = 24  # participants on this host that can find each other
 PB, DG, PG, D1 = 7400, 250, 2, 10  # RTPS port parameters (spec defaults)
 
 
+D3 = 11  # offset of the user-traffic unicast port
+
+
 def discovery_port(domain: int, participant: int) -> int:
     return PB + DG * domain + D1 + PG * participant
+
+
+def max_domain(peers: int = PEERS) -> int:
+    """The largest ROS_DOMAIN_ID whose ports (user unicast of the last peer
+    included) stay below 65536: 232 for 24 peers. Linux's ephemeral port range
+    (32768-60999) overlaps the ports of domains 102-214, which ROS therefore
+    advises against; they work unless another socket holds the port."""
+    return (65535 - PB - D3 - PG * (peers - 1)) // DG
 
 
 def profile_xml(domain: int, peers: int = PEERS) -> str:
@@ -62,8 +73,10 @@ def profile_xml(domain: int, peers: int = PEERS) -> str:
 
 def loopback_env(domain: int, folder: str | os.PathLike | None = None) -> dict:
     """Environment variables that confine DDS to loopback on this domain."""
-    if not 0 <= domain <= 101:
-        raise ValueError(f"ROS_DOMAIN_ID must be in [0, 101] for UDP ports, got {domain}")
+    if not 0 <= domain <= max_domain():
+        raise ValueError(
+            f"ROS_DOMAIN_ID must be in [0, {max_domain()}] for valid UDP ports, got {domain}"
+        )
     folder = Path(folder or tempfile.gettempdir())
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"aslip_fastdds_loopback_domain{domain}.xml"

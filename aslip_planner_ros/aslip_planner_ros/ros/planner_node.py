@@ -42,7 +42,7 @@ from ..core.requests import PlanningError, check_apex
 from ..worker import SolverWorker, WorkerDied
 from . import convert
 from .params import declare_planner_parameters, planner_settings
-from .qos import DIAGNOSTICS_QOS, LATCHED, STATE_QOS
+from .qos import DIAGNOSTICS_QOS, LATCHED, SERVICE_QOS, STATE_QOS
 from .spinning import run_node
 
 CONFIGURE_TIMEOUT_S = 600.0  # longest warm-up (building every solver) accepted
@@ -76,6 +76,7 @@ class PlannerNode(LifecycleNode):
         self._worker: SolverWorker | None = None
         self._active = False
         self._running_goal = None  # the action goal being solved, if any
+        self._shutting_down = False
         self._state: ApexState | None = None  # latest apex_state
         self._goal: ApexState | None = None
         self._counts = {"ok": 0, "failed": 0}
@@ -88,7 +89,9 @@ class PlannerNode(LifecycleNode):
         self._pub_setpoint = self.create_publisher(JointTrajectory, "setpoint_trajectory", LATCHED)
         self._pub_touchdown = self.create_publisher(JointTrajectory, "touchdown_schedule", LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_service(PlanStep, "plan", self._on_plan, callback_group=group)
+        self.create_service(
+            PlanStep, "plan", self._on_plan, qos_profile=SERVICE_QOS, callback_group=group
+        )
         self._actions = ActionServer(
             self,
             PlanStepAction,
@@ -97,6 +100,7 @@ class PlannerNode(LifecycleNode):
             goal_callback=lambda _goal: GoalResponse.ACCEPT,
             cancel_callback=self._on_cancel,
             callback_group=group,
+            goal_service_qos_profile=SERVICE_QOS,
         )
         period = 1.0 / self.get_parameter("diagnostics_rate").value
         self.create_timer(period, self._publish_diagnostics)
@@ -148,6 +152,17 @@ class PlannerNode(LifecycleNode):
         self._release()
         return TransitionCallbackReturn.SUCCESS
 
+    def begin_shutdown(self):
+        """Stop taking requests and stop the solve in progress (its caller is
+        answered CANCELED) before the process exits."""
+        self._shutting_down = True
+        self._active = False
+        if self._busy.locked() and self._worker is not None:
+            self._worker.cancel_all()
+
+    def idle(self) -> bool:
+        return not self._busy.locked()
+
     def _release(self):
         self._active = False
         if self._worker is not None:
@@ -191,6 +206,8 @@ class PlannerNode(LifecycleNode):
 
     async def _serve(self, request, on_progress=None, goal_handle=None) -> Answer:
         """Answer one request; never raises (the node outlives any failure)."""
+        if self._shutting_down:
+            return self._count(Answer("INACTIVE", "INACTIVE: the planner is shutting down"))
         if not self._active or self._worker is None:
             return self._count(Answer("INACTIVE", "INACTIVE: the planner is not active"))
         if not self._busy.acquire(blocking=False):
@@ -223,13 +240,18 @@ class PlannerNode(LifecycleNode):
             return Answer("NO_STATE", "NO_STATE: no start in the request and no apex_state yet")
         if goal_msg is None:
             return Answer("NO_GOAL", "NO_GOAL: no goal in the request and no goal message yet")
+        try:
+            convert.check_header("start", start_msg, stamped=True)
+            convert.check_header("goal", goal_msg, stamped=False)
+        except convert.HeaderError as exc:
+            return Answer(exc.code, f"{exc.code}: {exc}")
         units, tol = settings.units, settings.apex_vz_tolerance
         try:
-            start = check_apex("start", convert.apex_from_msg(start_msg, units, tol))
+            start = check_apex("start", convert.apex_from_msg(start_msg, units, tol), units=units)
         except (convert.MessageError, PlanningError) as exc:
             return Answer("INVALID_STATE", f"INVALID_STATE: {exc}")
         try:
-            goal = check_apex("goal", convert.apex_from_msg(goal_msg, units, tol))
+            goal = check_apex("goal", convert.apex_from_msg(goal_msg, units, tol), units=units)
         except (convert.MessageError, PlanningError) as exc:
             return Answer("INVALID_GOAL", f"INVALID_GOAL: {exc}")
         budget = request.time_budget[0] if request.time_budget else None
@@ -267,6 +289,8 @@ class PlannerNode(LifecycleNode):
         except WorkerDied as exc:
             return Answer("INTERNAL", f"INTERNAL: {exc}; a new solver process is starting")
         latency = time.perf_counter() - t0
+        if out.get("code") == "CANCELED" and self._shutting_down:
+            out = {**out, "reason": "the planner is shutting down"}
         if "plan" not in out:
             self._last = {"status": out["stats"].get("status", ""), "latency": latency}
             stats = convert.statistics_msg(None, latency, budget, out["stats"])

@@ -13,3 +13,10 @@ STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS_QOS = QoSProfile(depth=10)
 # Simulated body, leg and clock: 200 Hz streams.
 STREAM_QOS = QoSProfile(depth=100)
+# Requests to the planner: a burst is answered (BUSY or a plan), not dropped.
+# The default service queue keeps 10 requests, and requests that arrive while
+# the node takes another are lost beyond that (callers then hang).
+SERVICE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# Lifecycle transition events, which the simulator watches to re-ask a
+# planner that restarted.
+EVENTS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

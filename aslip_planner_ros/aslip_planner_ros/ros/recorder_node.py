@@ -7,8 +7,10 @@ with their receive time. Each topic is stored with the QoS its publishers
 offer (ros/qos.py, so a replay keeps the latched trajectories latched) and
 with the full definition of its type, this package's own types included, so
 the bag opens in MCAP tooling and `rosbags` without this package installed.
-metadata.yaml names the ROS distribution (jazzy). Stop it with SIGINT or
-SIGTERM: the bag is closed cleanly.
+metadata.yaml names the ROS distribution (jazzy). The bag is written in
+segments of `segment_s` (bag_writer.SegmentedBag): a killed recorder loses at
+most the last segment. Stop it with SIGINT or SIGTERM: the bag is closed
+cleanly, with everything.
 """
 
 from __future__ import annotations
@@ -16,8 +18,6 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-import rclpy.logging
-import yaml
 from aslip_planner_interfaces.msg import ApexState, StepResult
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
@@ -31,12 +31,12 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from .bag_writer import SegmentedBag
 from .qos import DIAGNOSTICS_QOS, LATCHED, STATE_QOS, STREAM_QOS
 from .spinning import run_node
 
@@ -113,51 +113,43 @@ class RecorderNode(Node):
         self.declare_parameter(
             "bag_path", "aslip_bag", ParameterDescriptor(description="rosbag2 directory to create")
         )
-        self.path = Path(self.get_parameter("bag_path").value)
-        if self.path.exists():
-            raise SystemExit(f"aslip_recorder: {self.path} exists; choose a new bag_path")
+        self.declare_parameter(
+            "segment_s",
+            2.0,
+            ParameterDescriptor(description="seconds per bag file: the most a kill can lose"),
+        )
+        path = Path(self.get_parameter("bag_path").value)
+        if path.exists():
+            raise SystemExit(f"aslip_recorder: {path} exists; choose a new bag_path")
         self._lock = threading.Lock()
-        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.set_custom_data("ros_distro", ROS_DISTRO)
-        self.writer.open()
-        store = typestore()
-        self.counts = {}
+        topics = [(t, type_name(cls), bag_qos(qos)) for t, (cls, qos) in TOPICS.items()]
+        self.bag = SegmentedBag(path, topics, typestore(), ROS_DISTRO)
         for topic, (cls, qos) in TOPICS.items():
-            conn = self.writer.add_connection(
-                topic, type_name(cls), typestore=store, offered_qos_profiles=[bag_qos(qos)]
-            )
-            self.counts[topic] = 0
-            self.create_subscription(cls, topic, self._writer_for(topic, conn), qos, raw=True)
-        self.get_logger().info(f"recording {len(TOPICS)} topics into {self.path}")
+            self.create_subscription(cls, topic, self._writer_for(topic), qos, raw=True)
+        self.create_timer(self.get_parameter("segment_s").value, self._rotate)
+        self.get_logger().info(f"recording {len(TOPICS)} topics into {path}")
 
-    def _writer_for(self, topic, conn):
+    def _writer_for(self, topic):
         def write(data: bytes):
             stamp = self.get_clock().now().nanoseconds
             with self._lock:
-                if self.writer is not None:
-                    self.writer.write(conn, stamp, data)
-                    self.counts[topic] += 1
+                if self.bag is not None:
+                    self.bag.write(topic, stamp, data)
 
         return write
 
+    def _rotate(self):
+        with self._lock:
+            if self.bag is not None:
+                self.bag.rotate()
+
     def close(self):
         with self._lock:
-            if self.writer is None:
+            if self.bag is None:
                 return
-            self.writer.close()
-            self.writer = None
-        _name_distro(self.path / "metadata.yaml")
-        # Not the node's logger: after SIGINT its context (and rosout) is gone.
-        rclpy.logging.get_logger("aslip_recorder").info(f"bag closed: {self.counts}")
-
-
-def _name_distro(metadata):
-    """rosbags writes ros_distro 'rosbags'; the bag is Jazzy's."""
-    data = yaml.safe_load(metadata.read_text())
-    data["rosbag2_bagfile_information"]["ros_distro"] = ROS_DISTRO
-    tmp = metadata.with_suffix(".tmp")
-    tmp.write_text(yaml.safe_dump(data, sort_keys=False))
-    tmp.replace(metadata)
+            self.bag.close()
+            counts, self.bag = self.bag.counts, None
+        self.get_logger().info(f"bag closed: {counts}")
 
 
 def main(args=None):

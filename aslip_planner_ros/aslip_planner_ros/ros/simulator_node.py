@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import json
 import math
-import threading
 import time
 
 import numpy as np
 from aslip_planner_interfaces.msg import ApexState, StepResult
 from aslip_planner_interfaces.srv import PlanStep
+from lifecycle_msgs.msg import State, TransitionEvent
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -29,11 +29,12 @@ from sensor_msgs.msg import JointState
 from ..core.model import ModelParams, Units
 from ..core.simulate import simulate
 from . import convert
-from .qos import STATE_QOS, STREAM_QOS
+from .qos import EVENTS_QOS, SERVICE_QOS, STATE_QOS, STREAM_QOS
 from .spinning import run_node
 
 EXIT_OK, EXIT_FALL, EXIT_PLAN = 0, 1, 2
 BUSY_RETRIES = 5  # another caller's solve in progress: ask again, this many times
+PLANNER = "aslip_planner"  # the planner node, whose lifecycle events are watched
 
 # name: (default, description); a callable default is computed from the
 # parameters declared before it (l0 = leg_length, g = gravity).
@@ -78,9 +79,19 @@ class SimulatorNode(Node):
         self.pub_joints = self.create_publisher(JointState, "sim/joint_states", STREAM_QOS)
         self.pub_clock = self.create_publisher(Clock, "/clock", STREAM_QOS)
         self.pub_result = self.create_publisher(StepResult, "sim/step_result", STATE_QOS)
-        self.client = self.create_client(PlanStep, "plan")
+        self.client = self.create_client(PlanStep, "plan", qos_profile=SERVICE_QOS)
+        # Every time a planner becomes active (also one that restarted), a
+        # call in flight to the old one is lost: count activations, re-ask.
+        self._activations = 0
+        self.create_subscription(
+            TransitionEvent, f"/{PLANNER}/transition_event", self._on_transition, EVENTS_QOS
+        )
         self.results = []
         self.exit_code = EXIT_PLAN
+
+    def _on_transition(self, msg):
+        if msg.goal_state.id == State.PRIMARY_STATE_ACTIVE:
+            self._activations += 1
 
     def p(self, name):
         return self.get_parameter(name).value
@@ -167,28 +178,45 @@ class SimulatorNode(Node):
 
     def _plan_for(self, apex, goal, t_ns):
         """The planner's answer for this apex and goal (both in the request, so
-        the answer cannot belong to another apex); asks again on BUSY."""
+        the answer cannot belong to another apex)."""
         goal_msg = convert.apex_msg(*goal, self.units, t_ns)
         apex_msg = convert.apex_msg(*apex, self.units, t_ns)
         self.pub_goal.publish(goal_msg)
         self.pub_apex.publish(apex_msg)
         self.pub_clock.publish(convert.clock_msg(t_ns))
-        request = convert.plan_request(apex_msg, goal_msg, self.p("method"))
-        for attempt in range(BUSY_RETRIES + 1):
-            answer = self._call(request)
-            if answer is None or answer.error_code != PlanStep.Response.BUSY:
-                return answer
-            time.sleep(0.1 * (attempt + 1))
-        return answer
+        return self._call(convert.plan_request(apex_msg, goal_msg, self.p("method")))
 
     def _call(self, request):
-        future = self.client.call_async(request)
-        done = threading.Event()
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(self.p("plan_timeout")):
-            self.client.remove_pending_request(future)
-            return None
-        return future.result()
+        """Call until there is an answer that is not BUSY or INACTIVE, or
+        plan_timeout passes (then None). A planner that becomes active while
+        the call is pending (it restarted: the call died with the old one) is
+        asked again at once; BUSY is asked again after a pause; INACTIVE
+        waits for the planner's next activation."""
+        deadline = time.monotonic() + self.p("plan_timeout")
+        busy = 0
+        while time.monotonic() < deadline:
+            seen = self._activations
+            future = self.client.call_async(request)
+            while not future.done():
+                if time.monotonic() > deadline or self._activations != seen:
+                    break
+                time.sleep(0.02)
+            if not future.done():
+                self.client.remove_pending_request(future)
+                if self._activations != seen:
+                    self.get_logger().warning("planner (re)activated during the call: asking again")
+                continue
+            answer = future.result()
+            if answer.error_code == PlanStep.Response.BUSY and busy < BUSY_RETRIES:
+                busy += 1
+                time.sleep(0.1 * busy)
+            elif answer.error_code == PlanStep.Response.INACTIVE:
+                self.get_logger().warning(f"{answer.message}; waiting for it to become active")
+                while self._activations == seen and time.monotonic() < deadline:
+                    time.sleep(0.05)
+            else:
+                return answer
+        return None
 
     # -- outputs ------------------------------------------------------------------
     def _publish_trace(self, res, t_ns, x0):

@@ -10,11 +10,14 @@ node and the context are destroyed.
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, ShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 
 class BackgroundSpinner:
@@ -45,14 +48,26 @@ class BackgroundSpinner:
         return True
 
 
+SHUTDOWN_GRACE_S = 3.0  # longest wait for a node to finish what it answers
+
+
 def run_node(node_class, args=None, setup=None, body=None) -> int:
-    """Init, make the node, spin until SIGINT/SIGTERM (rclpy's handlers) or,
-    with body, spin in the background while body(node) runs and returns the
-    exit status; then node.close() if it has one, destroy and shut down.
+    """Init, make the node, spin until SIGINT or SIGTERM or, with body, spin in
+    the background while body(node) runs and returns the exit status; then
+    node.close() if it has one, destroy and shut down.
+
+    The signals are this function's, not rclpy's: rclpy's handler shuts the
+    context down at once, so a request in progress could not be answered any
+    more. Here a signal first calls node.begin_shutdown() (if it has one) and
+    spins until node.idle() (at most SHUTDOWN_GRACE_S), so the planner answers
+    the call it is solving before it exits. With body, a signal raises
+    KeyboardInterrupt in it.
 
     One single-threaded executor per node: the nodes' callbacks are short or
     coroutines, and rclpy's MultiThreadedExecutor delivered messages late."""
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    _on_signals(stop, raise_interrupt=body is not None)
     code = 0
     node = None
     try:
@@ -62,7 +77,8 @@ def run_node(node_class, args=None, setup=None, body=None) -> int:
         if setup is not None:
             setup(node)
         if body is None:
-            executor.spin()
+            _spin_until(executor, stop.is_set)
+            _finish(node, executor)
         else:
             spinner = BackgroundSpinner(executor).start()
             try:
@@ -70,7 +86,7 @@ def run_node(node_class, args=None, setup=None, body=None) -> int:
             finally:
                 if not spinner.stop():
                     node.get_logger().warning("executor thread did not stop in time")
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (KeyboardInterrupt, ExternalShutdownException, ShutdownException):
         pass
     finally:
         if node is not None:
@@ -80,3 +96,29 @@ def run_node(node_class, args=None, setup=None, body=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     sys.exit(code)
+
+
+def _on_signals(stop: threading.Event, raise_interrupt: bool) -> None:
+    def handler(_signum, _frame):
+        stop.set()
+        if raise_interrupt:
+            raise KeyboardInterrupt
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, handler)
+
+
+def _spin_until(executor, done, timeout_s: float | None = None) -> None:
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    while not done():
+        if deadline is not None and time.monotonic() > deadline:
+            return
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _finish(node, executor) -> None:
+    """Let the node answer what it is working on before it goes."""
+    if hasattr(node, "begin_shutdown"):
+        node.begin_shutdown()
+        _spin_until(executor, node.idle, SHUTDOWN_GRACE_S)
+        _spin_until(executor, lambda: False, 0.2)  # the last answers leave
