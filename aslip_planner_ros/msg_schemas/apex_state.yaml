@@ -6,11 +6,11 @@ direction: subscribes
 qos: {reliability: reliable, durability: volatile, depth: 10}
 meaning: "The robot's state at the flight apex it is in: the start of a plan when a PlanStep request names none. (The simulator publishes it at every apex.)"
 fields:
-  header.stamp: {meaning: time of the apex; the plan's time origin (its trajectories are stamped with it), units: s}
-  header.frame_id: {meaning: "frame of the forward speed: map, or empty", units: "-"}
+  header.stamp: {meaning: "time of the apex; the plan's time origin (its trajectories are stamped with it); 0 is refused (INVALID_STAMP)", units: s}
+  header.frame_id: {meaning: "frame of the forward speed: map, or empty (anything else: INVALID_FRAME)", units: "-"}
   height: {meaning: apex height above the ground expected under the next step, units: m}
   speed: {meaning: forward speed, units: m/s}
   vertical_speed: {meaning: "must be ~0 (|vz| <= parameter apex_vz_tolerance)", units: m/s}
   leg_setpoint: {meaning: "leg set point r0 at the apex (NaN = not known; not used by the planner yet)", units: m}
   leg_setpoint_rate: {meaning: "its rate r0' (NaN = not known; not used yet)", units: m/s}
-errors: [NO_STATE, INVALID_STATE]
+errors: [NO_STATE, INVALID_STATE, INVALID_STAMP, INVALID_FRAME]

@@ -1,0 +1,321 @@
+"""Fault injection against the real processes over loopback DDS: killed solver
+processes, request bursts, killed and interrupted recorders, a killed node's
+children, a planner restarted under a running simulator, apexes with a wrong
+stamp or frame, SIGINT during a solve. Each test asserts the answer, the data
+kept and the processes left."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+psutil = pytest.importorskip("psutil")
+
+from aslip_planner_ros.ros.bag_report import read_bag  # noqa: E402
+from aslip_planner_ros.ros.closed_loop import _bag_state, run_closed_loop  # noqa: E402
+from aslip_planner_ros.ros.localhost_dds import loopback_env, max_domain  # noqa: E402
+
+from .ros_harness import (  # noqa: E402
+    PlannerClient,
+    code_name,
+    domain_for_tests,
+    init_client,
+    start_node,
+    stop,
+    wait_until,
+)
+
+V = math.sqrt(9.81)
+STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
+# A one-step change whose cold robust solve takes a second or more.
+HARD = (PlannerClient.apex(1.11, 0.605 * V), PlannerClient.apex(1.163, 1.154 * V))
+SEGMENT_S = 2.0  # the recorder's default segment: the most a kill may lose
+
+
+@pytest.fixture(scope="module")
+def ros(tmp_path_factory):
+    init_client(domain_for_tests(50))
+    client = PlannerClient("aslip_fault_client")
+    yield client, tmp_path_factory
+    client.close()
+    rclpy.try_shutdown()
+
+
+def _planner(ros, name, **params):
+    """A planner process (autostart), once active. One at a time: two nodes
+    of the same name would both answer every call."""
+    client, tmp = ros
+    client.diagnostics.clear()  # only the new node's count
+    log = tmp.mktemp(name) / "planner.log"
+    proc = start_node("planner_node", {"time_budget": -1.0, "autostart": True, **params}, log)
+    assert client.plan.wait_for_service(timeout_sec=30), log.read_text()
+    # autostart: active once the warm-up is done; until then INACTIVE.
+    assert wait_until(lambda: _diag(client).get("active") == "True", timeout=120), log.read_text()
+    return proc, log
+
+
+def _diag(client) -> dict:
+    if not client.diagnostics:
+        return {}
+    return {kv.key: kv.value for kv in client.diagnostics[-1].status[0].values}
+
+
+def _fresh_diag(client) -> dict:
+    n = len(client.diagnostics)
+    assert wait_until(lambda: len(client.diagnostics) > n, timeout=5)
+    return _diag(client)
+
+
+def _gone(pid: int, timeout=10.0) -> bool:
+    def dead():
+        try:
+            return psutil.Process(pid).status() == psutil.STATUS_ZOMBIE
+        except psutil.NoSuchProcess:
+            return True
+
+    return wait_until(dead, timeout=timeout)
+
+
+@pytest.fixture(scope="class")
+def planner(ros):
+    proc, log = _planner(ros, "planner")
+    yield ros[0], proc, log
+    assert stop(proc) == 0, log.read_text()[-2000:]
+
+
+class TestOnePlanner:
+    """Faults the planner process itself survives (one process for all)."""
+
+    def test_solver_process_killed_idle_or_busy(self, planner):
+        _killed_solver_process_is_replaced(planner)
+
+    def test_a_burst_of_thirty_calls(self, planner):
+        _burst_of_thirty_calls_is_answered(planner)
+
+    def test_stamp_and_frame(self, planner):
+        _apex_stamp_and_frame_are_checked(planner)
+
+
+# -- 1. the solver process ---------------------------------------------------------
+def _killed_solver_process_is_replaced(planner):
+    client, proc, _ = planner
+    assert code_name(client.call(*STEADY)) == "SUCCESS"
+    first = _fresh_diag(client)
+    os.kill(int(first["worker_pid"]), signal.SIGKILL)  # idle
+    assert wait_until(lambda: _fresh_diag(client)["worker_pid"] != first["worker_pid"], 10)
+    res = client.call(*STEADY)  # the new process redid the warm-up: served
+    assert code_name(res) == "SUCCESS", res.message
+    second = _fresh_diag(client)
+    assert int(second["worker_restarts"]) == int(first["worker_restarts"]) + 1
+    pending = client.call_async(*HARD)
+    time.sleep(0.5)
+    os.kill(int(second["worker_pid"]), signal.SIGKILL)  # busy
+    res = client.wait(pending, timeout=10)
+    assert code_name(res) == "INTERNAL" and "solver process ended" in res.message
+    assert code_name(client.call(*STEADY)) == "SUCCESS"
+    assert _gone(int(second["worker_pid"])) and proc.poll() is None
+
+
+# -- 2. bursts -----------------------------------------------------------------------
+def _burst_of_thirty_calls_is_answered(planner):
+    """30 calls while a solve runs, from 30 callers and from one: every call
+    is answered (BUSY, or the plan) within a bounded time, none dropped."""
+    from aslip_planner_interfaces.srv import PlanStep
+
+    client, proc, _ = planner
+    callers = [client.node.create_client(PlanStep, "plan") for _ in range(30)]
+    assert all(c.wait_for_service(timeout_sec=10) for c in callers)
+    for source in ("thirty callers", "one caller"):
+        solving = client.call_async(*HARD)
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        if source == "one caller":
+            futures = [client.call_async(*STEADY) for _ in range(30)]
+        else:
+            futures = [c.call_async(client.request(*STEADY)) for c in callers]
+        answers = [client.wait(f, timeout=30) for f in futures]
+        took = time.monotonic() - t0
+        codes = [code_name(a) for a in answers]
+        assert len(codes) == 30 and set(codes) <= {"BUSY", "SUCCESS"}, (source, codes)
+        assert codes.count("BUSY") >= 25, (source, codes)
+        assert took < 15.0, (source, took)
+        assert code_name(client.wait(solving, timeout=60)) == "SUCCESS"
+    for c in callers:
+        client.node.destroy_client(c)
+    assert proc.poll() is None
+
+
+# -- 7. valid numbers, wrong meaning ----------------------------------------------
+def _apex_stamp_and_frame_are_checked(planner):
+    client, _, _ = planner
+    n_before = len(client.setpoints)
+    res = client.call(client.apex(1.1, V, stamp_ns=0), STEADY[1])
+    assert code_name(res) == "INVALID_STAMP" and "stamp" in res.message
+    res = client.call(client.apex(1.1, V, frame="odom"), STEADY[1])
+    assert code_name(res) == "INVALID_FRAME" and "'odom'" in res.message
+    res = client.call(STEADY[0], client.apex(1.1, V, frame="base_link"))
+    assert code_name(res) == "INVALID_FRAME"
+    empty = client.apex(1.1, V, frame="")
+    assert code_name(client.call(empty, empty)) == "SUCCESS"  # '' is documented
+    time.sleep(0.3)
+    assert len(client.setpoints) == n_before + 1  # only the valid request published
+    # Rejections quote SI values, as the caller sent them.
+    res = client.call(client.apex(1.1, 1e9), STEADY[1])
+    assert code_name(res) == "INVALID_STATE" and "1e+09 m/s" in res.message, res.message
+
+
+# -- 5 and 8. the planner's own process ---------------------------------------------
+def test_no_process_outlives_a_killed_planner(ros):
+    client = ros[0]
+    proc, log = _planner(ros, "killed")
+    children = psutil.Process(proc.pid).children(recursive=True)
+    assert children, "the planner has no solver process"
+    worker = int(_fresh_diag(client)["worker_pid"])
+    assert worker in {c.pid for c in children}
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    for child in children:
+        assert _gone(child.pid), f"{child.pid} ({child.name()}) outlived the planner"
+
+
+def test_sigint_during_a_solve_answers_the_call_and_exits_fast(ros):
+    client = ros[0]
+    proc, log = _planner(ros, "interrupted")
+    children = psutil.Process(proc.pid).children(recursive=True)
+    pending = client.call_async(*HARD)
+    assert wait_until(lambda: _diag(client).get("busy") == "True", timeout=5)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    res = client.wait(pending, timeout=10)
+    assert code_name(res) in ("CANCELED", "SUCCESS"), res.message
+    assert proc.wait(timeout=10) == 0, log.read_text()[-2000:]
+    assert time.monotonic() - t0 < 5.0
+    assert all(_gone(c.pid) for c in children)
+    assert "Traceback" not in log.read_text()
+
+
+# -- 3 and 4. the recorder ------------------------------------------------------------
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
+def test_a_killed_recorder_keeps_its_bag_and_the_run_goes_on(tmp_path, sig):
+    """The recorder dies at about step 6 of 14: the run finishes, its
+    summary comes from the simulator, and the bag opens and holds everything
+    up to at most one segment before the kill."""
+    killed = {}
+
+    def kill_recorder(procs):
+        # Once two step results are in finished segments (robust steps take
+        # ~0.45 s each, so the run is then about a third done).
+        wait_until(lambda: _recorded(tmp_path / "run" / "bag", "/sim/step_result") >= 2, 60)
+        killed["wall_ns"] = time.time_ns()
+        procs["recorder_node"].send_signal(sig)
+
+    sim = {"steps": 14, "disturbance_mode": "uniform", "seed": 5}
+    res = run_closed_loop(
+        tmp_path / "run",
+        {"method": "robust"},
+        sim,
+        domain=domain_for_tests(60 + int(sig)),
+        timeout=300,
+        while_running=kill_recorder,
+    )
+    assert res.exit_code == 0 and len(res.steps) == 14  # the simulator's record
+    assert res.recorder_exit is not None  # it ended before the run did
+    contents = read_bag(res.bag)  # opens: metadata.yaml lists finished segments
+    assert 2 <= len(contents.steps) < 14
+    stamps = [t for t, _, _ in contents.odom]  # header stamps: simulated time
+    assert stamps == sorted(stamps)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([res.bag]) as reader:
+        last = max(t for _, t, _ in reader.messages())  # receive times (wall)
+    lost_s = (killed["wall_ns"] - last) / 1e9
+    limit = 0.5 if sig == signal.SIGINT else SEGMENT_S + 0.5  # SIGINT closes cleanly
+    assert lost_s < limit, lost_s
+    contents_or_none, line = _bag_state(res)
+    assert contents_or_none is not None and "ended early" in line
+    assert f"{len(contents.steps)} of 14 step results" in line
+    summary = json.loads((res.bag.parent / "steps.json").read_text())
+    assert summary["exit_code"] == 0 and len(summary["steps"]) == 14
+
+
+def _recorded(bag, topic) -> int:
+    """Messages of topic in the bag's finished segments (its metadata.yaml)."""
+    import yaml
+
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, KeyError, TypeError):
+        return 0
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
+    }
+    return counts.get(topic, 0)
+
+
+# -- 6. a planner that restarts under a running simulator --------------------------------
+def test_the_simulator_asks_again_when_the_planner_restarts(ros, tmp_path):
+    client = ros[0]
+    proc, log = _planner(ros, "first")
+    results = []
+    from aslip_planner_interfaces.msg import StepResult
+
+    from aslip_planner_ros.ros.qos import STATE_QOS
+
+    client.node.create_subscription(StepResult, "sim/step_result", results.append, STATE_QOS)
+    summary = tmp_path / "steps.json"
+    sim_params = {"steps": 6, "summary_path": str(summary), "plan_timeout": 120.0}
+    sim = start_node("simulator_node", sim_params, tmp_path / "sim.log")
+    t0 = time.monotonic()
+    try:
+        assert wait_until(lambda: len(results) >= 2, timeout=60), (tmp_path / "sim.log").read_text()
+        proc.send_signal(signal.SIGKILL)  # between or during step 2's call
+        proc.wait(timeout=10)
+        proc, log = _planner(ros, "second")  # the same node, started again (~10 s warm-up)
+        assert sim.wait(timeout=120) == 0, (tmp_path / "sim.log").read_text()[-3000:]
+    finally:
+        stop(sim)
+        stop(proc)
+    took = time.monotonic() - t0
+    sim_log = (tmp_path / "sim.log").read_text()
+    assert "asking again" in sim_log or "waiting for it to become active" in sim_log, sim_log
+    steps = json.loads(summary.read_text())["steps"]
+    assert len(steps) == 6 and all(s["success"] for s in steps)
+    assert took < 60.0, took  # re-asked on activation, not after plan_timeout (120 s)
+
+
+# -- 8. domains ---------------------------------------------------------------------------
+def test_loopback_domains_up_to_232():
+    assert max_domain() == 232
+    assert loopback_env(232)["ROS_DOMAIN_ID"] == "232"
+    assert loopback_env(150)["ROS_DOMAIN_ID"] == "150"
+    with pytest.raises(ValueError, match="232"):
+        loopback_env(233)
+
+
+def test_closed_loop_on_a_high_domain_of_the_callers_choice(tmp_path):
+    import subprocess
+    import sys
+
+    # 228: ports above Linux's ephemeral range, so nothing else holds them.
+    out = subprocess.run(
+        [sys.executable, "-m", "aslip_planner_ros.cli", "closed-loop", "--steps", "2",
+         "--method", "min_effort", "--domain", "228", "--out-dir", str(tmp_path / "run")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "simulator: all steps done (exit 0), 2 steps recorded" in out.stdout
+    assert "recorder: bag" in out.stdout and "2 of 2 step results" in out.stdout
+    env = (tmp_path / "run" / "aslip_fastdds_loopback_domain228.xml").read_text()
+    assert "127.0.0.1" in env
+    bad = subprocess.run(
+        [sys.executable, "-m", "aslip_planner_ros.cli", "closed-loop", "--domain", "300",
+         "--out-dir", str(tmp_path / "bad")],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "232" in bad.stderr and "Traceback" not in bad.stderr
