@@ -243,10 +243,11 @@ class _PipeMonitor:
         self._t0 = time.perf_counter()
         self._last = 0.0
 
+    def due(self) -> bool:
+        return time.perf_counter() - self._last >= PROGRESS_PERIOD_S
+
     def on_iteration(self, solve: int, iteration: int, objective: float, violation: float):
         now = time.perf_counter()
-        if now - self._last < PROGRESS_PERIOD_S:
-            return
         self._last = now
         progress = dict(solves=solve, iteration=iteration, objective=objective)
         progress.update(constraint_violation=violation, elapsed=now - self._t0)

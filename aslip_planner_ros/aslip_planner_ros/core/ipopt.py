@@ -62,6 +62,11 @@ class Monitor:
     stops the solve in progress (IPOPT then ends with User_Requested_Stop).
     Install one with `monitored`; the default watches nothing."""
 
+    def due(self) -> bool:
+        """Whether this iteration's progress is wanted (its violation costs a
+        pass over the constraints, so it is computed only then)."""
+        return False
+
     def on_iteration(self, solve: int, iteration: int, objective: float, violation: float):
         pass
 
@@ -116,10 +121,13 @@ class _StopAtDeadline(ca.Callback):
         monitor = _MONITOR.get()
         if monitor is None:
             return [1 if self.deadline.passed() else 0]
-        g = np.asarray(args[2]).ravel()
-        lbg, ubg = self.bounds
-        viol = float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)) if lbg is not None else 0.0
-        monitor.on_iteration(_SOLVES.get(), self.iteration, float(args[1]), max(viol, 0.0))
+        if monitor.due():
+            g = np.asarray(args[2]).ravel()
+            lbg, ubg = self.bounds
+            viol = (
+                float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)) if lbg is not None else 0.0
+            )
+            monitor.on_iteration(_SOLVES.get(), self.iteration, float(args[1]), max(viol, 0.0))
         self.iteration += 1
         return [1 if self.deadline.passed() or monitor.stop_requested() else 0]
 
