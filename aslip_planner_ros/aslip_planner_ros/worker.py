@@ -273,7 +273,14 @@ _SAVES = None  # one thread that writes library files, in order
 
 
 def solve(
-    config: dict, start, goal, library: str = "", budget_s=None, fallback="none", learn=False
+    config: dict,
+    start,
+    goal,
+    library: str = "",
+    budget_s=None,
+    fallback="none",
+    learn=False,
+    leg=None,
 ) -> dict:
     """A plan dict (with the reason when it is a fallback) or an error dict.
     With learn, a plan solved cold is added to the library, whose file a
@@ -288,7 +295,7 @@ def solve(
     cfg = PlannerConfig.from_dict(config)
     try:
         lib = _library(library, cfg if learn else None)
-        plan, raw = plan_step_raw(cfg, start, goal, lib, budget_s, fallback)
+        plan, raw = plan_step_raw(cfg, start, goal, lib, budget_s, fallback, leg)
     except LibraryError as exc:
         return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
     except PlanningError as exc:
@@ -304,8 +311,9 @@ def solve(
     return {"plan": plan.to_dict()}
 
 
-def prepare(config: dict, library: str = "", learn=False) -> None:
-    """Load the library and build every solver the config can ask for."""
+def prepare(config: dict, library: str = "", learn=False, leg_states=False) -> None:
+    """Load the library and build every solver the config can ask for (with
+    leg_states, also those of requests that give the start leg state)."""
     from .core.config import PlannerConfig
     from .core.library import LibraryError
     from .core.solver import prepare as build_all
@@ -315,7 +323,7 @@ def prepare(config: dict, library: str = "", learn=False) -> None:
         lib = _library(library, cfg if learn else None)
     except LibraryError:
         lib = None  # reported by the first plan call, which loads it again
-    build_all(cfg, lib)
+    build_all(cfg, lib, leg_states)
 
 
 def _library(path: str, learn_config=None):

@@ -21,5 +21,6 @@ aslip_planner:
     quasi_newton_warm_iter: 25  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
     warm_up: true               # configure builds every solver (else the first request does)
     autostart: false            # configure and activate at start-up (else: lifecycle transitions)
+    plan_from_leg_state: true   # plan from the start apex's leg state when it has one (continuity)
     library: ""                 # gait library (.npz) for warm starts; "" = cold solves
     library_learn: false        # add every cold-solved plan to the library file (atomic rewrite)

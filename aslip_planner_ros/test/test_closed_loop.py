@@ -194,3 +194,31 @@ def test_bag_keeps_qos_distro_and_type_definitions(loops):
     steps = [m for m in msgs if hasattr(m, "planner")]
     assert len(steps) == 20 and all(m.planner.robust for m in steps)
     assert all(m.header.frame_id == "map" for m in msgs if hasattr(m, "vertical_speed"))
+
+
+def _setpoint_profile(msg):
+    """The published set point as the simulator rebuilds it (SI throughout:
+    piecewise-linear r0'' through the samples, integrated exactly)."""
+    from aslip_planner_ros.core.plan import SetpointProfile
+    from aslip_planner_ros.core.setpoint import piecewise_linear_accel
+
+    pts = msg.points
+    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in pts])
+    pp = piecewise_linear_accel(t, np.array([p.accelerations[0] for p in pts]))
+    r0, dr0 = pts[0].positions[0], pts[0].velocities[0]
+    return SetpointProfile([float(v) for v in pp.x], np.asarray(pp.c).tolist(), r0, dr0)
+
+
+def test_the_set_point_is_continuous_across_replans(loops):
+    """Each plan starts from the actuator's state at its apex (the previous
+    plan evaluated there), so a controller tracking the published set point
+    never gets a step: jump below 1e-6 m and 1e-6 m/s at every re-plan."""
+    plans = sorted(read_bag(loops["robust"].bag).setpoints, key=lambda sm: sm[0])
+    assert len(plans) == 20
+    jumps = []
+    for (t0, before), (t1, after) in zip(plans, plans[1:]):
+        r, v, _ = _setpoint_profile(before).evaluate((t1 - t0) * 1e-9)
+        first = after.points[0]
+        jumps.append((abs(float(r) - first.positions[0]), abs(float(v) - first.velocities[0])))
+    dr, dv = np.max(np.array(jumps), axis=0)
+    assert dr < 1e-6 and dv < 1e-6, (dr, dv)

@@ -222,7 +222,9 @@ class GaitLibrary:
     def serves(self, config: PlannerConfig) -> bool:
         """Entries are decision vectors of one NLP: only a request with the same
         structure and disturbance cases can start from them."""
-        mine = self.config.with_(method=config.method)
+        # A given or a free start leg changes two constraint rows, not the layout
+        # of x, g or the parameters: entries of either serve both.
+        mine = self.config.with_(method=config.method, fixed_start_leg=config.fixed_start_leg)
         same_cases = mine.cases == config.cases
         return same_cases and mine.structure_key() == config.structure_key()
 

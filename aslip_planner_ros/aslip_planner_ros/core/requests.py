@@ -94,6 +94,33 @@ def check_apex(name: str, apex, limits: RequestLimits = RequestLimits(), units=N
     return h, v
 
 
+LEG_SPEED_MAX = 3.0  # largest |r0'| accepted at an apex [sqrt(g l0)]
+
+
+def check_leg(leg, model) -> tuple:
+    """(r0, r0') of the leg at the start apex as floats, or PlanningError
+    INVALID_STATE: finite, r0 within the set-point range of model
+    (ModelParams), |r0'| at most LEG_SPEED_MAX."""
+    try:
+        r0, dr0 = (float(leg[0]), float(leg[1]))
+    except (TypeError, ValueError, IndexError):
+        raise PlanningError(
+            ErrorCode.INVALID_STATE, f"leg must be (r0, r0'), got {leg!r}"
+        ) from None
+    if not (math.isfinite(r0) and math.isfinite(dr0)):
+        raise PlanningError(ErrorCode.INVALID_STATE, f"leg state has a non-finite value: {leg}")
+    if not model.r0_min <= r0 <= model.r0_max:
+        raise PlanningError(
+            ErrorCode.INVALID_STATE,
+            f"leg set point {r0:g} is outside [{model.r0_min:g}, {model.r0_max:g}]",
+        )
+    if abs(dr0) > LEG_SPEED_MAX:
+        raise PlanningError(
+            ErrorCode.INVALID_STATE, f"leg set-point speed {dr0:g} is beyond +-{LEG_SPEED_MAX:g}"
+        )
+    return r0, dr0
+
+
 _SI_UNIT = {"length": "m", "speed": "m/s"}
 _NONDIM_UNIT = {"length": "l0", "speed": "sqrt(g l0)"}
 

@@ -15,7 +15,7 @@ from .ipopt import WARM, WARM_LBFGS, Deadline, RawSolution
 from .plan import Plan
 from .problem import PHASES
 from .readout import extract_plan, nominal_accel
-from .requests import ErrorCode, PlanningError, RequestLimits, check_apex, failure_code
+from .requests import ErrorCode, PlanningError, RequestLimits, check_apex, check_leg, failure_code
 from .seed import passive_seed
 
 __all__ = [
@@ -40,7 +40,10 @@ FALLBACK_RESERVE_S = 0.1
 FALLBACK_MIN_S = 0.5
 
 
-def make_params(config, start, goal, span=1.0, leg=(0.95, 0.0)) -> np.ndarray:
+DEFAULT_LEG = (0.95, 0.0)  # the leg parameters of a free-leg NLP (not used by it)
+
+
+def make_params(config, start, goal, span=1.0, leg=DEFAULT_LEG) -> np.ndarray:
     return ipopt.problem_for(config).params(start, goal, span=span, leg=leg)
 
 
@@ -52,14 +55,15 @@ def solve_min_effort(config, start, goal, leg=None, x0=None, deadline=None) -> R
     if x0 is None:
         seed = passive_seed(cfg.model, start, goal, cfg.nodes)
         x0 = problem.fill_case(problem.zeros(), 0, seed)
-    params = problem.params(start, goal, leg=leg or (0.95, 0.0))
+    params = problem.params(start, goal, leg=leg or DEFAULT_LEG)
     return ipopt.solve(cfg, params, x0, deadline=deadline)
 
 
-def robust_seed(config: PlannerConfig, start, goal, deadline=None):
+def robust_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     """(x0, params) of a cold robust solve: each case seeded with its own
-    minimum-effort solution from the nominal leg state."""
-    nominal = solve_min_effort(config, start, goal, deadline=deadline)
+    minimum-effort solution from the nominal leg state (the given one, or the
+    nominal step's free choice)."""
+    nominal = solve_min_effort(config, start, goal, leg=leg, deadline=deadline)
     if not nominal.stats.success:
         # Without the nominal step there is no seed, and usually no robust plan.
         st = nominal.stats
@@ -92,32 +96,37 @@ def robust_seed(config: PlannerConfig, start, goal, deadline=None):
     problem.pack(x0, "ctrl_accel", np.interp(knots, *nominal_accel(nom_case))[:, None])
     problem.pack(x0, "ctrl_r0_0", leg[0])
     problem.pack(x0, "ctrl_dr0_0", leg[1])
-    return x0, problem.params(start, goal, span=span)
+    return x0, problem.params(start, goal, span=span, leg=leg or DEFAULT_LEG)
 
 
-def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None) -> RawSolution:
-    x0, params = robust_seed(config, start, goal, deadline)
+def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None, leg=None) -> RawSolution:
+    x0, params = robust_seed(config, start, goal, deadline, leg)
     raw = ipopt.solve(config, params, x0, deadline=deadline)
     raw.stats.hessian = config.cold_hessian
     return raw
 
 
-def prepare(config: PlannerConfig, library=None) -> None:
+def prepare(config: PlannerConfig, library=None, leg_states=False) -> None:
     """Build every NLP and IPOPT solver a request may need, so that none pays
     for it (building the robust solvers takes seconds): the cold path's (which
     includes the minimum-effort fallback's), by planning one step, and the warm
-    modes' when the library serves config."""
-    try:
-        plan_step(config, (1.1, 1.0), (1.1, 1.0))
-    except PlanningError:
-        pass  # the solvers are built whether or not this step converges
-    if library is not None and library.serves(config):
-        for mode in (WARM_LBFGS, WARM) if _quick_warm(config) else (WARM,):
-            ipopt.solver_for(config, mode)
+    modes' when the library serves config; with leg_states, the same again
+    for requests that give the start leg state (their constraints differ)."""
+    variants = [(config, None)]
+    if leg_states:
+        variants.append((config.with_(fixed_start_leg=True), DEFAULT_LEG))
+    for cfg, leg in variants:
+        try:
+            plan_step(cfg.with_(fixed_start_leg=False), (1.1, 1.0), (1.1, 1.0), leg=leg)
+        except PlanningError:
+            pass  # the solvers are built whether or not this step converges
+        if library is not None and library.serves(cfg):
+            for mode in (WARM_LBFGS, WARM) if _quick_warm(cfg) else (WARM,):
+                ipopt.solver_for(cfg, mode)
 
 
 def plan_step(
-    config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none"
+    config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none", leg=None
 ) -> Plan:
     """Plan one step from an apex to the next. Raises PlanningError.
 
@@ -129,11 +138,17 @@ def plan_step(
     ready in time the answer is PlanningError TIMEOUT; with fallback
     "min_effort" or "library" the error carries a fallback plan of that kind
     (Plan.fallback says which; it is not robust to ground height errors).
+
+    leg = (r0, r0') starts the step from that leg state (the actuator's at the
+    start apex, so that the plan continues the one before it) instead of a
+    free one the step must return to; both methods, every robust case.
     """
-    return plan_step_raw(config, start, goal, library, budget_s, fallback)[0]
+    return plan_step_raw(config, start, goal, library, budget_s, fallback, leg)[0]
 
 
-def plan_step_raw(config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none"):
+def plan_step_raw(
+    config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none", leg=None
+):
     """plan_step, returning (plan, the RawSolution it was read from)."""
     try:
         config.validate()
@@ -141,16 +156,19 @@ def plan_step_raw(config: PlannerConfig, start, goal, library=None, budget_s=Non
         raise PlanningError(ErrorCode.INVALID_PARAMETERS, str(exc)) from None
     _check_budget(budget_s, fallback)
     start, goal = check_apex("start", start), check_apex("goal", goal)
+    if leg is not None:
+        leg = check_leg(leg, config.model)
+        config = config.with_(fixed_start_leg=True)
     robust = config.method == "robust"
     reserve = FALLBACK_RESERVE_S if robust and fallback != "none" else 0.0
     final = Deadline(budget_s)
     deadline = Deadline(None if budget_s is None else budget_s - reserve)
     try:
-        return _solve(config, start, goal, library, deadline)
+        return _solve(config, start, goal, library, deadline, leg)
     except PlanningError as exc:
         if robust and exc.code == ErrorCode.TIMEOUT and fallback != "none":
             left = Deadline(max(final.left(), FALLBACK_MIN_S))
-            exc.fallback = _fallback(config, start, goal, library, fallback, left)
+            exc.fallback = _fallback(config, start, goal, library, fallback, left, leg)
         raise
 
 
@@ -167,17 +185,17 @@ def _check_budget(budget_s, fallback: str) -> None:
         )
 
 
-def _solve(config, start, goal, library, deadline):
+def _solve(config, start, goal, library, deadline, leg=None):
     if library is not None and library.serves(config):
         for mode, entry in _warm_attempts(config, library.nearest(config.method, start, goal)):
-            raw = solve_warm(config, start, goal, entry, mode, deadline)
+            raw = solve_warm(config, start, goal, entry, mode, deadline, leg)
             if raw.stats.success:
                 return finish(config, raw, start, goal), raw
             _raise_if_past(deadline, raw)
     if config.method == "min_effort":
-        raw = solve_min_effort(config, start, goal, deadline=deadline)
+        raw = solve_min_effort(config, start, goal, leg=leg, deadline=deadline)
         return finish(config, raw, start, goal), raw
-    return _robust_cold_with_retries(config, start, goal, deadline)
+    return _robust_cold_with_retries(config, start, goal, deadline, leg)
 
 
 def _raise_if_past(deadline: Deadline, raw: RawSolution) -> None:
@@ -187,17 +205,17 @@ def _raise_if_past(deadline: Deadline, raw: RawSolution) -> None:
         )
 
 
-def _robust_cold_with_retries(config: PlannerConfig, start, goal, deadline: Deadline):
+def _robust_cold_with_retries(config: PlannerConfig, start, goal, deadline: Deadline, leg=None):
     margins = [config.span_margin, *(m for m in RETRY_SPAN_MARGINS if m != config.span_margin)]
     for margin in margins:
         cfg = config.with_(span_margin=margin)
-        raw = solve_robust_cold(cfg, start, goal, deadline)
+        raw = solve_robust_cold(cfg, start, goal, deadline, leg)
         if raw.stats.success or failure_code(raw.stats.status) == ErrorCode.TIMEOUT:
             break
     return finish(cfg, raw, start, goal), raw
 
 
-def _fallback(config, start, goal, library, kind: str, deadline: Deadline) -> Plan | None:
+def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=None):
     """The plan a caller accepts when the robust one is not ready in time."""
     if kind == "library":
         if library is None or not library.serves(config):
@@ -208,7 +226,7 @@ def _fallback(config, start, goal, library, kind: str, deadline: Deadline) -> Pl
         plan = library.plan(config.method, entries[0].index)
     else:
         cfg = config.with_(method="min_effort")
-        raw = solve_min_effort(cfg, start, goal, deadline=deadline)
+        raw = solve_min_effort(cfg, start, goal, leg=leg, deadline=deadline)
         if not raw.stats.success:
             return None
         plan = extract_plan(cfg, raw, start, goal)
@@ -228,9 +246,10 @@ def _warm_attempts(config: PlannerConfig, entries: list) -> list:
     return first + [(WARM, e) for e in entries]
 
 
-def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None) -> RawSolution:
-    """Re-solve from a stored solution: its x, multipliers and control span."""
-    params = make_params(config, start, goal, span=entry.span)
+def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None, leg=None):
+    """Re-solve from a stored solution: its x, multipliers and control span
+    (a RawSolution); with leg, from that leg state (config.fixed_start_leg)."""
+    params = make_params(config, start, goal, span=entry.span, leg=leg or DEFAULT_LEG)
     lam = (entry.lam_x, entry.lam_g)
     raw = ipopt.solve(config, params, entry.x, lam=lam, mode=mode, deadline=deadline)
     raw.stats.warm_start = True

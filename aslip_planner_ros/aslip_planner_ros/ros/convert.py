@@ -88,6 +88,15 @@ def apex_from_msg(msg: ApexState, units: Units, vz_tolerance: float) -> tuple:
     return units.from_si(z, "length"), units.from_si(vx, "speed")
 
 
+def leg_from_msg(msg: ApexState, units: Units):
+    """(r0, r0') nondimensional of an ApexState, or None when it carries none
+    (either field NaN: the planner then chooses the leg state)."""
+    r0, dr0 = msg.leg_setpoint, msg.leg_setpoint_rate
+    if math.isnan(r0) or math.isnan(dr0):
+        return None
+    return units.from_si(r0, "length"), units.from_si(dr0, "speed")
+
+
 def apex_msg(height, speed, units: Units, stamp_ns: int, frame="map", leg=None) -> ApexState:
     """An ApexState from a nondimensional apex; leg = (r0, r0') nondimensional or None."""
     msg = ApexState()

@@ -79,6 +79,13 @@ PLANNER_PARAMETERS = {
             description="configure and activate at start-up (else wait for lifecycle transitions)"
         ),
     ),
+    "plan_from_leg_state": (
+        True,
+        ParameterDescriptor(
+            description="plan from the start apex's leg state when it carries one (finite "
+            "leg_setpoint and rate), so the plan continues the previous one; else a free leg"
+        ),
+    ),
     "library": (
         "",
         ParameterDescriptor(
@@ -113,6 +120,7 @@ class PlannerSettings:
     time_budget: float = 0.0  # the parameter: 0 = descending flight, < 0 = none
     fallback: str = "none"
     library_learn: bool = False
+    plan_from_leg_state: bool = True
 
     def budget_s(self, start_height: float, time_budget: float | None = None) -> float | None:
         """Seconds for a plan call from an apex at start_height [l0]; time_budget
@@ -157,4 +165,5 @@ def planner_settings(node) -> PlannerSettings:
         float(g["time_budget"]),
         str(g["fallback"]),
         bool(g["library_learn"]),
+        bool(g["plan_from_leg_state"]),
     )

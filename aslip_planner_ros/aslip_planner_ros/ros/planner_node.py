@@ -38,7 +38,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..core.config import FALLBACKS, METHODS
 from ..core.plan import Plan
-from ..core.requests import PlanningError, check_apex
+from ..core.requests import PlanningError, check_apex, check_leg
 from ..worker import SolverWorker, WorkerDied
 from . import convert
 from .params import declare_planner_parameters, planner_settings
@@ -117,6 +117,7 @@ class PlannerNode(LifecycleNode):
         if self.get_parameter("warm_up").value:
             prepare = {"config": settings.config.to_dict(), "library": settings.library}
             prepare["learn"] = settings.library_learn
+            prepare["leg_states"] = settings.plan_from_leg_state
         t0 = time.perf_counter()
         self._worker = SolverWorker(prepare, on_restart=self.get_logger().warning)
         try:
@@ -254,12 +255,19 @@ class PlannerNode(LifecycleNode):
             goal = check_apex("goal", convert.apex_from_msg(goal_msg, units, tol), units=units)
         except (convert.MessageError, PlanningError) as exc:
             return Answer("INVALID_GOAL", f"INVALID_GOAL: {exc}")
+        leg = convert.leg_from_msg(start_msg, units) if settings.plan_from_leg_state else None
+        if leg is not None:
+            try:
+                leg = check_leg(leg, settings.config.model)
+            except PlanningError as exc:
+                return Answer("INVALID_STATE", f"INVALID_STATE: {exc}")
         budget = request.time_budget[0] if request.time_budget else None
         try:
             budget = settings.budget_s(start[0], budget)
         except ValueError as exc:
             return Answer("INVALID_PARAMETERS", f"INVALID_PARAMETERS: {exc}")
-        return await self._solve(settings, start, goal, start_msg.header.stamp, budget, on_progress)
+        stamp = start_msg.header.stamp
+        return await self._solve(settings, (start, goal, leg), stamp, budget, on_progress)
 
     def _request_settings(self, request):
         """The node's settings with the request's method and fallback, if given."""
@@ -274,9 +282,10 @@ class PlannerNode(LifecycleNode):
             settings = replace(settings, fallback=request.fallback)
         return settings
 
-    async def _solve(self, settings, start, goal, stamp, budget, on_progress) -> Answer:
+    async def _solve(self, settings, request, stamp, budget, on_progress) -> Answer:
         t0 = time.perf_counter()
-        job = {"config": settings.config.to_dict(), "start": start, "goal": goal}
+        start, goal, leg = request
+        job = {"config": settings.config.to_dict(), "start": start, "goal": goal, "leg": leg}
         job.update(library=settings.library, budget_s=budget, fallback=settings.fallback)
         job["learn"] = settings.library_learn
         hard_limit = 6.0 * settings.config.max_wall_time + 30.0

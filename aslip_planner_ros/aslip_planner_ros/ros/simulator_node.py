@@ -52,6 +52,11 @@ PARAMETERS = {
     "goal_height": (lambda l0, g: 1.1 * l0, "goal apex height [m] (1.1 l0)"),
     "goal_speed": (lambda l0, g: math.sqrt(g * l0), "goal apex speed [m/s] (sqrt(g l0))"),
     "method": ("", "method asked of the planner ('' = the planner's parameter)"),
+    "continuous_leg": (
+        True,
+        "send the actuator's set point and rate at each apex, so the next plan continues "
+        "the last one (the first apex sends none: the planner chooses); false: none ever",
+    ),
     "publish_rate": (200.0, "body and leg publication rate, in simulated time [Hz]"),
     "stiffness": (20.0, "true leg stiffness, nondimensional"),
     "damping": (0.89, "true leg damping, nondimensional"),
@@ -122,15 +127,19 @@ class SimulatorNode(Node):
         u = self.units
         apex = self._apex_param("start")
         goal = self._apex_param("goal")
-        t_ns, x0 = 1_000_000_000, 0.0
+        t_ns, x0, leg = 1_000_000_000, 0.0, None
         for step, offset_m in enumerate(self.disturbances()):
-            res = self._step(step, apex, goal, t_ns, x0, offset_m)
-            if res is None:
+            out = self._step(step, apex, goal, t_ns, x0, offset_m, leg)
+            if out is None:
                 return EXIT_PLAN
+            res, plan = out
             if not res.success:
                 self.get_logger().error(f"step {step}: fall ({res.reason})")
                 return EXIT_FALL
             apex = (res.apex_height, res.apex_speed)
+            if self.p("continuous_leg"):  # the actuator goes on from where it is
+                r0, dr0, _ = plan.setpoint.evaluate(res.t_apex)
+                leg = (float(r0), float(dr0))
             t_ns += int(round(u.to_si(res.t_apex, "time") * 1e9))
             x0 += res.trace["x"][-1]
         return EXIT_OK
@@ -150,9 +159,9 @@ class SimulatorNode(Node):
             time.sleep(0.05)
         return True
 
-    def _step(self, step, apex, goal, t_ns, x0, offset_m):
+    def _step(self, step, apex, goal, t_ns, x0, offset_m, leg):
         t0 = time.perf_counter()
-        answer = self._plan_for(apex, goal, t_ns)
+        answer = self._plan_for(apex, goal, t_ns, leg)
         latency = time.perf_counter() - t0
         rec = {"step": step, "offset_m": float(offset_m), "latency_s": latency}
         if answer is None or answer.error_code != PlanStep.Response.SUCCESS:
@@ -167,7 +176,7 @@ class SimulatorNode(Node):
         res = simulate(plan, self.units.from_si(offset_m, "length"), self.model)
         self._publish_trace(res, t_ns, x0)
         self._report(rec, res, t_ns, answer)
-        return res
+        return res, plan
 
     def _planning_failed(self, rec, t_ns, why, answer):
         self.get_logger().error(f"step {rec['step']}: planning failed: {why}")
@@ -176,11 +185,11 @@ class SimulatorNode(Node):
         self.pub_result.publish(convert.step_result_msg(rec, self.units, t_ns, answer))
         return None
 
-    def _plan_for(self, apex, goal, t_ns):
-        """The planner's answer for this apex and goal (both in the request, so
-        the answer cannot belong to another apex)."""
+    def _plan_for(self, apex, goal, t_ns, leg=None):
+        """The planner's answer for this apex (with the actuator's leg state)
+        and goal, both in the request, so the answer cannot belong to another apex."""
         goal_msg = convert.apex_msg(*goal, self.units, t_ns)
-        apex_msg = convert.apex_msg(*apex, self.units, t_ns)
+        apex_msg = convert.apex_msg(*apex, self.units, t_ns, leg=leg)
         self.pub_goal.publish(goal_msg)
         self.pub_apex.publish(apex_msg)
         self.pub_clock.publish(convert.clock_msg(t_ns))
