@@ -9,7 +9,8 @@ float64 height             # apex height above the ground the robot expects next
 float64 speed              # forward (x) speed [m/s]
 float64 vertical_speed     # [m/s]; an apex has |vertical_speed| <= the planner's apex_vz_tolerance
 
-# The leg at the apex (NaN = not known). The planner plans a periodic leg and
-# does not use them yet; they are carried for callers that track the leg state.
+# The actuator at the apex. With both finite the planner plans from this leg
+# state, so its set point continues the one the actuator follows (parameter
+# plan_from_leg_state); NaN = not known: the step chooses its own (periodic).
 float64 leg_setpoint       # set-point length r0 [m]
 float64 leg_setpoint_rate  # its rate r0' [m/s]

@@ -11,6 +11,6 @@ fields:
   height: {meaning: apex height above the ground expected under the next step, units: m}
   speed: {meaning: forward speed, units: m/s}
   vertical_speed: {meaning: "must be ~0 (|vz| <= parameter apex_vz_tolerance)", units: m/s}
-  leg_setpoint: {meaning: "leg set point r0 at the apex (NaN = not known; not used by the planner yet)", units: m}
-  leg_setpoint_rate: {meaning: "its rate r0' (NaN = not known; not used yet)", units: m/s}
+  leg_setpoint: {meaning: "the actuator's set point r0 at the apex; with its rate finite, the plan starts from them (continuity; parameter plan_from_leg_state); NaN = not known, the step chooses", units: m}
+  leg_setpoint_rate: {meaning: "its rate r0' (NaN = not known)", units: m/s}
 errors: [NO_STATE, INVALID_STATE, INVALID_STAMP, INVALID_FRAME]

@@ -18,6 +18,7 @@ fields:
   response.statistics.method: {meaning: "method of the plan returned", units: "-"}
   response.statistics.fallback: {meaning: "empty for the plan asked for; min_effort or library when a fallback stood in (not robust)", units: "-"}
   response.statistics.robust: {meaning: "the plan is robust to the ground-height errors it was planned for", units: "-"}
+  response.statistics.start_leg: {meaning: "free (the plan chose the leg state at the apex) | given (it starts from the start's leg state: continuous) | reset (one was given but no plan starts from it; this one starts from a free leg, so the set point jumps)", units: "-"}
   response.statistics.warm_start: {meaning: "solved from a gait-library entry", units: "-"}
   response.statistics.hessian: {meaning: "exact | lbfgs: IPOPT Hessian of the final NLP", units: "-"}
   response.statistics.solver_status: {meaning: IPOPT return status of the final NLP, units: "-"}

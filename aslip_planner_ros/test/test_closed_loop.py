@@ -85,11 +85,14 @@ def test_bag_has_every_topic_and_its_plans_are_the_core_plans(loops):
     assert {stamp for stamp, _ in contents.setpoints} == apex_stamps
     states = dict(contents.apex_states)
     goals = dict(contents.goals)
-    for stamp, msg in contents.setpoints[:3]:
+    for stamp, msg in sorted(contents.setpoints, key=lambda sm: sm[0])[:3]:
         st, gl = states[stamp], goals[stamp]
         start = (st.height, st.speed / V)
         goal = (gl.height, gl.speed / V)
-        core = plan_step(PlannerConfig(), start, goal)
+        # The first apex carries no leg state (NaN: free); the later ones the actuator's.
+        leg = None if math.isnan(st.leg_setpoint) else (st.leg_setpoint, st.leg_setpoint_rate / V)
+        assert (leg is None) == (stamp == min(states))
+        core = plan_step(PlannerConfig(), start, goal, leg=leg)
         expect = convert.setpoint_message(core, UNITS, stamp)
         got_r = [p.positions[0] for p in msg.points]
         want_r = [p.positions[0] for p in expect.points]

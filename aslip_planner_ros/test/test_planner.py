@@ -167,3 +167,35 @@ def test_cache_keys_follow_the_config_fields():
     assert base.with_(tol=1e-6).structure_key() == base.structure_key()
     assert base.with_(tol=1e-6).solver_key() != base.solver_key()
     assert base.with_(offsets=(0.2, 0.1, -0.1, -0.2)).solver_key() == base.solver_key()
+
+
+@pytest.mark.parametrize("method", ["min_effort", "robust"])
+def test_a_plan_from_a_given_leg_state_starts_there_and_holds(method):
+    """The step starts from the actuator's leg state (continuity), and an
+    independent simulation of its inputs still reaches the goal apex."""
+    leg = (0.9, 0.1)
+    plan = plan_step(PlannerConfig(method=method), (1.12, 1.0), (1.1, 1.0), leg=leg)
+    assert plan.start_leg == "given"
+    assert plan.setpoint.r0_start == pytest.approx(leg[0], abs=1e-8)
+    assert plan.setpoint.dr0_start == pytest.approx(leg[1], abs=1e-8)
+    nominal = simulate_many(plan, offsets=[0.0])[0]
+    assert nominal.success
+    assert abs(nominal.apex_height_error) < 1e-3 and abs(nominal.apex_speed_error) < 1e-3
+    if method == "robust":
+        results = simulate_many(plan)
+        assert all(r.success for r in results)
+        assert max(abs(r.apex_height_error) for r in results) < 1e-3
+
+
+def test_a_leg_state_no_step_starts_from_resets_the_leg():
+    # Fully extended and still extending: r0 leaves its range at once.
+    plan = plan_step(PlannerConfig(method="min_effort"), (1.1, 1.0), (1.1, 1.0), leg=(1.0, 3.0))
+    assert plan.start_leg == "reset" and plan.setpoint.r0_start < 1.0
+    assert simulate_many(plan, offsets=[0.0])[0].success
+
+
+@pytest.mark.parametrize("leg", [(math.nan, 0.0), (0.3, 0.0), (0.9, 10.0), (0.9,)])
+def test_a_malformed_leg_state_is_invalid_state(leg):
+    with pytest.raises(PlanningError) as err:
+        plan_step(PlannerConfig(method="min_effort"), (1.1, 1.0), (1.1, 1.0), leg=leg)
+    assert err.value.code == "INVALID_STATE"

@@ -139,6 +139,10 @@ class Plan:
     config: dict = field(default_factory=dict)
     # "" for the plan asked for; else what stood in for it: "min_effort" or "library"
     fallback: str = ""
+    # "free": the step chose its leg state at the start apex; "given": it starts
+    # from the one asked for (continuity); "reset": one was asked for, but no
+    # plan started from it, so this one starts from a free leg (the leg jumps).
+    start_leg: str = "free"
 
     @property
     def nominal(self) -> CaseTrajectory:
@@ -156,6 +160,7 @@ class Plan:
             "solver": asdict(self.solver) if self.solver else None,
             "config": self.config,
             "fallback": self.fallback,
+            "start_leg": self.start_leg,
         }
         return d
 
@@ -176,6 +181,7 @@ class Plan:
                 solver=SolverStats(**d["solver"]) if d.get("solver") else None,
                 config=d.get("config", {}),
                 fallback=str(d.get("fallback", "")),
+                start_leg=str(d.get("start_leg", "free")),
             )
         except PlanFileError:
             raise

@@ -158,17 +158,17 @@ def plan_step_raw(
     start, goal = check_apex("start", start), check_apex("goal", goal)
     if leg is not None:
         leg = check_leg(leg, config.model)
-        config = config.with_(fixed_start_leg=True)
     robust = config.method == "robust"
     reserve = FALLBACK_RESERVE_S if robust and fallback != "none" else 0.0
     final = Deadline(budget_s)
     deadline = Deadline(None if budget_s is None else budget_s - reserve)
     try:
-        return _solve(config, start, goal, library, deadline, leg)
+        return _solve_from_leg(config, start, goal, library, deadline, leg)
     except PlanningError as exc:
         if robust and exc.code == ErrorCode.TIMEOUT and fallback != "none":
             left = Deadline(max(final.left(), FALLBACK_MIN_S))
-            exc.fallback = _fallback(config, start, goal, library, fallback, left, leg)
+            cfg = config.with_(fixed_start_leg=leg is not None)
+            exc.fallback = _fallback(cfg, start, goal, library, fallback, left, leg)
         raise
 
 
@@ -183,6 +183,29 @@ def _check_budget(budget_s, fallback: str) -> None:
         raise PlanningError(
             ErrorCode.INVALID_PARAMETERS, f"time budget must be a positive number, got {b!r}"
         )
+
+
+# Failures after which a step that was asked to start from a given leg state
+# is planned again from a free one (the leg then jumps: Plan.start_leg "reset").
+LEG_RESET_CODES = (ErrorCode.INFEASIBLE, ErrorCode.NOT_CONVERGED)
+
+
+def _solve_from_leg(config, start, goal, library, deadline, leg):
+    """_solve from the given leg state; when no plan starts from it (after a
+    large apex error, say), from a free leg, flagged, rather than no plan."""
+    if leg is None:
+        return _solve(config.with_(fixed_start_leg=False), start, goal, library, deadline)
+    try:
+        plan, raw = _solve(config.with_(fixed_start_leg=True), start, goal, library, deadline, leg)
+    except PlanningError as exc:
+        if exc.code not in LEG_RESET_CODES or deadline.passed():
+            raise
+        free = config.with_(fixed_start_leg=False)
+        plan, raw = _solve(free, start, goal, library, deadline)
+        plan.start_leg = "reset"
+        return plan, raw
+    plan.start_leg = "given"
+    return plan, raw
 
 
 def _solve(config, start, goal, library, deadline, leg=None):
@@ -230,6 +253,7 @@ def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=N
         if not raw.stats.success:
             return None
         plan = extract_plan(cfg, raw, start, goal)
+        plan.start_leg = "free" if leg is None else "given"
     plan.fallback = kind
     return plan
 

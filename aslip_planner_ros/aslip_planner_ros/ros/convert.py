@@ -117,6 +117,7 @@ def statistics_msg(plan: Plan | None, latency: float, budget, failed_stats=None)
         s = plan.solver
         msg.method, msg.fallback = plan.method, plan.fallback or ""
         msg.robust = plan.method == "robust" and not plan.fallback
+        msg.start_leg = plan.start_leg
         msg.warm_start, msg.hessian, msg.solver_status = bool(s.warm_start), s.hessian, s.status
         msg.iterations, msg.solve_time = max(int(s.iterations), 0), float(s.wall_time)
         msg.constraint_violation = float(s.constraint_violation)

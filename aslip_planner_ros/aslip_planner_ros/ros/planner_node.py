@@ -330,6 +330,9 @@ class PlannerNode(LifecycleNode):
             f"SUCCESS: {plan.method} plan, solve {stats.solve_time:.3f} s, "
             f"{stats.iterations} iterations, {'warm' if stats.warm_start else 'cold'}"
         )
+        if plan.start_leg == "reset":
+            message += "; leg reset: no plan started from the given leg state"
+            self.get_logger().warning("no plan from the given leg state: planned from a free leg")
         if plan.fallback:
             why = f"{out['code']}: {out['reason']}"
             self.get_logger().warning(f"{why}; published a {plan.fallback} fallback plan")
