@@ -107,12 +107,16 @@ class PlannerClient:
 
     # -- calls --------------------------------------------------------------------
     @staticmethod
-    def wait(future, timeout=60.0):
+    def wait_done(future, timeout=60.0) -> bool:
         import threading
 
         done = threading.Event()
         future.add_done_callback(lambda _f: done.set())
-        assert done.wait(timeout), "no answer"
+        return done.wait(timeout)
+
+    @classmethod
+    def wait(cls, future, timeout=60.0):
+        assert cls.wait_done(future, timeout), "no answer"
         return future.result()
 
     def transition(self, label: str) -> bool:

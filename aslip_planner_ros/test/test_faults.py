@@ -128,25 +128,33 @@ def _burst_of_thirty_calls_is_answered(planner):
     is answered (BUSY, or the plan) within a bounded time, none dropped."""
     from aslip_planner_interfaces.srv import PlanStep
 
+    from aslip_planner_ros.ros.qos import SERVICE_QOS
+
     client, proc, _ = planner
     callers = [client.node.create_client(PlanStep, "plan") for _ in range(30)]
-    assert all(c.wait_for_service(timeout_sec=10) for c in callers)
+    # One caller that sends 30 at once needs a request queue of its own that
+    # holds them (its default keeps 10): the planner's SERVICE_QOS.
+    bursty = client.node.create_client(PlanStep, "plan", qos_profile=SERVICE_QOS)
+    assert all(c.wait_for_service(timeout_sec=10) for c in [*callers, bursty])
     for source in ("thirty callers", "one caller"):
         solving = client.call_async(*HARD)
         time.sleep(0.3)
         t0 = time.monotonic()
         if source == "one caller":
-            futures = [client.call_async(*STEADY) for _ in range(30)]
+            futures = [bursty.call_async(client.request(*STEADY)) for _ in range(30)]
         else:
             futures = [c.call_async(client.request(*STEADY)) for c in callers]
-        answers = [client.wait(f, timeout=30) for f in futures]
+        answers = []
+        for f in futures:
+            assert client.wait_done(f, timeout=30), f"{source}: a call got no answer"
+            answers.append(f.result())
         took = time.monotonic() - t0
         codes = [code_name(a) for a in answers]
         assert len(codes) == 30 and set(codes) <= {"BUSY", "SUCCESS"}, (source, codes)
         assert codes.count("BUSY") >= 25, (source, codes)
         assert took < 15.0, (source, took)
         assert code_name(client.wait(solving, timeout=60)) == "SUCCESS"
-    for c in callers:
+    for c in [*callers, bursty]:
         client.node.destroy_client(c)
     assert proc.poll() is None
 
