@@ -37,8 +37,8 @@ class WorkerDied(RuntimeError):
 
 @dataclass
 class Job:
-    kind: str  # "solve" | "prepare"
-    kwargs: dict
+    """What the parent keeps of a job it sent."""
+
     on_progress: object = None  # callable(dict), from the reader thread
     future: Future = field(default_factory=Future)
 
@@ -110,7 +110,7 @@ class SolverWorker:
         return rep_r
 
     def submit(self, kind: str, kwargs: dict, on_progress=None) -> Future:
-        job = Job(kind, kwargs, on_progress)
+        job = Job(on_progress)
         with self._lock:
             if self._closing:
                 raise WorkerDied(self._failed or "the solver process is shut down")

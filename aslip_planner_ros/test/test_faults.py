@@ -18,7 +18,7 @@ rclpy = pytest.importorskip("rclpy")
 psutil = pytest.importorskip("psutil")
 
 from aslip_planner_ros.ros.bag_report import read_bag  # noqa: E402
-from aslip_planner_ros.ros.closed_loop import _bag_state, run_closed_loop  # noqa: E402
+from aslip_planner_ros.ros.closed_loop import bag_state, run_closed_loop  # noqa: E402
 from aslip_planner_ros.ros.localhost_dds import loopback_env, max_domain  # noqa: E402
 
 from .ros_harness import (  # noqa: E402
@@ -245,7 +245,7 @@ def test_a_killed_recorder_keeps_its_bag_and_the_run_goes_on(tmp_path, sig):
     lost_s = (killed["wall_ns"] - last) / 1e9
     limit = 0.5 if sig == signal.SIGINT else SEGMENT_S + 0.5  # SIGINT closes cleanly
     assert lost_s < limit, lost_s
-    contents_or_none, line = _bag_state(res)
+    contents_or_none, line = bag_state(res)
     assert contents_or_none is not None and "ended early" in line
     assert f"{len(contents.steps)} of 14 step results" in line
     summary = json.loads((res.bag.parent / "steps.json").read_text())

@@ -41,7 +41,8 @@ class PlannerConfig:
     control_regularization: weight of the sum of squared shared control values
         in the robust problem (keeps IPOPT's KKT matrix regular).
     fixed_start_leg: start from a given leg state (r0, r0') instead of a free
-        one that the nominal step must return to (periodic leg).
+        one that the nominal step must return to (periodic leg). plan_step
+        sets it from its leg argument (given: True, none: False).
     limit_samples: the set point's length limits are imposed at this many
         evenly spaced times per control interval over the whole profile (robust),
         with a margin that makes them hold between the samples too.

@@ -96,7 +96,7 @@ class _StopAtDeadline(ca.Callback):
     def __init__(self, name: str, nx: int, ng: int, np_: int):
         ca.Callback.__init__(self)
         self.deadline = Deadline()
-        self.bounds = (None, None)  # (lbg, ubg) of the solve in progress
+        self.bounds = (np.full(ng, -np.inf), np.full(ng, np.inf))  # (lbg, ubg), set per solve
         self.iteration = 0
         self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
         self.construct(name, {})
@@ -124,10 +124,8 @@ class _StopAtDeadline(ca.Callback):
         if monitor.due():
             g = np.asarray(args[2]).ravel()
             lbg, ubg = self.bounds
-            viol = (
-                float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)) if lbg is not None else 0.0
-            )
-            monitor.on_iteration(_SOLVES.get(), self.iteration, float(args[1]), max(viol, 0.0))
+            viol = float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0))
+            monitor.on_iteration(_SOLVES.get(), self.iteration, float(args[1]), viol)
         self.iteration += 1
         return [1 if self.deadline.passed() or monitor.stop_requested() else 0]
 

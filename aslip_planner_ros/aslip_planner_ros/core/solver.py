@@ -80,13 +80,13 @@ def robust_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     problem = ipopt.problem_for(config)
     x0 = problem.zeros()
     nom_case = nominal.problem.read_case(nominal.x, 0)
-    leg = tuple(nom_case["descent"]["setpoint"][:, 0])
+    nominal_leg = tuple(nom_case["descent"]["setpoint"][:, 0])  # the given one, if given
     durations = []
     for c, offset in enumerate(config.cases):
         case = nom_case
         if c:
             case_start = (start[0] - offset, start[1])
-            seed = solve_min_effort(config, case_start, goal, leg, nominal.x, deadline)
+            seed = solve_min_effort(config, case_start, goal, nominal_leg, nominal.x, deadline)
             if seed.stats.success:
                 case = seed.problem.read_case(seed.x, 0)
         problem.fill_case(x0, c, case)
@@ -94,8 +94,8 @@ def robust_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     span = config.span_margin * max(durations)
     knots = np.linspace(0.0, span, config.control_points)
     problem.pack(x0, "ctrl_accel", np.interp(knots, *nominal_accel(nom_case))[:, None])
-    problem.pack(x0, "ctrl_r0_0", leg[0])
-    problem.pack(x0, "ctrl_dr0_0", leg[1])
+    problem.pack(x0, "ctrl_r0_0", nominal_leg[0])
+    problem.pack(x0, "ctrl_dr0_0", nominal_leg[1])
     return x0, problem.params(start, goal, span=span, leg=leg or DEFAULT_LEG)
 
 
@@ -112,14 +112,12 @@ def prepare(config: PlannerConfig, library=None, leg_states=False) -> None:
     includes the minimum-effort fallback's), by planning one step, and the warm
     modes' when the library serves config; with leg_states, the same again
     for requests that give the start leg state (their constraints differ)."""
-    variants = [(config, None)]
-    if leg_states:
-        variants.append((config.with_(fixed_start_leg=True), DEFAULT_LEG))
-    for cfg, leg in variants:
+    for leg in (None, DEFAULT_LEG) if leg_states else (None,):
         try:
-            plan_step(cfg.with_(fixed_start_leg=False), (1.1, 1.0), (1.1, 1.0), leg=leg)
+            plan_step(config, (1.1, 1.0), (1.1, 1.0), leg=leg)
         except PlanningError:
             pass  # the solvers are built whether or not this step converges
+        cfg = config.with_(fixed_start_leg=leg is not None)
         if library is not None and library.serves(cfg):
             for mode in (WARM_LBFGS, WARM) if _quick_warm(cfg) else (WARM,):
                 ipopt.solver_for(cfg, mode)

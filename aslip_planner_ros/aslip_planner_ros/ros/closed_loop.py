@@ -144,24 +144,24 @@ def cmd_closed_loop(ns) -> int:
         raise CliError(str(exc)) from None
     rows = summary_rows(res.steps)  # the simulator's record, not the bag
     print(format_rows(rows))
-    contents, bag_state = _bag_state(res)
+    contents, recorder_line = bag_state(res)
     plot = out / "closed_loop.png"
     plot_bag(contents, rows, plot)
     verdict = {0: "all steps done", 1: "FALL", 2: "planning failed"}.get(res.exit_code, "error")
     print(f"simulator: {verdict} (exit {res.exit_code}), {len(res.steps)} steps recorded")
-    print(f"recorder: {bag_state}")
+    print(f"recorder: {recorder_line}")
     print(f"plot {plot}; logs {res.logs}")
     return res.exit_code
 
 
-def _bag_state(res: LoopResult):
+def bag_state(res: LoopResult):
     """(bag contents or None, a line on the recorder and its bag)."""
-    from .bag_report import BagError, read_bag
+    from .bag_report import read_bag
 
     ended = "" if res.recorder_exit is None else f"ended early (exit {res.recorder_exit}); "
     try:
         contents = read_bag(res.bag)
-    except (BagError, Exception) as exc:  # any unreadable bag is reported, never raised
+    except Exception as exc:  # an unreadable bag (BagError or the reader's own) is reported
         return None, f"{ended}bag {res.bag} unreadable: {type(exc).__name__}: {exc}"
     n = sum(contents.topics.values())
     return contents, (

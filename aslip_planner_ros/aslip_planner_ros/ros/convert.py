@@ -129,17 +129,23 @@ def statistics_msg(plan: Plan | None, latency: float, budget, failed_stats=None)
     return msg
 
 
-def step_result_msg(rec: dict, units: Units, stamp_ns: int, answer=None) -> StepResult:
-    """A StepResult from the simulator's record (nondimensional apex values)
-    and the planner's answer (a PlanStep response, or None)."""
+STEP_FIELDS = {  # StepResult field: key of the simulator's record (SI, None = none)
+    "apex_height": "apex_height_m",
+    "apex_speed": "apex_speed_mps",
+    "apex_height_error": "apex_height_error_m",
+    "apex_speed_error": "apex_speed_error_mps",
+}
+
+
+def step_result_msg(rec: dict, stamp_ns: int, answer=None) -> StepResult:
+    """A StepResult from the simulator's record of a step (SI) and the
+    planner's answer (a PlanStep response, or None)."""
     msg = StepResult(step=int(rec["step"]), success=bool(rec["success"]), reason=rec["reason"])
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.ground_offset = float(rec["offset_m"])
-    for name, kind in (("apex_height", "length"), ("apex_speed", "speed")):
-        for field in (name, name + "_error"):
-            value = rec.get(field)
-            value = math.nan if value is None else value
-            setattr(msg, field, float(units.to_si(value, kind)))
+    for field, key in STEP_FIELDS.items():
+        value = rec.get(key)
+        setattr(msg, field, math.nan if value is None else float(value))
     msg.latency = float(rec.get("latency_s", math.nan))
     if answer is not None:
         msg.error_code, msg.planner_message = answer.error_code, answer.message

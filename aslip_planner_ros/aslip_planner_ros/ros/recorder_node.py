@@ -119,11 +119,12 @@ class RecorderNode(Node):
             ParameterDescriptor(description="seconds per bag file: the most a kill can lose"),
         )
         path = Path(self.get_parameter("bag_path").value)
-        if path.exists():
-            raise SystemExit(f"aslip_recorder: {path} exists; choose a new bag_path")
         self._lock = threading.Lock()
         topics = [(t, type_name(cls), bag_qos(qos)) for t, (cls, qos) in TOPICS.items()]
-        self.bag = SegmentedBag(path, topics, typestore(), ROS_DISTRO)
+        try:
+            self.bag = SegmentedBag(path, topics, typestore(), ROS_DISTRO)
+        except FileExistsError as exc:
+            raise SystemExit(f"aslip_recorder: {exc}") from None
         for topic, (cls, qos) in TOPICS.items():
             self.create_subscription(cls, topic, self._writer_for(topic), qos, raw=True)
         self.create_timer(self.get_parameter("segment_s").value, self._rotate)

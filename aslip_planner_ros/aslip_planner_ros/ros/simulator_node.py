@@ -182,7 +182,7 @@ class SimulatorNode(Node):
         self.get_logger().error(f"step {rec['step']}: planning failed: {why}")
         rec.update(success=False, reason="planning_failed", planning_error=why)
         self.results.append(rec)
-        self.pub_result.publish(convert.step_result_msg(rec, self.units, t_ns, answer))
+        self.pub_result.publish(convert.step_result_msg(rec, t_ns, answer))
         return None
 
     def _plan_for(self, apex, goal, t_ns, leg=None):
@@ -247,14 +247,13 @@ class SimulatorNode(Node):
         rec.update(success=bool(res.success), reason=res.reason)
         for name, kind in (("apex_height", "length"), ("apex_speed", "speed")):
             for field in (name, name + "_error"):
-                value = getattr(res, field)
-                rec[field] = value
-                rec[field + ("_m" if kind == "length" else "_mps")] = _si(u, value, kind)
+                suffix = "_m" if kind == "length" else "_mps"
+                rec[field + suffix] = _si(u, getattr(res, field), kind)
         s = answer.statistics
         rec.update(solve_time_s=s.solve_time, warm=s.warm_start, fallback=s.fallback)
         rec["planner"] = answer.message
         self.results.append(rec)
-        self.pub_result.publish(convert.step_result_msg(rec, u, t_ns, answer))
+        self.pub_result.publish(convert.step_result_msg(rec, t_ns, answer))
         he = rec["apex_height_error_m"]
         self.get_logger().info(
             f"step {rec['step']:3d} ground {rec['offset_m']:+.3f} m: {res.reason}"
@@ -265,14 +264,10 @@ class SimulatorNode(Node):
         """Write the summary: the steps run so far, whatever ended the run."""
         path = self.p("summary_path")
         if path:
-            steps = [{k: v for k, v in r.items() if not _nondimensional(k)} for r in self.results]
+            steps = self.results
             with open(path, "w") as fh:
                 json.dump({"exit_code": self.exit_code, "steps": steps}, fh, indent=1)
         time.sleep(0.3)  # let the last messages leave
-
-
-def _nondimensional(key: str) -> bool:
-    return key in ("apex_height", "apex_speed", "apex_height_error", "apex_speed_error")
 
 
 def _si(units, value, kind):
