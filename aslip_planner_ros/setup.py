@@ -28,6 +28,7 @@ setup(
             "ros-jazzy-lifecycle-msgs",
             "ros-jazzy-action-msgs",
             "rosbags",
+            "psutil",  # the soak run's memory figures
         ],
         # Builds aslip_planner_interfaces from the wheels (scripts/build_interfaces.py)
         # and the colcon workspace; the list is tied to the pinned wheel versions.

@@ -14,3 +14,12 @@ float64 solve_time            # IPOPT wall time of the final NLP [s]
 float64 latency               # the whole call inside the planner node [s]
 float64 time_budget           # budget the call ran under [s]; negative = none
 float64 constraint_violation  # largest constraint violation of the final NLP (nondimensional)
+# Gait figures of the plan, worst over its cases (core.gait; NaN = no plan):
+float64 peak_leg_force        # largest axial leg force in stance [N]
+float64 min_leg_length        # shortest body-to-foot distance in stance [m]
+float64 max_compression       # largest spring compression r0 - r [m]
+# Steps towards the goal (1 = this plan reaches it; 0 = no plan). n > 1: the goal is
+# farther than one step goes, so this plan reaches the first of n intermediate apexes:
+uint32 steps_to_goal
+float64 step_goal_height      # apex height this plan reaches [m] (the goal's when steps_to_goal is 1)
+float64 step_goal_speed       # apex speed this plan reaches [m/s]

@@ -4,13 +4,20 @@ std_msgs/Header header        # stamp = the apex the step started from
 
 uint32 step
 float64 ground_offset         # ground height error of this step [m]; + = higher than expected
+float64 ground_height         # this step's foothold in the world: the sum of the offsets so far [m]
+float64 goal_height           # goal asked for at this step [m] (the planner may take several steps)
+float64 goal_speed            # [m/s]
 bool success
 string reason                 # simulation outcome (apex, fell_in_stance, ...) or planning_failed
 
 float64 apex_height           # apex reached, above the ground [m] (NaN when none)
 float64 apex_speed            # [m/s]
-float64 apex_height_error     # reached - goal [m]
+float64 apex_height_error     # reached - the plan's goal (planner.step_goal_height) [m]
 float64 apex_speed_error      # [m/s]
+
+float64 peak_leg_force        # simulated stance (dense): largest leg force [N]
+float64 min_leg_length        # shortest body-to-foot distance [m]
+float64 max_compression       # largest spring compression [m]
 
 float64 latency               # simulator: plan call until both trajectories arrived [s]
 uint16 error_code             # the planner's answer (PlanStep.Response constants)

@@ -14,7 +14,7 @@ from .errors import EXIT_INPUT, EXIT_SOLVER, CliError
 
 
 def _config_args(p: argparse.ArgumentParser) -> None:
-    from .core.config import COLLOCATION_SCHEMES, DEFAULT_OFFSETS, METHODS
+    from .core.config import COLLOCATION_SCHEMES, DEFAULT_OFFSETS, METHODS, PlannerConfig
     from .core.setpoint import LINKING_METHODS
 
     p.add_argument("--method", choices=METHODS, default="robust")
@@ -31,12 +31,26 @@ def _config_args(p: argparse.ArgumentParser) -> None:
         "--nodes", type=int, nargs=3, default=[12, 24, 12], metavar=("DESCENT", "STANCE", "ASCENT")
     )
     p.add_argument("--collocation", choices=COLLOCATION_SCHEMES, default="hermite_simpson")
-    p.add_argument("--control-points", type=int, default=14)
+    p.add_argument("--control-points", type=int, default=PlannerConfig.control_points)
+    g = p.add_argument_group("gait limits (core.gait; 0 = none)")
+    g.add_argument("--max-leg-force", type=float, default=0.0, metavar="F", help="[m g]")
+    g.add_argument("--min-leg-length", type=float, default=0.0, metavar="L", help="[l0]")
+    g.add_argument("--max-compression", type=float, default=0.0, metavar="C", help="[l0]")
+    g.add_argument(
+        "--apex-leg-length", type=float, default=0.0, metavar="L", help="preferred r0 at the apex"
+    )
 
 
 def _config(ns):
     from .core.config import PlannerConfig
+    from .core.gait import GaitLimits
 
+    limits = GaitLimits(
+        max_leg_force=ns.max_leg_force,
+        min_leg_length=ns.min_leg_length,
+        max_compression=ns.max_compression,
+        apex_leg_length=ns.apex_leg_length,
+    )
     cfg = PlannerConfig(
         method=ns.method,
         offsets=tuple(ns.disturbances),
@@ -44,6 +58,7 @@ def _config(ns):
         nodes=tuple(ns.nodes),
         collocation=ns.collocation,
         control_points=ns.control_points,
+        limits=limits,
     )
     try:
         cfg.validate()
@@ -52,11 +67,11 @@ def _config(ns):
     return cfg
 
 
-def _plan(cfg, start, goal):
+def _plan(cfg, start, goal, leg=None):
     from .core.solver import PlanningError, plan_step
 
     try:
-        return plan_step(cfg, start, goal)
+        return plan_step(cfg, start, goal, leg=leg)
     except PlanningError as exc:
         status = EXIT_INPUT if exc.code.startswith("INVALID") else EXIT_SOLVER
         raise CliError(f"{exc.code}: {exc}", status) from None
@@ -64,18 +79,87 @@ def _plan(cfg, start, goal):
 
 def cmd_plan(ns) -> int:
     cfg = _config(ns)
-    plan = _plan(cfg, tuple(ns.start), tuple(ns.goal))
+    plan = _plan(cfg, tuple(ns.start), tuple(ns.goal), tuple(ns.leg) if ns.leg else None)
     plan.save(ns.out)
     s = plan.solver
     print(
         f"{plan.method}: {s.status} in {s.iterations} iterations, {s.wall_time:.3f} s, "
         f"max constraint violation {s.constraint_violation:.1e} -> {ns.out}"
     )
+    print(gait_line(plan.gait["worst"]))
     if ns.plot:
         from .core.plotting import plot_plan
 
         plot_plan(plan, ns.plot)
         print(f"plot -> {ns.plot}")
+    return 0
+
+
+def gait_line(figures: dict) -> str:
+    return (
+        f"gait (worst case): peak leg force {figures['peak_leg_force']:.2f} m g, "
+        f"shortest leg {figures['min_leg_length']:.3f} l0, "
+        f"largest compression {figures['max_compression']:.3f} l0"
+    )
+
+
+def cmd_plan_sequence(ns) -> int:
+    """Steps from start to goal through intermediate apexes (core.sequence)."""
+    from .core.sequence import StepBounds, plan_sequence, steps_needed
+    from .core.simulate import simulate_many
+    from .core.solver import PlanningError
+
+    cfg = _config(ns)
+    bounds = StepBounds(*ns.step_bounds)
+    try:
+        bounds.validate()
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    start, goal = tuple(ns.start), tuple(ns.goal)
+    print(
+        f"{start} -> {goal}: at least {steps_needed(start, goal, bounds)} steps "
+        f"(bounds {bounds.height} l0, {bounds.speed} sqrt(g l0) per step), {cfg.method}",
+        flush=True,
+    )
+    print(
+        f"{'step':>4} {'from H':>7} {'from V':>7} {'to H':>7} {'to V':>7} {'solve s':>8} "
+        f"{'force':>6} {'leg':>6} {'start':>6} {'worst apex err':>15} {'sim':>6}"
+    )
+    out = Path(ns.out_dir) if ns.out_dir else None
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+    rows = []
+
+    def show(plan):
+        sims = simulate_many(plan)
+        ok = [r for r in sims if r.success]
+        err = max((max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in ok), default=0)
+        w = plan.gait["worst"]
+        k = len(rows)
+        rows.append(plan)
+        print(
+            f"{k:>4} {plan.start[0]:7.3f} {plan.start[1]:7.3f} {plan.goal[0]:7.3f} "
+            f"{plan.goal[1]:7.3f} {plan.solver.wall_time:8.3f} {w['peak_leg_force']:6.2f} "
+            f"{w['min_leg_length']:6.3f} {plan.start_leg:>6} {err:15.2e} "
+            f"{len(ok):>3}/{len(sims)}",
+            flush=True,
+        )
+        if out:
+            plan.save(out / f"step_{k:02d}.json")
+
+    try:
+        plan_sequence(
+            cfg, start, goal, leg=tuple(ns.leg) if ns.leg else None, bounds=bounds, progress=show
+        )
+    except PlanningError as exc:
+        status = EXIT_INPUT if exc.code.startswith("INVALID") else EXIT_SOLVER
+        raise CliError(f"{exc.code} at step {len(rows)}: {exc}", status) from None
+    print(
+        f"{len(rows)} steps; force [m g] and shortest leg [l0] worst over the cases; sim = "
+        "runs of each plan on 11 ground offsets in [-0.1, 0.1] that reached its apex"
+    )
+    if out:
+        print(f"plans -> {out}/step_NN.json")
     return 0
 
 
@@ -89,11 +173,20 @@ def _load_plan(path):
 
 
 def format_table(results) -> str:
-    lines = [f"{'offset':>7} {'result':<18} {'height err':>11} {'speed err':>11}"]
+    lines = [
+        f"{'offset':>7} {'result':<18} {'height err':>11} {'speed err':>11} "
+        f"{'force':>6} {'leg':>6} {'compr':>6}"
+    ]
     for r in results:
         he = f"{r.apex_height_error:+.2e}" if r.success else "-"
         ve = f"{r.apex_speed_error:+.2e}" if r.success else "-"
-        lines.append(f"{r.offset:+7.3f} {r.reason:<18} {he:>11} {ve:>11}")
+        figs = (
+            f"{r.peak_leg_force:6.2f} {r.min_leg_length:6.3f} {r.max_compression:6.3f}"
+            if r.success
+            else f"{'-':>6} {'-':>6} {'-':>6}"
+        )
+        lines.append(f"{r.offset:+7.3f} {r.reason:<18} {he:>11} {ve:>11} {figs}")
+    lines.append("force: peak leg force [m g]; leg: shortest leg [l0]; compr: spring [l0]")
     return "\n".join(lines)
 
 
@@ -171,8 +264,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=float, nargs=2, required=True, metavar=("H", "V"))
     p.add_argument("--out", required=True, help="plan file (JSON)")
     p.add_argument("--plot", help="PNG of state, set point and leg force")
+    p.add_argument(
+        "--leg", type=float, nargs=2, metavar=("R0", "DR0"), help="start leg state (default free)"
+    )
     _config_args(p)
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser(
+        "plan-sequence",
+        help="plan from an apex to a goal beyond one step, through intermediate apexes",
+    )
+    p.add_argument("--start", type=float, nargs=2, required=True, metavar=("H", "V"))
+    p.add_argument("--goal", type=float, nargs=2, required=True, metavar=("H", "V"))
+    p.add_argument(
+        "--step-bounds",
+        type=float,
+        nargs=2,
+        default=[0.15, 0.6],
+        metavar=("DH", "DV"),
+        help="largest change per step of apex height [l0] and speed [sqrt(g l0)]",
+    )
+    p.add_argument("--leg", type=float, nargs=2, metavar=("R0", "DR0"), help="start leg state")
+    p.add_argument("--out-dir", help="write each step's plan file there")
+    _config_args(p)
+    p.set_defaults(func=cmd_plan_sequence)
 
     p = sub.add_parser("simulate", help="test a plan on disturbed ground")
     p.add_argument("plan")
@@ -206,6 +321,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--domain", type=int, help="ROS_DOMAIN_ID of the run (default: one picked per run)"
     )
+    from .core.terrain import KINDS
+
+    p.add_argument("--terrain", choices=KINDS, default="flat", help="ground profile (SI)")
+    p.add_argument(
+        "--terrain-args",
+        type=float,
+        nargs="+",
+        metavar="A",
+        help="stairs: RISE_m TREAD_m COUNT; ramp: SLOPE RUN_m; mixed: RISE_m TREAD_m SLOPE",
+    )
+    p.add_argument("--terrain-file", help="terrain profile: rows x_m height_m")
+    p.add_argument(
+        "--goal-schedule",
+        type=float,
+        nargs="+",
+        metavar="X",
+        help="triples STEPS HEIGHT_m SPEED_mps, each goal held for its steps",
+    )
+    p.add_argument("--max-leg-force", type=float, default=0.0, help="[m g]; 0 = none")
+    p.add_argument("--min-leg-length", type=float, default=0.0, help="[l0]; 0 = none")
+    p.add_argument("--apex-leg-length", type=float, default=0.0, help="[l0]; 0 = none")
     p.set_defaults(func=_ros_command("closed_loop", "cmd_closed_loop"))
 
     p = sub.add_parser("bag-report", help="per-step apex errors, falls and solve times of a bag")

@@ -228,8 +228,7 @@ def _run(kind: str, kwargs: dict, monitor) -> dict:
 
     with monitored(monitor):
         if kind == "prepare":
-            prepare(**kwargs)
-            return {}
+            return prepare(**kwargs)
         if kind == "solve":
             return solve(**kwargs)
     raise ValueError(f"unknown job kind {kind!r}")
@@ -281,21 +280,29 @@ def solve(
     fallback="none",
     learn=False,
     leg=None,
+    step_bounds=None,
 ) -> dict:
     """A plan dict (with the reason when it is a fallback) or an error dict.
-    With learn, a plan solved cold is added to the library, whose file a
-    background thread then rewrites (atomically), after the answer."""
+    With step_bounds (height, speed), goals beyond them are planned towards
+    through intermediate apexes (core.sequence). With learn, a plan solved
+    cold is added to the library, whose file a background thread then
+    rewrites (atomically), after the answer."""
     from concurrent.futures import ThreadPoolExecutor
 
     from .core.config import PlannerConfig
     from .core.library import LibraryError
+    from .core.sequence import StepBounds, plan_towards
     from .core.solver import PlanningError, plan_step_raw
 
     global _SAVES
     cfg = PlannerConfig.from_dict(config)
     try:
         lib = _library(library, cfg if learn else None)
-        plan, raw = plan_step_raw(cfg, start, goal, lib, budget_s, fallback, leg)
+        if step_bounds is None:
+            plan, raw = plan_step_raw(cfg, start, goal, lib, budget_s, fallback, leg)
+        else:
+            bounds = StepBounds(*step_bounds)
+            plan, raw = plan_towards(cfg, start, goal, lib, budget_s, fallback, leg, bounds)
     except LibraryError as exc:
         return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
     except PlanningError as exc:
@@ -311,9 +318,10 @@ def solve(
     return {"plan": plan.to_dict()}
 
 
-def prepare(config: dict, library: str = "", learn=False, leg_states=False) -> None:
+def prepare(config: dict, library: str = "", learn=False, leg_states=False) -> dict:
     """Load the library and build every solver the config can ask for (with
-    leg_states, also those of requests that give the start leg state)."""
+    leg_states, also those of requests that give the start leg state). The
+    dict holds a warning when the library cannot serve the config."""
     from .core.config import PlannerConfig
     from .core.library import LibraryError
     from .core.solver import prepare as build_all
@@ -324,6 +332,12 @@ def prepare(config: dict, library: str = "", learn=False, leg_states=False) -> N
     except LibraryError:
         lib = None  # reported by the first plan call, which loads it again
     build_all(cfg, lib, leg_states)
+    if lib is not None and not lib.serves(cfg):
+        return {
+            "warning": f"the gait library {library} was built for another problem (method, "
+            "cases, nodes, control points, model or gait limits): every plan is solved cold"
+        }
+    return {}
 
 
 def _library(path: str, learn_config=None):

@@ -13,6 +13,12 @@ aslip_planner:
     stiffness: 20.0             # [m g / l0]
     damping: 0.89               # [m sqrt(g / l0)]
     accel_limit: 5.0            # |r0''| [g]
+    max_leg_force: 0.0          # gait limit: peak leg force [m g]; 0 = none
+    min_leg_length: 0.0         # gait limit: shortest leg in stance [l0]; 0 = none
+    max_compression: 0.0        # gait limit: largest spring compression [l0]; 0 = none
+    apex_leg_length: 0.0        # preferred set point at the goal apex [l0] (a cost); 0 = none
+    multi_step: true            # goals beyond step_bounds: plan the first of several steps
+    step_bounds: [0.15, 0.6]    # largest one-step change of apex height [l0] and speed [sqrt(g l0)]
     solve_time_limit: 10.0      # [s] per IPOPT solve
     time_budget: 0.0            # [s] per plan call; 0 = the start apex's descending flight; < 0 = no limit
     fallback: none              # none | min_effort | library: answered (flagged) when the robust plan is late

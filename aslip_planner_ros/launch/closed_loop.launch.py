@@ -1,6 +1,11 @@
 """Closed loop for a machine with ROS 2: planner, simulator and recorder.
 
-    ros2 launch aslip_planner_ros closed_loop.launch.py method:=robust steps:=20
+    ros2 launch aslip_planner_ros closed_loop.launch.py method:=robust steps:=20 \
+        terrain:=stairs goal_mode:=schedule
+
+terrain: flat | stairs | ramp | mixed (their default shapes; see the
+simulator's terrain_args); goal_mode: fixed | schedule (the simulator's
+default schedule: 10 steps at 1.4 sqrt(g l0), then 10 at 0.6).
 
 Headless runs without `ros2 launch` use `aslip closed-loop`, which starts the
 same three executables over loopback-only DDS.
@@ -23,6 +28,8 @@ def generate_launch_description():
     steps = LaunchConfiguration("steps")
     seed = LaunchConfiguration("seed")
     bag = LaunchConfiguration("bag_path")
+    terrain = LaunchConfiguration("terrain")
+    goal_mode = LaunchConfiguration("goal_mode")
     planner = Node(
         package="aslip_planner_ros",
         executable="planner_node",
@@ -43,6 +50,8 @@ def generate_launch_description():
                 "disturbance_mode": "uniform",
                 "disturbance_range": [-0.1, 0.1],
                 "min_subscribers": 2,
+                "terrain": terrain,
+                "goal_mode": goal_mode,
             }
         ],
         output="screen",
@@ -62,6 +71,8 @@ def generate_launch_description():
             DeclareLaunchArgument("steps", default_value="20"),
             DeclareLaunchArgument("seed", default_value="0"),
             DeclareLaunchArgument("bag_path", default_value="aslip_closed_loop_bag"),
+            DeclareLaunchArgument("terrain", default_value="flat"),
+            DeclareLaunchArgument("goal_mode", default_value="fixed"),
             recorder,
             planner,
             simulator,

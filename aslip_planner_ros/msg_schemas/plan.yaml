@@ -27,6 +27,12 @@ fields:
   response.statistics.latency: {meaning: "the whole call inside the node (seeds, solves, read-out)", units: s}
   response.statistics.time_budget: {meaning: "budget the call ran under; negative = none", units: s}
   response.statistics.constraint_violation: {meaning: largest constraint violation of the final NLP, units: "nondimensional"}
+  response.statistics.peak_leg_force: {meaning: "largest axial leg force in stance, worst over the plan's cases; NaN without a plan", units: N}
+  response.statistics.min_leg_length: {meaning: "shortest body-to-foot distance in stance, worst over the cases (the crouch)", units: m}
+  response.statistics.max_compression: {meaning: "largest spring compression (set point minus leg length), worst over the cases", units: m}
+  response.statistics.steps_to_goal: {meaning: "1: the plan reaches the goal; n > 1: the goal is beyond one step, the plan reaches the first of n intermediate apexes; 0: no plan", units: "-"}
+  response.statistics.step_goal_height: {meaning: "apex height this plan reaches (the goal's unless steps_to_goal > 1)", units: m}
+  response.statistics.step_goal_speed: {meaning: "apex speed this plan reaches", units: m/s}
 errors:
   NO_STATE: no start in the request and no apex_state received yet
   NO_GOAL: no goal in the request and no goal received yet

@@ -9,12 +9,18 @@ fields:
   header.stamp: {meaning: the apex the step started from, units: s}
   step: {meaning: step index from 0, units: "-"}
   ground_offset: {meaning: ground height error of the step (positive = higher than expected), units: m}
+  ground_height: {meaning: "height of the step's foothold in the world: the sum of the ground offsets so far (terrain changes and bumps)", units: m}
+  goal_height: {meaning: "goal apex height asked for at this step (the schedule's); the plan's own goal is planner.step_goal_height", units: m}
+  goal_speed: {meaning: goal forward speed asked for at this step, units: m/s}
   success: {meaning: whether the next apex was reached, units: "-"}
   reason: {meaning: "the simulation outcome (core.simulate.REASONS) or planning_failed", units: "-"}
   apex_height: {meaning: apex reached, above the ground (NaN when none), units: m}
   apex_speed: {meaning: forward speed at it, units: m/s}
-  apex_height_error: {meaning: reached minus goal apex height, units: m}
-  apex_speed_error: {meaning: reached minus goal forward speed, units: m/s}
+  apex_height_error: {meaning: "reached minus the plan's goal apex height (planner.step_goal_height: the goal, or the intermediate apex of a split)", units: m}
+  apex_speed_error: {meaning: reached minus the plan's goal forward speed, units: m/s}
+  peak_leg_force: {meaning: "largest leg force of the simulated stance (dense samples)", units: N}
+  min_leg_length: {meaning: shortest body-to-foot distance of the simulated stance, units: m}
+  max_compression: {meaning: largest spring compression of the simulated stance, units: m}
   latency: {meaning: the plan call as the simulator saw it, units: s}
   error_code: {meaning: the planner's answer (PlanStep constants), units: "-"}
   planner_message: {meaning: the planner's message, units: "-"}

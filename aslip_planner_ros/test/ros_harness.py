@@ -79,6 +79,9 @@ class PlannerClient:
         self.action = ActionClient(self.node, PlanStepAction, "plan_step")
         self.change_state = self.node.create_client(ChangeState, "/aslip_planner/change_state")
         self.get_state = self.node.create_client(GetState, "/aslip_planner/get_state")
+        from rcl_interfaces.srv import SetParameters
+
+        self.set_params = self.node.create_client(SetParameters, "/aslip_planner/set_parameters")
         self.setpoints, self.touchdowns, self.diagnostics = [], [], []
         self.node.create_subscription(
             JointTrajectory, "setpoint_trajectory", self.setpoints.append, latched
@@ -131,6 +134,15 @@ class PlannerClient:
         }
         request = ChangeState.Request(transition=Transition(id=ids[label]))
         return self.wait(self.change_state.call_async(request), timeout=300).success
+
+    def set_bool(self, name: str, value: bool) -> bool:
+        """Set a boolean parameter of the planner through its parameter service."""
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+        request = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+        return self.wait(self.set_params.call_async(request)).results[0].successful
 
     def state(self) -> str:
         from lifecycle_msgs.srv import GetState

@@ -17,7 +17,7 @@ from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
 from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.solver import plan_step  # noqa: E402
 from aslip_planner_ros.ros import convert  # noqa: E402
-from aslip_planner_ros.ros.bag_report import read_bag, step_rows  # noqa: E402
+from aslip_planner_ros.ros.bag_report import read_bag, setpoint_jumps, step_rows  # noqa: E402
 from aslip_planner_ros.ros.closed_loop import run_closed_loop  # noqa: E402
 from aslip_planner_ros.ros.recorder_node import TOPICS  # noqa: E402
 
@@ -124,28 +124,26 @@ def test_bag_report_command(loops):
     assert "falls 0" in out.stdout and plot.stat().st_size > 10_000
 
 
-def test_hundred_disturbed_steps_with_a_gait_library(tmp_path):
-    from aslip_planner_ros.core.config import PlannerConfig as Config
-    from aslip_planner_ros.library_build import build_library, grid_points
+def test_soak_of_150_steps_changes_speed_on_mixed_terrain_without_a_fall(tmp_path):
+    # The 1,000-step soak (bench/soak.py) cut to 150 steps: goal speeds 0.6 ->
+    # 1.4 -> 0.6 -> 1.0 -> 0.6 -> 1.4 sqrt(g l0) (25 steps each) over stairs
+    # and ramps with bumps, warm-started from a small gait library, recorded.
+    from aslip_planner_ros.ros.soak import SEGMENT, build_soak_library, run_soak
 
-    lib = build_library(
-        tmp_path / "lib.npz", grid_points([1.05, 1.15], [0.9, 1.1]), Config(), workers=2
-    )
-    sim = {**SIM, "steps": 100, "seed": 11}
-    res = run_closed_loop(
-        tmp_path / "run",
-        {"method": "robust", "library": str(lib)},
-        sim,
-        domain=domain_for_tests(20),
-        timeout=900,
-    )
-    assert res.exit_code == 0, _logs(res)
-    assert len(res.steps) == 100 and all(s["success"] for s in res.steps)
-    h, v = _nondim_errors(res.steps)
-    assert h.max() < 1e-3 and v.max() < 1e-3
-    rows = step_rows(read_bag(res.bag))
-    assert all(r["warm"] == "true" for r in rows)
-    assert all(r["latency_s"] > 0 for r in rows)
+    lib = build_soak_library(tmp_path / "lib.npz", heights=(1.1,), speeds=(0.6, 1.0, 1.4))
+    fig = run_soak(tmp_path / "soak", 150, lib, domain=domain_for_tests(20))
+    assert fig.steps == 150 and fig.falls == 0 and fig.planning_failures == 0, fig.lines()
+    assert fig.height_error_max < 1e-3 and fig.speed_error_max < 1e-3, fig.lines()
+    speed = [r["apex_speed_mps"] / V for r in fig.records]
+    # 0.6 -> 1.4 and back: each change is beyond one step, so the planner split it.
+    assert speed[2 * SEGMENT - 1] == pytest.approx(1.4, abs=1e-3)
+    assert speed[3 * SEGMENT - 1] == pytest.approx(0.6, abs=1e-3)
+    assert fig.split_steps >= 3
+    grounds = [r["ground_m"] for r in fig.records]
+    assert max(grounds) > 0.2 and max(abs(r["offset_m"]) for r in fig.records) > 0.05
+    rows = step_rows(read_bag(tmp_path / "soak" / "run" / "bag"))
+    assert len(rows) == 150 and all(r["success"] for r in rows)
+    assert all(math.isfinite(v) for pair in fig.memory_mb.values() for v in pair)
 
 
 def test_a_planning_failure_is_reported_and_keeps_the_steps_before_it(tmp_path):
@@ -199,29 +197,13 @@ def test_bag_keeps_qos_distro_and_type_definitions(loops):
     assert all(m.header.frame_id == "map" for m in msgs if hasattr(m, "vertical_speed"))
 
 
-def _setpoint_profile(msg):
-    """The published set point as the simulator rebuilds it (SI throughout:
-    piecewise-linear r0'' through the samples, integrated exactly)."""
-    from aslip_planner_ros.core.plan import SetpointProfile
-    from aslip_planner_ros.core.setpoint import piecewise_linear_accel
-
-    pts = msg.points
-    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in pts])
-    pp = piecewise_linear_accel(t, np.array([p.accelerations[0] for p in pts]))
-    r0, dr0 = pts[0].positions[0], pts[0].velocities[0]
-    return SetpointProfile([float(v) for v in pp.x], np.asarray(pp.c).tolist(), r0, dr0)
-
-
 def test_the_set_point_is_continuous_across_replans(loops):
     """Each plan starts from the actuator's state at its apex (the previous
     plan evaluated there), so a controller tracking the published set point
     never gets a step: jump below 1e-6 m and 1e-6 m/s at every re-plan."""
-    plans = sorted(read_bag(loops["robust"].bag).setpoints, key=lambda sm: sm[0])
-    assert len(plans) == 20
-    jumps = []
-    for (t0, before), (t1, after) in zip(plans, plans[1:]):
-        r, v, _ = _setpoint_profile(before).evaluate((t1 - t0) * 1e-9)
-        first = after.points[0]
-        jumps.append((abs(float(r) - first.positions[0]), abs(float(v) - first.velocities[0])))
-    dr, dv = np.max(np.array(jumps), axis=0)
+    contents = read_bag(loops["robust"].bag)
+    assert len(contents.setpoints) == 20
+    jumps = setpoint_jumps(contents)
+    assert jumps.shape == (19, 2)
+    dr, dv = jumps.max(axis=0)
     assert dr < 1e-6 and dv < 1e-6, (dr, dv)

@@ -70,3 +70,19 @@ def test_config_file_gives_every_parameter_its_declared_default():
     assert params.keys() == PLANNER_PARAMETERS.keys()
     for name, (default, _descriptor) in PLANNER_PARAMETERS.items():
         assert params[name] == pytest.approx(default), name
+
+
+def test_statistics_carry_the_gait_figures_and_the_step_goal_in_si(robust_plan):
+    import dataclasses
+    import math
+
+    plan = dataclasses.replace(robust_plan, steps_to_goal=3, goal=(1.15, 1.2))
+    msg = convert.statistics_msg(plan, 0.2, None, units=UNITS)
+    w = plan.gait["worst"]
+    assert msg.peak_leg_force == pytest.approx(w["peak_leg_force"] * 30.0 * 9.81)
+    assert msg.min_leg_length == pytest.approx(w["min_leg_length"] * 0.9)
+    assert msg.max_compression == pytest.approx(w["max_compression"] * 0.9)
+    assert msg.steps_to_goal == 3 and msg.step_goal_height == pytest.approx(1.15 * 0.9)
+    assert msg.step_goal_speed == pytest.approx(1.2 * math.sqrt(9.81 * 0.9))
+    none = convert.statistics_msg(None, 0.2, None, {"status": "Infeasible"}, UNITS)
+    assert none.steps_to_goal == 0 and math.isnan(none.peak_leg_force)

@@ -143,8 +143,16 @@ def test_every_error_code_and_the_node_keeps_serving(active):
     for fields in ({"method": "fastest"}, {"fallback": "maybe"}, {"time_budget": [math.nan]}):
         res = client.call(good, good, **fields)
         assert code_name(res) == "INVALID_PARAMETERS", (fields, res.message)
-    # Unreachable goal: 2.5 sqrt(g l0) from 1.0 in one step.
-    res = client.call(good, apex(1.1, 2.5 * V), method="min_effort")
+    # A goal beyond one step (2.5 sqrt(g l0) from 1.0): the first of 3 steps.
+    far = apex(1.1, 2.5 * V)
+    res = client.call(good, far, method="min_effort")
+    assert code_name(res) == "SUCCESS" and res.statistics.steps_to_goal == 3, res.message
+    assert res.statistics.step_goal_speed == pytest.approx(1.5 * V) and "step 1 of 3" in res.message
+    assert res.statistics.peak_leg_force > 9.81 and 0 < res.statistics.min_leg_length < 1.0
+    # Asked of one step (multi_step off), it is unreachable: INFEASIBLE.
+    assert client.set_bool("multi_step", False)
+    res = client.call(good, far, method="min_effort")
+    assert client.set_bool("multi_step", True)
     assert code_name(res) == "INFEASIBLE", res.message
     assert res.statistics.solver_status and res.statistics.latency > 0
     # Two calls at once: whichever the node takes second is answered BUSY while

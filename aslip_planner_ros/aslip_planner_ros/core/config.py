@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
+from .gait import GaitLimits
 from .model import ModelParams
 from .setpoint import LINKING_METHODS
 
@@ -48,6 +49,8 @@ class PlannerConfig:
         with a margin that makes them hold between the samples too.
     tail_brake: after the plan's end the set point brakes to rest at this
         fraction of the acceleration limit and then holds (see README).
+    limits: optional bounds on the gait's leg force, leg length and spring
+        compression, and a preferred leg length at the apex (gait.GaitLimits).
     formulation: transcription version (FORMULATION); a gait library records it.
     cold_hessian: Hessian of IPOPT in a robust cold solve, "lbfgs" (limited
         memory) or "exact". On the wide sample L-BFGS solved the same pairs with
@@ -72,6 +75,7 @@ class PlannerConfig:
     control_regularization: float = field(default=0.0, metadata=_NLP)
     fixed_start_leg: bool = field(default=False, metadata=_NLP)
     model: ModelParams = field(default_factory=ModelParams, metadata=_NLP)
+    limits: GaitLimits = field(default_factory=GaitLimits, metadata=_NLP)
     limit_samples: int = field(default=6, metadata=_NLP)
     tail_brake: float = field(default=1.0, metadata=_NLP)
     formulation: int = field(default=FORMULATION, metadata=_NLP)
@@ -88,6 +92,7 @@ class PlannerConfig:
 
     def validate(self) -> None:
         self.model.validate()
+        self.limits.validate(self.model)
         if self.method not in METHODS:
             raise ValueError(f"unknown method {self.method!r}; use one of {METHODS}")
         if self.linking not in LINKING_METHODS:
@@ -148,6 +153,7 @@ class PlannerConfig:
     def from_dict(cls, d: dict) -> PlannerConfig:
         d = dict(d)
         d["model"] = ModelParams(**d.get("model", {}))
+        d["limits"] = GaitLimits(**d.get("limits", {}))
         d["offsets"] = tuple(d.get("offsets", DEFAULT_OFFSETS))
         d["nodes"] = tuple(d.get("nodes", (12, 24, 12)))
         d.setdefault("formulation", 1)  # written before the field existed

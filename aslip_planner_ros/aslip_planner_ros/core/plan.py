@@ -143,6 +143,12 @@ class Plan:
     # from the one asked for (continuity); "reset": one was asked for, but no
     # plan started from it, so this one starts from a free leg (the leg jumps).
     start_leg: str = "free"
+    # gait figures (core.gait.METRICS): {"worst": {...}, "cases": [{...}, ...]}
+    gait: dict = field(default_factory=dict)
+    # Goals beyond one step (core.sequence): this plan is the first of
+    # steps_to_goal steps towards final_goal (None: goal itself).
+    steps_to_goal: int = 1
+    final_goal: tuple | None = None
 
     @property
     def nominal(self) -> CaseTrajectory:
@@ -152,8 +158,8 @@ class Plan:
         d = {
             "format_version": FORMAT_VERSION,
             "method": self.method,
-            "start": {"height": self.start[0], "speed": self.start[1]},
-            "goal": {"height": self.goal[0], "speed": self.goal[1]},
+            "start": _apex(self.start),
+            "goal": _apex(self.goal),
             "setpoint": _public(self.setpoint),
             "touchdown": _public(self.touchdown),
             "cases": [asdict(c) for c in self.cases],
@@ -161,6 +167,9 @@ class Plan:
             "config": self.config,
             "fallback": self.fallback,
             "start_leg": self.start_leg,
+            "gait": self.gait,
+            "steps_to_goal": self.steps_to_goal,
+            "final_goal": _apex(self.final_goal or self.goal),
         }
         return d
 
@@ -173,8 +182,8 @@ class Plan:
             td = TouchdownSchedule(**d["touchdown"])
             plan = cls(
                 method=d["method"],
-                start=(float(d["start"]["height"]), float(d["start"]["speed"])),
-                goal=(float(d["goal"]["height"]), float(d["goal"]["speed"])),
+                start=_read_apex(d["start"]),
+                goal=_read_apex(d["goal"]),
                 setpoint=sp,
                 touchdown=td,
                 cases=[CaseTrajectory(**c) for c in d.get("cases", [])],
@@ -182,6 +191,9 @@ class Plan:
                 config=d.get("config", {}),
                 fallback=str(d.get("fallback", "")),
                 start_leg=str(d.get("start_leg", "free")),
+                gait=dict(d.get("gait") or {}),
+                steps_to_goal=int(d.get("steps_to_goal", 1)),
+                final_goal=_read_apex(d["final_goal"]) if d.get("final_goal") else None,
             )
         except PlanFileError:
             raise
@@ -200,7 +212,7 @@ class Plan:
         if coeffs.ndim != 2 or coeffs.shape[1] != len(breaks) - 1:
             raise PlanFileError("malformed plan: setpoint.accel_coeffs has the wrong shape")
         numbers = [breaks, coeffs, [sp.r0_start, sp.dr0_start], td.times, td.angles]
-        numbers += [list(self.start), list(self.goal)]
+        numbers += [list(self.start), list(self.goal), list(self.final_goal or self.goal)]
         if not all(np.all(np.isfinite(np.asarray(v, float))) for v in numbers):
             raise PlanFileError("malformed plan: non-finite number")
         if len(td.times) != len(td.angles) or not td.times:
@@ -228,6 +240,14 @@ class Plan:
         if not isinstance(d, dict):
             raise PlanFileError(f"plan file {path} does not hold a JSON object")
         return cls.from_dict(d)
+
+
+def _apex(apex) -> dict:
+    return {"height": apex[0], "speed": apex[1]}
+
+
+def _read_apex(d: dict) -> tuple:
+    return float(d["height"]), float(d["speed"])
 
 
 def _public(obj) -> dict:

@@ -94,6 +94,8 @@ class Phase:
     duration: ca.SX
     start_time: object  # SX expression: sum of earlier durations
     prefix: str = ""
+    # Hermite-Simpson interval midpoints (body, set point), stance only
+    midpoints: list = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -218,25 +220,27 @@ def build_problem(config: PlannerConfig) -> Problem:
         _dynamics(b, config, case, profile)
         _phase_links(b, case, link_setpoint=not robust)
         _guards_and_paths(b, p, case)
+        _gait_limits(b, config, case)
         _apex_conditions(b, case, h0 - case.offset, v0, h1, v1)
         if robust:
             _link_to_profile(b, case, profile)
             b.constrain(span - case.end_time(), 0.0, np.inf)
 
     nominal = cases[0]
+    b.cost = _apex_leg_cost(config, nominal)
     if robust:
         start_leg = ca.vertcat(shared["r0_0"], shared["dr0_0"])
         # Control points past the longest case touch no constraint; a tiny
         # convex term keeps the KKT matrix regular there (without it IPOPT can
         # spend most of a solve on Hessian regularisation).
         values = shared["values"]
-        b.cost = config.control_regularization * ca.sumsqr(values)
+        b.cost += config.control_regularization * ca.sumsqr(values)
         if config.robust_effort_weight > 0:
             b.cost += config.robust_effort_weight * _effort(nominal)
         _profile_limits(b, config, basis, shared)
     else:
         start_leg = nominal.phases["descent"].setpoint[:, 0]
-        b.cost = _effort(nominal)
+        b.cost += _effort(nominal)
         _node_limits(b, config.model, nominal)
         end = nominal.phases["ascent"].setpoint[:, -1]
         _stop_in_range(b, config, end[0], end[1])
@@ -304,7 +308,9 @@ def _dynamics(b: NlpBuilder, config: PlannerConfig, case: Case, profile) -> None
                 b.equal(xb, xa + h / 2 * (fa + fb))
             else:
                 xm = (xa + xb) / 2 + h / 8 * (fa - fb)
-                fm = _stance_rhs(p, xm, _midpoint_setpoint(phase, j, profile, b))
+                spm = _midpoint_setpoint(phase, j, profile, b)
+                phase.midpoints.append((xm, spm))
+                fm = _stance_rhs(p, xm, spm)
                 b.equal(xb, xa + h / 6 * (fa + 4 * fm + fb))
         if config.method == "min_effort":
             _integrate_node_setpoint(b, phase)
@@ -363,6 +369,33 @@ def _guards_and_paths(b: NlpBuilder, p, case: Case) -> None:
     b.equal(forces[-1], 0.0)
     for f in forces[:-1]:
         b.constrain(f, 0.0, np.inf)
+
+
+def _gait_limits(b: NlpBuilder, config: PlannerConfig, case: Case) -> None:
+    """config.limits at the stance nodes and midpoints of a case (gait.GaitLimits)."""
+    lim, p = config.limits, config.model
+    if not lim.active:
+        return
+    s = case.phases["stance"]
+    points = [(s.body[:, j], s.setpoint[:, j]) for j in range(s.n)] + s.midpoints
+    for body, sp in points:
+        r = mdl.leg_length(body[0], body[1])
+        if lim.max_leg_force:
+            force = mdl.leg_force(p, *(body[i] for i in range(4)), sp[0], sp[1])
+            b.constrain(force, -np.inf, lim.max_leg_force)
+        if lim.min_leg_length:
+            b.constrain(r, lim.min_leg_length, np.inf)
+        if lim.max_compression:
+            b.constrain(sp[0] - r, -np.inf, lim.max_compression)
+
+
+def _apex_leg_cost(config: PlannerConfig, nominal: Case):
+    """Preference for a set point at the goal apex (0 when none is set)."""
+    lim = config.limits
+    if not lim.apex_leg_length:
+        return ca.SX(0.0)
+    r0_end = nominal.phases["ascent"].setpoint[0, -1]
+    return lim.apex_leg_weight * (r0_end - lim.apex_leg_length) ** 2
 
 
 def _apex_conditions(b: NlpBuilder, case: Case, y_start, v_start, y_goal, v_goal) -> None:

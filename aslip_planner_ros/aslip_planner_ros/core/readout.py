@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from . import gait
 from . import model as mdl
 from .config import PlannerConfig
 from .ipopt import RawSolution
@@ -44,7 +45,17 @@ def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
         cases=trajectories,
         solver=raw.stats,
         config=config.to_dict(),
+        gait=gait_record(config, cases),
     )
+
+
+def gait_record(config: PlannerConfig, cases: list) -> dict:
+    """gait.METRICS at the stance nodes of every case, and their worst."""
+    per_case = [
+        gait.stance_figures(config.model, c["stance"]["body"], c["stance"]["setpoint"])
+        for c in cases
+    ]
+    return {"worst": gait.worst(per_case), "cases": per_case}
 
 
 def nominal_accel(case: dict):

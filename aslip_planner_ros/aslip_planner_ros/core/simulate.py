@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import gait
 from . import model as mdl
 from .plan import Plan
 
@@ -54,6 +55,11 @@ class SimResult:
     t_liftoff: float = math.nan
     t_apex: float = math.nan
     touchdown_angle: float = math.nan
+    foot_x: float = math.nan  # foot contact, forward of the start apex
+    # gait.METRICS over the simulated stance (dense, between the plan's nodes too)
+    peak_leg_force: float = math.nan
+    min_leg_length: float = math.nan
+    max_compression: float = math.nan
     trace: dict = field(default_factory=dict, repr=False)
 
     def record(self) -> dict:
@@ -168,7 +174,7 @@ def _descend(run: _Run, res: SimResult):
     theta = float(td.angle(t_td))
     length = run.setpoint(t_td)[0] + run.deflection(t_td, rp0, 0.0)
     foot_x = s_td[0] + length * math.sin(theta)
-    res.t_touchdown, res.touchdown_angle = float(t_td), theta
+    res.t_touchdown, res.touchdown_angle, res.foot_x = float(t_td), theta, float(foot_x)
     stance0 = [s_td[0] - foot_x, s_td[1] - run.offset, s_td[2], s_td[3]]
     return t_td, stance0, foot_x
 
@@ -192,6 +198,7 @@ def _stance(run: _Run, res: SimResult, t_td, s0, foot_x):
         rtol=RTOL,
         atol=ATOL,
         events=(_event(liftoff, -1), _event(ground, -1)),
+        dense_output=True,
     )
     run.log(sol, 1, foot_x, stance=True)
     if sol.t_events[1].size:
@@ -203,9 +210,21 @@ def _stance(run: _Run, res: SimResult, t_td, s0, foot_x):
     if np.any(r0 < p.r0_min - LEG_LIMIT_TOL) or np.any(r0 > p.r0_max + LEG_LIMIT_TOL):
         return _fail(res, "leg_limit")
     res.t_liftoff = float(t_lo)
+    _stance_figures(run, res, sol, t_td, t_lo)
     if s_lo[3] <= 0:
         return _fail(res, "liftoff_downward")
     return t_lo, list(s_lo), foot_x
+
+
+STANCE_SAMPLES = 400  # dense samples of the stance for its gait figures
+
+
+def _stance_figures(run: _Run, res: SimResult, sol, t_td: float, t_lo: float) -> None:
+    t = np.linspace(t_td, t_lo, STANCE_SAMPLES)
+    r0, dr0, _ = run.plan.setpoint.evaluate(t)
+    figures = gait.stance_figures(run.p, sol.sol(t), np.vstack([r0, dr0]))
+    for name, value in figures.items():
+        setattr(res, name, value)
 
 
 def _ascend(run: _Run, res: SimResult, t_lo, s0, foot_x):

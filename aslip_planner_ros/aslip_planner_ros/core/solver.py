@@ -145,9 +145,17 @@ def plan_step(
 
 
 def plan_step_raw(
-    config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none", leg=None
+    config: PlannerConfig,
+    start,
+    goal,
+    library=None,
+    budget_s=None,
+    fallback="none",
+    leg=None,
+    leg_reset=True,
 ):
-    """plan_step, returning (plan, the RawSolution it was read from)."""
+    """plan_step, returning (plan, the RawSolution it was read from); with
+    leg_reset False, no free-leg retry when no plan starts from leg."""
     try:
         config.validate()
     except ValueError as exc:
@@ -161,7 +169,7 @@ def plan_step_raw(
     final = Deadline(budget_s)
     deadline = Deadline(None if budget_s is None else budget_s - reserve)
     try:
-        return _solve_from_leg(config, start, goal, library, deadline, leg)
+        return _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset)
     except PlanningError as exc:
         if robust and exc.code == ErrorCode.TIMEOUT and fallback != "none":
             left = Deadline(max(final.left(), FALLBACK_MIN_S))
@@ -188,7 +196,7 @@ def _check_budget(budget_s, fallback: str) -> None:
 LEG_RESET_CODES = (ErrorCode.INFEASIBLE, ErrorCode.NOT_CONVERGED)
 
 
-def _solve_from_leg(config, start, goal, library, deadline, leg):
+def _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset=True):
     """_solve from the given leg state; when no plan starts from it (after a
     large apex error, say), from a free leg, flagged, rather than no plan."""
     if leg is None:
@@ -196,7 +204,7 @@ def _solve_from_leg(config, start, goal, library, deadline, leg):
     try:
         plan, raw = _solve(config.with_(fixed_start_leg=True), start, goal, library, deadline, leg)
     except PlanningError as exc:
-        if exc.code not in LEG_RESET_CODES or deadline.passed():
+        if not leg_reset or exc.code not in LEG_RESET_CODES or deadline.passed():
             raise
         free = config.with_(fixed_start_leg=False)
         plan, raw = _solve(free, start, goal, library, deadline)

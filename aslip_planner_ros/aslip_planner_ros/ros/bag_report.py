@@ -74,9 +74,48 @@ def step_rows(contents: BagContents) -> list:
                 "solve_time_s": s.planner.solve_time if planned else math.nan,
                 "latency_s": s.latency,
                 "warm": str(s.planner.warm_start).lower() if planned else "-",
+                "ground_m": _field(s, "ground_height"),
+                "apex_speed_mps": s.apex_speed,
+                "goal_speed_mps": _field(s, "goal_speed"),
+                "steps_to_goal": int(_field(s.planner, "steps_to_goal", 0)),
+                "peak_leg_force_N": _field(s, "peak_leg_force"),
+                "min_leg_length_m": _field(s, "min_leg_length"),
             }
         )
     return rows
+
+
+def setpoint_profile(msg):
+    """A published set point (JointTrajectory) as the simulator rebuilds it (SI:
+    piecewise-linear r0'' through the samples, integrated exactly)."""
+    from ..core.plan import SetpointProfile
+    from ..core.setpoint import piecewise_linear_accel
+
+    pts = msg.points
+    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in pts])
+    pp = piecewise_linear_accel(t, np.array([p.accelerations[0] for p in pts]))
+    r0, dr0 = pts[0].positions[0], pts[0].velocities[0]
+    return SetpointProfile([float(v) for v in pp.x], np.asarray(pp.c).tolist(), r0, dr0)
+
+
+def setpoint_jumps(contents: BagContents) -> np.ndarray:
+    """|change| of the set point [m] and its rate [m/s] at each re-plan: each
+    plan's start against the plan before it, evaluated at the new apex time."""
+    plans = sorted(contents.setpoints, key=lambda sm: sm[0])
+    jumps = []
+    for (t0, before), (t1, after) in zip(plans, plans[1:]):
+        r, v, _ = setpoint_profile(before).evaluate((t1 - t0) * 1e-9)
+        first = after.points[0]
+        jumps.append((abs(float(r) - first.positions[0]), abs(float(v) - first.velocities[0])))
+    return np.array(jumps).reshape(-1, 2)
+
+
+def jump_line(contents: BagContents) -> str:
+    jumps = setpoint_jumps(contents)
+    if not len(jumps):
+        return "set-point jumps: fewer than two plans"
+    dr, dv = jumps.max(axis=0)
+    return f"largest set-point jump at a re-plan: {dr:.1e} m, {dv:.1e} m/s ({len(jumps)} re-plans)"
 
 
 def summary_rows(steps: list) -> list:
@@ -93,9 +132,20 @@ def summary_rows(steps: list) -> list:
             "solve_time_s": _or_nan(s.get("solve_time_s", nan)),
             "latency_s": _or_nan(s.get("latency_s")),
             "warm": str(s["warm"]).lower() if "warm" in s else "-",
+            "ground_m": _or_nan(s.get("ground_m")),
+            "apex_speed_mps": _or_nan(s.get("apex_speed_mps")),
+            "goal_speed_mps": _or_nan(s.get("goal_speed_mps")),
+            "steps_to_goal": int(s.get("steps_to_goal", 0)),
+            "peak_leg_force_N": _or_nan(s.get("peak_leg_force_N")),
+            "min_leg_length_m": _or_nan(s.get("min_leg_length_m")),
         }
         for s in steps
     ]
+
+
+def _field(msg, name: str, default=math.nan):
+    """A field that bags recorded before it existed do not have."""
+    return getattr(msg, name, default)
 
 
 def _or_nan(value) -> float:
@@ -104,14 +154,17 @@ def _or_nan(value) -> float:
 
 def format_rows(rows) -> str:
     head = (
-        f"{'step':>4} {'ground [m]':>10} {'result':<16} {'height err [m]':>14} "
-        f"{'speed err [m/s]':>15} {'solve [s]':>9} {'latency [s]':>11} {'warm':>5}"
+        f"{'step':>4} {'ground [m]':>10} {'offset [m]':>10} {'goal v':>6} {'n':>2} "
+        f"{'result':<16} {'height err [m]':>14} {'speed err [m/s]':>15} {'force [N]':>9} "
+        f"{'leg [m]':>7} {'solve [s]':>9} {'latency [s]':>11} {'warm':>5}"
     )
     lines = [head]
     for r in rows:
         lines.append(
-            f"{r['step']:>4} {r['offset_m']:>+10.4f} {r['reason']:<16} "
+            f"{r['step']:>4} {r['ground_m']:>+10.3f} {r['offset_m']:>+10.4f} "
+            f"{r['goal_speed_mps']:>6.2f} {r['steps_to_goal']:>2} {r['reason']:<16} "
             f"{r['apex_height_error_m']:>+14.2e} {r['apex_speed_error_mps']:>+15.2e} "
+            f"{r['peak_leg_force_N']:>9.1f} {r['min_leg_length_m']:>7.3f} "
             f"{r['solve_time_s']:>9.3f} {r['latency_s']:>11.3f} {r['warm']:>5}"
         )
     ok = [r for r in rows if r["success"]]
@@ -121,6 +174,9 @@ def format_rows(rows) -> str:
         he = max(abs(r["apex_height_error_m"]) for r in ok)
         ve = max(abs(r["apex_speed_error_mps"]) for r in ok)
         st = np.nanmedian([r["solve_time_s"] for r in ok])
+        force = np.nanmax([r["peak_leg_force_N"] for r in ok])
+        leg = np.nanmin([r["min_leg_length_m"] for r in ok])
+        lines.append(f"peak leg force {force:.1f} N, shortest leg {leg:.3f} m (simulated stances)")
         lines.append(
             f"steps {len(rows)}, falls {falls}, planning failures {unplanned}, "
             f"largest |height error| {he:.2e} m, largest |speed error| {ve:.2e} m/s, "
@@ -135,7 +191,7 @@ def plot_bag(contents: BagContents | None, rows, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(3, 1, figsize=(8, 9), constrained_layout=True)
+    fig, axes = plt.subplots(4, 1, figsize=(8, 11.5), constrained_layout=True)
     if contents is not None and contents.odom:
         t, x, z = np.array(contents.odom).T
         axes[0].plot(x, z, lw=0.8)
@@ -155,6 +211,11 @@ def plot_bag(contents: BagContents | None, rows, path) -> None:
     axes[2].plot(steps, [r["latency_s"] for r in rows], "k.-", label="service latency")
     axes[2].set(xlabel="step", ylabel="[s]", title="planning time per step")
     axes[2].legend(fontsize=8)
+    axes[3].plot(steps, [r["goal_speed_mps"] for r in rows], "k--", label="goal asked [m/s]")
+    axes[3].plot(steps, [r["apex_speed_mps"] for r in rows], "o-", ms=3, label="apex speed [m/s]")
+    axes[3].plot(steps, [r["ground_m"] for r in rows], "s-", ms=3, label="foothold height [m]")
+    axes[3].set(xlabel="step", title="speed and ground per step")
+    axes[3].legend(fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -169,6 +230,7 @@ def cmd_bag_report(ns) -> int:
     rows = step_rows(contents)
     print(f"bag {ns.bag}: " + ", ".join(f"{k} {v}" for k, v in sorted(contents.topics.items())))
     print(format_rows(rows))
+    print(jump_line(contents))
     plot = ns.plot or str(Path(ns.bag).with_suffix(".png"))
     plot_bag(contents, rows, plot)
     print(f"plot -> {plot}")

@@ -121,21 +121,22 @@ def _stop(proc, grace=10.0):
 
 def cmd_closed_loop(ns) -> int:
     from ..errors import CliError
-    from .bag_report import format_rows, plot_bag, summary_rows
+    from .bag_report import format_rows, jump_line, plot_bag, summary_rows
 
     planner = {"method": ns.method, "time_budget": ns.time_budget, "fallback": ns.fallback}
+    planner.update(
+        max_leg_force=ns.max_leg_force,
+        min_leg_length=ns.min_leg_length,
+        apex_leg_length=ns.apex_leg_length,
+    )
     if ns.library:
         planner["library"] = str(Path(ns.library).resolve())
-    sim = {
-        "steps": ns.steps,
-        "disturbance_mode": "uniform",
-        "seed": ns.seed,
-        "disturbance_range": [-ns.disturbance, ns.disturbance],
-    }
+    sim = loop_sim_params(ns)
     out = Path(ns.out_dir)
     print(
-        f"closed loop: {ns.steps} steps, {ns.method} planner, ground uniform in "
-        f"[-{ns.disturbance}, {ns.disturbance}] m (seed {ns.seed}) ...",
+        f"closed loop: {ns.steps} steps, {ns.method} planner, terrain {ns.terrain} "
+        f"{ns.terrain_args or ''}, bumps uniform in [-{ns.disturbance}, {ns.disturbance}] m "
+        f"(seed {ns.seed}), goal {describe_goal(ns)} ...",
         flush=True,
     )
     try:
@@ -145,6 +146,8 @@ def cmd_closed_loop(ns) -> int:
     rows = summary_rows(res.steps)  # the simulator's record, not the bag
     print(format_rows(rows))
     contents, recorder_line = bag_state(res)
+    if contents is not None:
+        print(jump_line(contents))
     plot = out / "closed_loop.png"
     plot_bag(contents, rows, plot)
     verdict = {0: "all steps done", 1: "FALL", 2: "planning failed"}.get(res.exit_code, "error")
@@ -152,6 +155,33 @@ def cmd_closed_loop(ns) -> int:
     print(f"recorder: {recorder_line}")
     print(f"plot {plot}; logs {res.logs}")
     return res.exit_code
+
+
+def loop_sim_params(ns) -> dict:
+    """The simulator's parameters from the closed-loop command line."""
+    sim = {
+        "steps": ns.steps,
+        "disturbance_mode": "uniform",
+        "seed": ns.seed,
+        "disturbance_range": [-ns.disturbance, ns.disturbance],
+        "terrain": ns.terrain,
+    }
+    if ns.terrain_args:
+        sim["terrain_args"] = [float(v) for v in ns.terrain_args]
+    if ns.terrain_file:
+        sim["terrain_file"] = str(Path(ns.terrain_file).resolve())
+    if ns.goal_schedule:
+        sim.update(goal_mode="schedule", goal_schedule=[float(v) for v in ns.goal_schedule])
+    return sim
+
+
+def describe_goal(ns) -> str:
+    if not ns.goal_schedule:
+        return "fixed"
+    v = ns.goal_schedule
+    return "schedule " + ", ".join(
+        f"{int(v[i])} steps at {v[i + 1]:g} m, {v[i + 2]:g} m/s" for i in range(0, len(v) - 2, 3)
+    )
 
 
 def bag_state(res: LoopResult):

@@ -110,9 +110,14 @@ def apex_msg(height, speed, units: Units, stamp_ns: int, frame="map", leg=None) 
     return msg
 
 
-def statistics_msg(plan: Plan | None, latency: float, budget, failed_stats=None) -> PlanStatistics:
-    """Statistics of a plan (or, without one, of the failed solve's stats dict)."""
+def statistics_msg(
+    plan: Plan | None, latency: float, budget, failed_stats=None, units: Units | None = None
+) -> PlanStatistics:
+    """Statistics of a plan (or, without one, of the failed solve's stats dict);
+    units convert the plan's gait figures and step goal to SI."""
     msg = PlanStatistics(latency=float(latency), time_budget=-1.0 if budget is None else budget)
+    for name in (*GAIT_FIELDS, "step_goal_height", "step_goal_speed"):
+        setattr(msg, name, math.nan)
     if plan is not None:
         s = plan.solver
         msg.method, msg.fallback = plan.method, plan.fallback or ""
@@ -121,6 +126,7 @@ def statistics_msg(plan: Plan | None, latency: float, budget, failed_stats=None)
         msg.warm_start, msg.hessian, msg.solver_status = bool(s.warm_start), s.hessian, s.status
         msg.iterations, msg.solve_time = max(int(s.iterations), 0), float(s.wall_time)
         msg.constraint_violation = float(s.constraint_violation)
+        _plan_figures(msg, plan, units or Units())
     elif failed_stats:
         msg.solver_status = str(failed_stats.get("status", ""))
         msg.iterations = max(int(failed_stats.get("iterations", 0)), 0)
@@ -129,7 +135,26 @@ def statistics_msg(plan: Plan | None, latency: float, budget, failed_stats=None)
     return msg
 
 
+GAIT_FIELDS = {"peak_leg_force": "force", "min_leg_length": "length", "max_compression": "length"}
+
+
+def _plan_figures(msg: PlanStatistics, plan: Plan, units: Units) -> None:
+    worst = plan.gait.get("worst", {})
+    for name, kind in GAIT_FIELDS.items():
+        if name in worst:
+            setattr(msg, name, float(units.to_si(worst[name], kind)))
+    msg.steps_to_goal = max(int(plan.steps_to_goal), 1)
+    msg.step_goal_height = float(units.to_si(plan.goal[0], "length"))
+    msg.step_goal_speed = float(units.to_si(plan.goal[1], "speed"))
+
+
 STEP_FIELDS = {  # StepResult field: key of the simulator's record (SI, None = none)
+    "ground_height": "ground_m",
+    "goal_height": "goal_height_m",
+    "goal_speed": "goal_speed_mps",
+    "peak_leg_force": "peak_leg_force_N",
+    "min_leg_length": "min_leg_length_m",
+    "max_compression": "max_compression_m",
     "apex_height": "apex_height_m",
     "apex_speed": "apex_speed_mps",
     "apex_height_error": "apex_height_error_m",

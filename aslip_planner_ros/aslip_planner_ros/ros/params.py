@@ -9,7 +9,9 @@ from dataclasses import dataclass
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from ..core.config import DEFAULT_OFFSETS, FALLBACKS, PlannerConfig
+from ..core.gait import GaitLimits
 from ..core.model import ModelParams, Units
+from ..core.sequence import StepBounds
 
 
 def _float(lo, hi, text):
@@ -46,6 +48,29 @@ PLANNER_PARAMETERS = {
     "stiffness": (20.0, _float(1.0, 200.0, "leg stiffness, nondimensional [m g / l0]")),
     "damping": (0.89, _float(0.001, 20.0, "leg damping, nondimensional [m sqrt(g / l0)]")),
     "accel_limit": (5.0, _float(0.1, 50.0, "|r0''| limit, nondimensional [g]")),
+    "max_leg_force": (0.0, _float(0.0, 100.0, "gait limit: peak leg force [m g]; 0 = none")),
+    "min_leg_length": (0.0, _float(0.0, 1.0, "gait limit: shortest leg in stance [l0]; 0 = none")),
+    "max_compression": (
+        0.0,
+        _float(0.0, 1.0, "gait limit: largest spring compression [l0]; 0 = none"),
+    ),
+    "apex_leg_length": (
+        0.0,
+        _float(0.0, 1.0, "preferred set point at the goal apex [l0] (a cost); 0 = none"),
+    ),
+    "multi_step": (
+        True,
+        ParameterDescriptor(
+            description="plan towards a goal beyond step_bounds (or one no single step reaches) "
+            "through intermediate apexes; the answer is the first step (statistics.steps_to_goal)"
+        ),
+    ),
+    "step_bounds": (
+        [0.15, 0.6],
+        ParameterDescriptor(
+            description="largest one-step change of apex height [l0] and speed [sqrt(g l0)]"
+        ),
+    ),
     "solve_time_limit": (10.0, _float(0.001, 600.0, "IPOPT wall-time limit per solve [s]")),
     "time_budget": (
         0.0,
@@ -121,6 +146,7 @@ class PlannerSettings:
     fallback: str = "none"
     library_learn: bool = False
     plan_from_leg_state: bool = True
+    step_bounds: tuple | None = (0.15, 0.6)  # None: every goal is asked of one step
 
     def budget_s(self, start_height: float, time_budget: float | None = None) -> float | None:
         """Seconds for a plan call from an apex at start_height [l0]; time_budget
@@ -147,6 +173,12 @@ def planner_settings(node) -> PlannerSettings:
         nodes=tuple(int(v) for v in g["nodes"]),
         control_points=int(g["control_points"]),
         model=model,
+        limits=GaitLimits(
+            max_leg_force=float(g["max_leg_force"]),
+            min_leg_length=float(g["min_leg_length"]),
+            max_compression=float(g["max_compression"]),
+            apex_leg_length=float(g["apex_leg_length"]),
+        ),
         max_wall_time=float(g["solve_time_limit"]),
         quasi_newton_warm_iter=int(g["quasi_newton_warm_iter"]),
     )
@@ -157,6 +189,10 @@ def planner_settings(node) -> PlannerSettings:
         raise ValueError("library_learn needs a library file (parameter library)")
     units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
     units.validate()
+    if len(g["step_bounds"]) != 2:
+        raise ValueError(f"step_bounds must be [height, speed], got {list(g['step_bounds'])}")
+    bounds = StepBounds(*(float(v) for v in g["step_bounds"]))
+    bounds.validate()
     return PlannerSettings(
         config,
         units,
@@ -166,4 +202,5 @@ def planner_settings(node) -> PlannerSettings:
         str(g["fallback"]),
         bool(g["library_learn"]),
         bool(g["plan_from_leg_state"]),
+        (bounds.height, bounds.speed) if g["multi_step"] else None,
     )

@@ -124,6 +124,8 @@ class PlannerNode(LifecycleNode):
             out = self._worker.prepared.result(timeout=CONFIGURE_TIMEOUT_S)
             if out.get("code"):
                 raise RuntimeError(f"{out['code']}: {out['reason']}")
+            if out.get("warning"):
+                self.get_logger().warning(out["warning"])
         except Exception as exc:
             self.get_logger().error(f"configure failed: warm-up: {type(exc).__name__}: {exc}")
             self._release()
@@ -287,7 +289,7 @@ class PlannerNode(LifecycleNode):
         start, goal, leg = request
         job = {"config": settings.config.to_dict(), "start": start, "goal": goal, "leg": leg}
         job.update(library=settings.library, budget_s=budget, fallback=settings.fallback)
-        job["learn"] = settings.library_learn
+        job.update(learn=settings.library_learn, step_bounds=settings.step_bounds)
         hard_limit = 6.0 * settings.config.max_wall_time + 30.0
         try:
             future = self._worker.submit("solve", job, on_progress)
@@ -302,7 +304,7 @@ class PlannerNode(LifecycleNode):
             out = {**out, "reason": "the planner is shutting down"}
         if "plan" not in out:
             self._last = {"status": out["stats"].get("status", ""), "latency": latency}
-            stats = convert.statistics_msg(None, latency, budget, out["stats"])
+            stats = convert.statistics_msg(None, latency, budget, out["stats"], settings.units)
             return Answer(out["code"], f"{out['code']}: {out['reason']}", stamp, statistics=stats)
         plan = Plan.from_dict(out["plan"])
         return self._publish_plan(plan, out, settings, stamp, latency, budget)
@@ -313,7 +315,7 @@ class PlannerNode(LifecycleNode):
         touchdown = convert.touchdown_message(plan, settings.units, stamp_ns)
         self._pub_setpoint.publish(setpoint)
         self._pub_touchdown.publish(touchdown)
-        stats = convert.statistics_msg(plan, latency, budget)
+        stats = convert.statistics_msg(plan, latency, budget, units=settings.units)
         self._last = {
             "status": stats.solver_status,
             "latency": latency,
@@ -325,11 +327,20 @@ class PlannerNode(LifecycleNode):
             "budget": stats.time_budget,
             "fallback": stats.fallback or "none",
             "robust": stats.robust,
+            "peak_leg_force_N": stats.peak_leg_force,
+            "min_leg_length_m": stats.min_leg_length,
+            "max_compression_m": stats.max_compression,
+            "steps_to_goal": stats.steps_to_goal,
         }
         message = (
             f"SUCCESS: {plan.method} plan, solve {stats.solve_time:.3f} s, "
             f"{stats.iterations} iterations, {'warm' if stats.warm_start else 'cold'}"
         )
+        if plan.steps_to_goal > 1:
+            message += (
+                f"; step 1 of {plan.steps_to_goal} towards the goal (apex "
+                f"{stats.step_goal_height:.3f} m, {stats.step_goal_speed:.3f} m/s)"
+            )
         if plan.start_leg == "reset":
             message += "; leg reset: no plan started from the given leg state"
             self.get_logger().warning("no plan from the given leg state: planned from a free leg")

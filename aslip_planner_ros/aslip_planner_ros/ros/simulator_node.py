@@ -3,7 +3,8 @@
 It holds the true state; at each apex it publishes apex_state and goal (for
 listeners), calls `plan` (PlanStep) with that apex and the goal in the
 request, runs the step with the core's testing simulation on ground offset by
-a disturbance drawn per step, and publishes the body (sim/odom), the leg
+the terrain's height under the foothold (plus a bump drawn per step), asking
+for the goal of its goal schedule at each apex, and publishes the body (sim/odom), the leg
 (sim/joint_states), the simulated time (/clock) and each step's result
 (sim/step_result, StepResult).
 
@@ -26,7 +27,9 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from ..core import terrain
 from ..core.model import ModelParams, Units
+from ..core.schedule import GoalSchedule
 from ..core.simulate import simulate
 from . import convert
 from .qos import EVENTS_QOS, SERVICE_QOS, STATE_QOS, STREAM_QOS
@@ -43,14 +46,32 @@ PARAMETERS = {
     "mass": (1.0, "[kg]"),
     "gravity": (9.81, "[m/s^2]"),
     "steps": (20, "steps to run"),
-    "disturbance_mode": ("uniform", "none | list | uniform"),
+    "disturbance_mode": ("uniform", "per-step bumps on top of the terrain: none | list | uniform"),
     "disturbance_list": ([0.0], "ground offsets per step for mode 'list', cycled [m]"),
     "disturbance_range": ([-0.1, 0.1], "bounds of mode 'uniform' [m]"),
+    "terrain": ("flat", "ground profile (core.terrain): flat | stairs | ramp | profile | mixed"),
+    "terrain_args": (
+        [0.0],
+        "stairs: rise [m], tread [m], count; ramp: slope, run [m]; mixed: rise [m], tread [m], "
+        "slope ([0.0]: the defaults 0.07, 4, 3 / 0.02, 12 / 0.07, 4, 0.02)",
+    ),
+    "terrain_file": ("", "terrain 'profile': text file of rows x [m], height [m]"),
     "seed": (0, "random seed of mode 'uniform'"),
     "start_height": (lambda l0, g: 1.1 * l0, "first apex height above the ground [m] (1.1 l0)"),
     "start_speed": (lambda l0, g: math.sqrt(g * l0), "first apex speed [m/s] (sqrt(g l0))"),
     "goal_height": (lambda l0, g: 1.1 * l0, "goal apex height [m] (1.1 l0)"),
     "goal_speed": (lambda l0, g: math.sqrt(g * l0), "goal apex speed [m/s] (sqrt(g l0))"),
+    "goal_mode": ("fixed", "fixed (goal_height/speed) | schedule (goal_schedule) | ramp"),
+    "goal_schedule": (
+        lambda l0, g: _speed_change(l0, g),
+        "mode schedule: triples steps, height [m], speed [m/s], each goal held for its steps "
+        "(the last after the end)",
+    ),
+    "goal_rate": (
+        lambda l0, g: [0.05 * l0, 0.2 * math.sqrt(g * l0)],
+        "mode ramp: largest change per step of the goal height [m] and speed [m/s] on the way "
+        "from the first apex to goal_height/goal_speed",
+    ),
     "method": ("", "method asked of the planner ('' = the planner's parameter)"),
     "continuous_leg": (
         True,
@@ -67,17 +88,27 @@ PARAMETERS = {
 }
 
 
+def _speed_change(l0: float, g: float) -> list:
+    """The default schedule: 10 steps at 1.4 sqrt(g l0), then 10 at 0.6."""
+    v = math.sqrt(g * l0)
+    return [10.0, 1.1 * l0, 1.4 * v, 10.0, 1.1 * l0, 0.6 * v]
+
+
 class SimulatorNode(Node):
     def __init__(self):
         super().__init__("aslip_simulator")
         for name, (default, text) in PARAMETERS.items():
             if callable(default):
-                default = float(default(self.p("leg_length"), self.p("gravity")))
+                default = default(self.p("leg_length"), self.p("gravity"))
+                listed = isinstance(default, list)
+                default = [float(v) for v in default] if listed else float(default)
             self.declare_parameter(name, default, ParameterDescriptor(description=text))
         self.units = Units(self.p("leg_length"), self.p("mass"), self.p("gravity"))
         self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
         self.units.validate()
         self.model.validate()
+        self.schedule = self._goal_schedule()  # SI
+        self.terrain = self._terrain()
         self.pub_apex = self.create_publisher(ApexState, "apex_state", STATE_QOS)
         self.pub_goal = self.create_publisher(ApexState, "goal", STATE_QOS)
         self.pub_odom = self.create_publisher(Odometry, "sim/odom", STREAM_QOS)
@@ -126,13 +157,16 @@ class SimulatorNode(Node):
             return EXIT_PLAN
         u = self.units
         apex = self._apex_param("start")
-        goal = self._apex_param("goal")
         t_ns, x0, leg = 1_000_000_000, 0.0, None
-        for step, offset_m in enumerate(self.disturbances()):
-            out = self._step(step, apex, goal, t_ns, x0, offset_m, leg)
+        # The terrain's height under the last foothold, and that foothold's
+        # height in the world (the terrain plus the bumps so far) [m].
+        level = world = self.terrain.at(0.0)
+        for step, bump_m in enumerate(self.disturbances()):
+            goal = self._nondim(self.schedule.at(step))
+            out = self._step(step, apex, goal, t_ns, x0, (level, world, bump_m), leg)
             if out is None:
                 return EXIT_PLAN
-            res, plan = out
+            res, plan, level, world = out
             if not res.success:
                 self.get_logger().error(f"step {step}: fall ({res.reason})")
                 return EXIT_FALL
@@ -145,9 +179,25 @@ class SimulatorNode(Node):
         return EXIT_OK
 
     def _apex_param(self, which: str) -> tuple:
+        return self._nondim((self.p(f"{which}_height"), self.p(f"{which}_speed")))
+
+    def _nondim(self, apex_si) -> tuple:
         u = self.units
-        h, v = self.p(f"{which}_height"), self.p(f"{which}_speed")
-        return u.from_si(h, "length"), u.from_si(v, "speed")
+        return u.from_si(apex_si[0], "length"), u.from_si(apex_si[1], "speed")
+
+    def _goal_schedule(self) -> GoalSchedule:
+        mode, goal = self.p("goal_mode"), (self.p("goal_height"), self.p("goal_speed"))
+        if mode == "schedule":
+            return GoalSchedule.from_flat(self.p("goal_schedule"), goal)
+        start = (self.p("start_height"), self.p("start_speed"))
+        return GoalSchedule(mode, goal, rate=tuple(self.p("goal_rate")), start=start)
+
+    def _terrain(self) -> terrain.Profile:
+        args = [v for v in self.p("terrain_args")]
+        if args == [0.0]:
+            args = []
+        length = 2.0 * self.p("steps") * self.p("leg_length") + 20.0
+        return terrain.make(self.p("terrain"), args, self.p("terrain_file"), length)
 
     def _wait_for_subscribers(self) -> bool:
         # apex_state is volatile: a recorder that is not matched yet misses step 0.
@@ -159,11 +209,18 @@ class SimulatorNode(Node):
             time.sleep(0.05)
         return True
 
-    def _step(self, step, apex, goal, t_ns, x0, offset_m, leg):
+    def _step(self, step, apex, goal, t_ns, x0, ground, leg):
+        """Plan and run one step: (result, plan, terrain height and world height
+        of the new foothold [m]), or None."""
         t0 = time.perf_counter()
         answer = self._plan_for(apex, goal, t_ns, leg)
         latency = time.perf_counter() - t0
-        rec = {"step": step, "offset_m": float(offset_m), "latency_s": latency}
+        u = self.units
+        level, world, bump_m = ground
+        rec = {"step": step, "offset_m": float(bump_m), "latency_s": latency}
+        rec["wall_time"] = time.time()  # when the answer came [s since the epoch]
+        rec["goal_height_m"] = u.to_si(goal[0], "length")
+        rec["goal_speed_mps"] = u.to_si(goal[1], "speed")
         if answer is None or answer.error_code != PlanStep.Response.SUCCESS:
             why = answer.message if answer else "no answer from the plan service"
             return self._planning_failed(rec, t_ns, why, answer)
@@ -173,10 +230,21 @@ class SimulatorNode(Node):
             )
         except convert.MessageError as exc:
             return self._planning_failed(rec, t_ns, f"unusable plan: {exc}", answer)
-        res = simulate(plan, self.units.from_si(offset_m, "length"), self.model)
+        s = answer.statistics
+        if s.steps_to_goal > 1:  # the plan goes to an intermediate apex: its errors are to it
+            plan.goal = self._nondim((s.step_goal_height, s.step_goal_speed))
+
+        def run_at(offset_m):
+            r = simulate(plan, u.from_si(offset_m, "length"), self.model)
+            return r, u.to_si(r.foot_x, "length")
+
+        x0_m = u.to_si(x0, "length")
+        res, offset_m, under_foot = terrain.land(self.terrain, run_at, x0_m, level, bump_m)
+        world += offset_m
+        rec.update(offset_m=float(offset_m), ground_m=float(world))
         self._publish_trace(res, t_ns, x0)
         self._report(rec, res, t_ns, answer)
-        return res, plan
+        return res, plan, under_foot, world
 
     def _planning_failed(self, rec, t_ns, why, answer):
         self.get_logger().error(f"step {rec['step']}: planning failed: {why}")
@@ -249,8 +317,11 @@ class SimulatorNode(Node):
             for field in (name, name + "_error"):
                 suffix = "_m" if kind == "length" else "_mps"
                 rec[field + suffix] = _si(u, getattr(res, field), kind)
+        for name, kind in convert.GAIT_FIELDS.items():
+            rec[name + ("_N" if kind == "force" else "_m")] = _si(u, getattr(res, name), kind)
         s = answer.statistics
         rec.update(solve_time_s=s.solve_time, warm=s.warm_start, fallback=s.fallback)
+        rec.update(steps_to_goal=int(s.steps_to_goal), start_leg=s.start_leg)
         rec["planner"] = answer.message
         self.results.append(rec)
         self.pub_result.publish(convert.step_result_msg(rec, t_ns, answer))
