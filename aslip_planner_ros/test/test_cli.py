@@ -101,3 +101,25 @@ def test_simulate_rejects_malformed_plan_files(tmp_path, content, word):
 
 def test_simulate_missing_file(tmp_path):
     assert "cannot read" in one_line_error(run("simulate", str(tmp_path / "none.json")), 2)
+
+
+def test_plan_with_gait_limits_prints_its_figures(tmp_path):
+    out = tmp_path / "p.json"
+    res = plan_min_effort(("1.1", "1.0"), ("1.1", "1.0"), out, "--min-leg-length", "0.65")
+    assert res.returncode == 0, res.stderr
+    assert "gait (worst case)" in res.stdout
+    gait = json.loads(out.read_text())["gait"]["worst"]
+    assert gait["min_leg_length"] >= 0.65 - 1e-6
+    one_line_error(plan_min_effort(("1.1", "1.0"), ("1.1", "1.0"), out, "--min-leg-length", "2"), 2)
+
+
+def test_plan_sequence_splits_a_far_goal(tmp_path):
+    args = ["--start", "1.1", "0.6", "--goal", "1.1", "1.4", "--method", "min_effort"]
+    res = run("plan-sequence", *args, "--out-dir", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    assert "at least 2 steps" in res.stdout and "11/11" in res.stdout
+    first = json.loads((tmp_path / "step_00.json").read_text())
+    second = json.loads((tmp_path / "step_01.json").read_text())
+    assert first["steps_to_goal"] == 2 and first["goal"]["speed"] == pytest.approx(1.0)
+    assert second["steps_to_goal"] == 1 and second["start_leg"] == "given"
+    one_line_error(run("plan-sequence", *args, "--step-bounds", "0", "0.6"), 2)
