@@ -202,14 +202,46 @@ def _offsets(values):
     return list(values)
 
 
+def _grounds(ns) -> list:
+    """The grounds to simulate on: rigid, or one per --ground-stiffness."""
+    import math
+
+    from .core.model import Ground
+
+    if not ns.ground_stiffness:
+        return [Ground()]
+    grounds = [Ground(k, ns.ground_damping) for k in ns.ground_stiffness]
+    for g in grounds:
+        try:
+            g.validate()
+        except ValueError as exc:
+            raise CliError(str(exc)) from None
+    return [Ground() if math.isinf(g.stiffness) else g for g in grounds]
+
+
 def cmd_simulate(ns) -> int:
-    from .core.simulate import simulate_many
+    from .core.simulate import simulate
 
     plan = _load_plan(ns.plan)
-    results = simulate_many(plan, _offsets(ns.offsets))
-    print(format_table(results))
+    offsets = _offsets(ns.offsets)
+    records, results = [], []
+    for ground in _grounds(ns):
+        results = [simulate(plan, d, ground=ground) for d in offsets]
+        if ns.ground_stiffness:
+            print(f"\nground stiffness {ground.stiffness:g} m g/l0, damping {ground.damping:g}")
+        print(format_table(results))
+        for r in results:
+            records.append(
+                {
+                    **r.record(),
+                    "ground_stiffness": None if ground.rigid else ground.stiffness,
+                    "ground_damping": ground.damping,
+                }
+            )
     if ns.out:
-        Path(ns.out).write_text(json.dumps([r.record() for r in results], indent=1))
+        Path(ns.out).write_text(
+            json.dumps(records if ns.ground_stiffness else [r.record() for r in results], indent=1)
+        )
         print(f"results -> {ns.out}")
     if ns.plot:
         from .core.plotting import plot_simulation
@@ -292,6 +324,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="test a plan on disturbed ground")
     p.add_argument("plan")
     p.add_argument("--offsets", type=float, nargs="+", help="default: 11 in [-0.1, 0.1]")
+    p.add_argument(
+        "--ground-stiffness",
+        type=float,
+        nargs="+",
+        metavar="K",
+        help="compliant ground in series with the leg [m g / l0] (inf = rigid): one table each",
+    )
+    p.add_argument(
+        "--ground-damping", type=float, default=0.0, metavar="B", help="[m sqrt(g / l0)]"
+    )
     p.add_argument("--out", help="results file (JSON)")
     p.add_argument("--plot")
     p.set_defaults(func=cmd_simulate)

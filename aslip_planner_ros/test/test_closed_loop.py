@@ -146,6 +146,22 @@ def test_soak_of_150_steps_changes_speed_on_mixed_terrain_without_a_fall(tmp_pat
     assert all(math.isfinite(v) for pair in fig.memory_mb.values() for v in pair)
 
 
+def test_the_simulated_ground_can_be_compliant(tmp_path):
+    # The true ground of step 0 is rigid, of step 1 a spring-damper twice as
+    # stiff as the leg (cycled): the plan, made for rigid ground, misses its
+    # apex there by far more than on rigid ground.
+    sim = {"steps": 2, "disturbance_mode": "none", "ground_stiffness": [0.0, 40.0]}
+    sim["ground_damping"] = 1.0
+    res = run_closed_loop(
+        tmp_path / "run", {"method": "robust"}, sim, domain=domain_for_tests(40), timeout=300
+    )
+    assert res.exit_code in (0, 1), _logs(res)
+    rigid, soft = res.steps
+    assert rigid["ground_stiffness"] is None and soft["ground_stiffness"] == 40.0
+    assert abs(rigid["apex_height_error_m"]) < 1e-3
+    assert not soft["success"] or abs(soft["apex_height_error_m"]) > 1e-2
+
+
 def test_a_planning_failure_is_reported_and_keeps_the_steps_before_it(tmp_path):
     # A goal the planner must refuse: the run stops with exit 2, and the
     # summary names the step, its ground offset and the planner's error code.

@@ -82,6 +82,51 @@ def spring_relaxation_rate(p: ModelParams) -> float:
     return p.stiffness / p.damping
 
 
+@dataclass(frozen=True)
+class Ground:
+    """The ground under the foot: rigid, or a spring-damper in series with the leg.
+
+    stiffness [m g / l0] and damping [m sqrt(g / l0)], the leg's units; an
+    infinite stiffness is rigid ground (the model above, exactly). The
+    compliant ground's contact point is massless and moves vertically: its
+    deflection d [l0] (positive down) obeys
+
+        F (y + d) / r = stiffness d + damping d'
+
+    (the leg's push on the foot, vertical part, equals the ground's force),
+    with r = sqrt(x^2 + (y + d)^2) the leg length and F the leg force, whose
+    r' includes the foot's motion. The ground is undeflected at touchdown
+    (each step lands on a new patch).
+    """
+
+    stiffness: float = math.inf
+    damping: float = 0.0
+
+    @property
+    def rigid(self) -> bool:
+        return math.isinf(self.stiffness)
+
+    def validate(self) -> None:
+        ok = self.stiffness > 0 and self.damping >= 0 and math.isfinite(self.damping)
+        if not (ok and not math.isnan(self.stiffness)):
+            raise ValueError(
+                f"ground stiffness must be positive and damping >= 0, got "
+                f"{self.stiffness!r}, {self.damping!r}"
+            )
+
+
+def compliant_stance(p: ModelParams, ground: Ground, x, y, vx, vy, d, r0, dr0):
+    """(ax, ay, d', leg force) in stance on compliant ground (Ground), foot
+    above the undeflected contact point by -d."""
+    yf = y + d
+    r = leg_length(x, yf)
+    c = yf / r
+    f0 = p.stiffness * (r0 - r) + p.damping * (dr0 - (x * vx + yf * vy) / r)
+    dd = (f0 * c - ground.stiffness * d) / (ground.damping + p.damping * c * c)
+    f = f0 - p.damping * c * dd
+    return x * f / (MASS * r), yf * f / (MASS * r) - GRAVITY, dd, f
+
+
 def touchdown_guard(y, r0, rp, cos_theta):
     """Zero when the foot, at a leg angle with this cosine, reaches the ground y = 0."""
     return y - (r0 + rp) * cos_theta

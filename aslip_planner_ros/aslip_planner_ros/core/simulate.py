@@ -9,6 +9,11 @@ small damping) and enters the touchdown guard.
 
 Ground offset: positive = the ground is higher than the plan expected.
 Apex height is measured above the ground the step ran on.
+
+Ground: rigid (default), or compliant (model.Ground: a spring-damper in
+series with the leg, its massless contact point deflecting by d); stance then
+carries d as a fifth state, integrated by Radau (a stiff ground is a stiff
+ODE), and the step starts on an undeflected patch.
 """
 
 from __future__ import annotations
@@ -19,7 +24,6 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import gait
 from . import model as mdl
 from .plan import Plan
 
@@ -60,6 +64,9 @@ class SimResult:
     peak_leg_force: float = math.nan
     min_leg_length: float = math.nan
     max_compression: float = math.nan
+    # compliant ground: range of the contact point's deflection d [l0] in stance
+    max_ground_deflection: float = 0.0
+    min_ground_deflection: float = 0.0
     trace: dict = field(default_factory=dict, repr=False)
 
     def record(self) -> dict:
@@ -74,8 +81,9 @@ def _event(fn, direction=0, terminal=True):
 
 
 class _Run:
-    def __init__(self, plan: Plan, offset: float, params: mdl.ModelParams, t_max: float):
+    def __init__(self, plan: Plan, offset: float, params: mdl.ModelParams, t_max: float, ground):
         self.plan, self.offset, self.p, self.t_max = plan, offset, params, t_max
+        self.ground = ground
         self.relax = mdl.spring_relaxation_rate(params)
         self.trace = {k: [] for k in ("t", "x", "y", "vx", "vy", "r0", "force", "phase")}
 
@@ -91,12 +99,24 @@ class _Run:
 
     def stance_rhs(self, t, s):
         r0, dr0 = self.setpoint(t)
-        ax, ay = mdl.stance_accel(self.p, s[0], s[1], s[2], s[3], r0, dr0)
-        return [s[2], s[3], ax, ay]
+        if self.ground.rigid:
+            ax, ay = mdl.stance_accel(self.p, s[0], s[1], s[2], s[3], r0, dr0)
+            return [s[2], s[3], ax, ay]
+        ax, ay, dd, _ = mdl.compliant_stance(self.p, self.ground, *s, r0, dr0)
+        return [s[2], s[3], ax, ay, dd]
 
     def force(self, t, s):
-        r0, dr0 = self.setpoint(t)
-        return mdl.leg_force(self.p, s[0], s[1], s[2], s[3], r0, dr0)
+        return self.leg(t, s)[0]
+
+    def leg(self, t, s):
+        """(leg force, leg length) in stance at time(s) t, state(s) s."""
+        r0, dr0, _ = self.plan.setpoint.evaluate(t)
+        x, y, vx, vy = s[0], s[1], s[2], s[3]
+        if self.ground.rigid:
+            return mdl.leg_force(self.p, x, y, vx, vy, r0, dr0), mdl.leg_length(x, y)
+        d = s[4]
+        f = mdl.compliant_stance(self.p, self.ground, x, y, vx, vy, d, r0, dr0)[3]
+        return f, mdl.leg_length(x, y + d)
 
     def log(self, sol, phase, foot_x=0.0, stance=False):
         t = sol.t
@@ -108,18 +128,23 @@ class _Run:
         self.trace["vx"].extend(y[2])
         self.trace["vy"].extend(y[3])
         self.trace["r0"].extend(r0)
-        f = mdl.leg_force(self.p, y[0], y[1], y[2], y[3], r0, dr0) if stance else 0 * t
+        f = self.leg(t, y)[0] if stance and phase == 1 else 0 * t
         self.trace["force"].extend(f)
         self.trace["phase"].extend([phase] * len(t))
 
 
 def simulate(
-    plan: Plan, offset: float = 0.0, params: mdl.ModelParams | None = None, t_max: float = 6.0
+    plan: Plan,
+    offset: float = 0.0,
+    params: mdl.ModelParams | None = None,
+    t_max: float = 6.0,
+    ground: mdl.Ground = mdl.Ground(),
 ) -> SimResult:
-    """Run one step of the plan on ground shifted by offset [l0]."""
+    """Run one step of the plan on ground shifted by offset [l0] (rigid, or compliant)."""
     if params is None:
         params = mdl.ModelParams(**plan.config.get("model", {}))
-    run = _Run(plan, float(offset), params, t_max)
+    ground.validate()
+    run = _Run(plan, float(offset), params, t_max, ground)
     res = SimResult(offset=float(offset), success=False, reason="no_apex")
     out = _descend(run, res)
     if out is not None:
@@ -181,8 +206,14 @@ def _descend(run: _Run, res: SimResult):
 
 def _stance(run: _Run, res: SimResult, t_td, s0, foot_x):
     p = run.p
-    if run.force(t_td, s0) < 0:
+    # The leg must push at touchdown (checked on the leg alone: on an
+    # undamped compliant ground the force starts at exactly 0 and builds up
+    # as the ground deflects).
+    r0, dr0 = run.setpoint(t_td)
+    if mdl.leg_force(p, *s0, r0, dr0) < 0:
         return _fail(res, "no_ground_force")
+    if not run.ground.rigid:
+        s0 = [*s0, 0.0]  # an undeflected patch
 
     def liftoff(t, s):
         return run.force(t, s)
@@ -194,7 +225,7 @@ def _stance(run: _Run, res: SimResult, t_td, s0, foot_x):
         run.stance_rhs,
         (t_td, t_td + run.t_max),
         s0,
-        method="DOP853",
+        method="DOP853" if run.ground.rigid else "Radau",
         rtol=RTOL,
         atol=ATOL,
         events=(_event(liftoff, -1), _event(ground, -1)),
@@ -213,7 +244,7 @@ def _stance(run: _Run, res: SimResult, t_td, s0, foot_x):
     _stance_figures(run, res, sol, t_td, t_lo)
     if s_lo[3] <= 0:
         return _fail(res, "liftoff_downward")
-    return t_lo, list(s_lo), foot_x
+    return t_lo, list(s_lo[:4]), foot_x
 
 
 STANCE_SAMPLES = 400  # dense samples of the stance for its gait figures
@@ -221,10 +252,15 @@ STANCE_SAMPLES = 400  # dense samples of the stance for its gait figures
 
 def _stance_figures(run: _Run, res: SimResult, sol, t_td: float, t_lo: float) -> None:
     t = np.linspace(t_td, t_lo, STANCE_SAMPLES)
-    r0, dr0, _ = run.plan.setpoint.evaluate(t)
-    figures = gait.stance_figures(run.p, sol.sol(t), np.vstack([r0, dr0]))
-    for name, value in figures.items():
-        setattr(res, name, value)
+    states = sol.sol(t)
+    force, length = run.leg(t, states)
+    r0, _, _ = run.plan.setpoint.evaluate(t)
+    res.peak_leg_force = float(np.max(force))
+    res.min_leg_length = float(np.min(length))
+    res.max_compression = float(np.max(r0 - length))
+    if not run.ground.rigid:
+        res.max_ground_deflection = float(np.max(states[4]))
+        res.min_ground_deflection = float(np.min(states[4]))
 
 
 def _ascend(run: _Run, res: SimResult, t_lo, s0, foot_x):

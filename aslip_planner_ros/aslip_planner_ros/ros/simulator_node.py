@@ -28,7 +28,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ..core import terrain
-from ..core.model import ModelParams, Units
+from ..core.model import Ground, ModelParams, Units
 from ..core.schedule import GoalSchedule
 from ..core.simulate import simulate
 from . import convert
@@ -79,6 +79,12 @@ PARAMETERS = {
         "the last one (the first apex sends none: the planner chooses); false: none ever",
     ),
     "publish_rate": (200.0, "body and leg publication rate, in simulated time [Hz]"),
+    "ground_stiffness": (
+        [0.0],
+        "true ground stiffness per step, cycled, nondimensional [m g / l0] (the ground is a "
+        "spring-damper in series with the leg, core.model.Ground); 0 = rigid",
+    ),
+    "ground_damping": (0.0, "true ground damping, nondimensional [m sqrt(g / l0)]"),
     "stiffness": (20.0, "true leg stiffness, nondimensional"),
     "damping": (0.89, "true leg damping, nondimensional"),
     "plan_timeout": (60.0, "longest wait for a plan answer [s]"),
@@ -109,6 +115,8 @@ class SimulatorNode(Node):
         self.model.validate()
         self.schedule = self._goal_schedule()  # SI
         self.terrain = self._terrain()
+        for k in range(len(self.p("ground_stiffness"))):
+            self._ground(k)  # a bad ground fails here, not at its step
         self.pub_apex = self.create_publisher(ApexState, "apex_state", STATE_QOS)
         self.pub_goal = self.create_publisher(ApexState, "goal", STATE_QOS)
         self.pub_odom = self.create_publisher(Odometry, "sim/odom", STREAM_QOS)
@@ -192,6 +200,13 @@ class SimulatorNode(Node):
         start = (self.p("start_height"), self.p("start_speed"))
         return GoalSchedule(mode, goal, rate=tuple(self.p("goal_rate")), start=start)
 
+    def _ground(self, step: int) -> Ground:
+        values = list(self.p("ground_stiffness")) or [0.0]
+        k = values[step % len(values)]
+        ground = Ground() if k == 0 else Ground(k, self.p("ground_damping"))
+        ground.validate()
+        return ground
+
     def _terrain(self) -> terrain.Profile:
         args = [v for v in self.p("terrain_args")]
         if args == [0.0]:
@@ -234,8 +249,11 @@ class SimulatorNode(Node):
         if s.steps_to_goal > 1:  # the plan goes to an intermediate apex: its errors are to it
             plan.goal = self._nondim((s.step_goal_height, s.step_goal_speed))
 
+        ground_here = self._ground(step)
+        rec["ground_stiffness"] = None if ground_here.rigid else ground_here.stiffness
+
         def run_at(offset_m):
-            r = simulate(plan, u.from_si(offset_m, "length"), self.model)
+            r = simulate(plan, u.from_si(offset_m, "length"), self.model, ground=ground_here)
             return r, u.to_si(r.foot_x, "length")
 
         x0_m = u.to_si(x0, "length")
