@@ -1,4 +1,6 @@
-"""How today's plans fare on compliant ground (the baseline for ground-impedance cases).
+"""How today's plans fare on compliant ground and from a wrong apex estimate.
+
+The baseline for ground-impedance and apex-error cases.
 
 Plans for the steady gait and --pairs pairs of the wide sample (robust:
 height cases only; minimum effort), each simulated over ground offsets
@@ -6,6 +8,9 @@ height cases only; minimum effort), each simulated over ground offsets
 with the leg, damping --damping). Per method and stiffness: runs that reached
 their apex, median and largest apex error (max of height and speed, l0 and
 sqrt(g l0)).
+
+Table 2: the same plans on rigid ground from a start apex whose speed is off
+by START_SPEED_ERRORS (a height error is a ground offset: test_ground.py).
 
     python bench/compliant_ground.py [--pairs 3] [--damping 1.0]
 """
@@ -25,6 +30,16 @@ from aslip_planner_ros.core.solver import PlanningError, plan_step
 
 OFFSETS = (-0.1, -0.05, 0.0, 0.05, 0.1)
 STIFFNESSES = (math.inf, 1000.0, 200.0, 100.0, 40.0)  # the leg's is 20
+START_SPEED_ERRORS = (-0.03, -0.01, 0.01, 0.03)  # [sqrt(g l0)]
+
+
+def row(method, label, runs):
+    err = [max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in runs if r.success]
+    print(
+        f"{method:<11} {label:>9} {len(err):>3}/{len(runs):<4} "
+        f"{np.median(err) if err else math.nan:11.2e} {max(err, default=math.nan):9.2e}",
+        flush=True,
+    )
 
 
 def main():
@@ -37,24 +52,23 @@ def main():
         f"{len(pairs)} start/goal pairs x {len(OFFSETS)} offsets per ground, damping {ns.damping}"
     )
     print(f"{'method':<11} {'stiffness':>9} {'reached':>8} {'median err':>11} {'max err':>9}")
+    plans = {}
     for method in ("robust", "min_effort"):
-        plans = []
+        plans[method] = []
         for start, goal in pairs:
             try:
-                plans.append(plan_step(PlannerConfig(method=method), start, goal))
+                plans[method].append(plan_step(PlannerConfig(method=method), start, goal))
             except PlanningError as exc:
                 print(f"  {method} {start} -> {goal}: {exc.code}")
         for k in STIFFNESSES:
             ground = Ground() if math.isinf(k) else Ground(k, ns.damping)
-            runs = [simulate(p, d, ground=ground) for p in plans for d in OFFSETS]
-            err = [
-                max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in runs if r.success
-            ]
-            print(
-                f"{method:<11} {k:>9g} {len(err):>3}/{len(runs):<4} "
-                f"{np.median(err) if err else math.nan:11.2e} {max(err, default=math.nan):9.2e}",
-                flush=True,
-            )
+            runs = [simulate(p, d, ground=ground) for p in plans[method] for d in OFFSETS]
+            row(method, f"{k:g}", runs)
+    print(f"\n{'method':<11} {'speed err':>9} {'reached':>8} {'median err':>11} {'max err':>9}")
+    for method, ps in plans.items():
+        for dv in START_SPEED_ERRORS:
+            runs = [simulate(p, d, start_error=(0.0, dv)) for p in ps for d in OFFSETS]
+            row(method, f"{dv:+g}", runs)
 
 
 if __name__ == "__main__":

@@ -220,28 +220,34 @@ def _grounds(ns) -> list:
 
 
 def cmd_simulate(ns) -> int:
+    import math
+
     from .core.simulate import simulate
 
     plan = _load_plan(ns.plan)
     offsets = _offsets(ns.offsets)
+    errors = [tuple(e) for e in ns.start_error] if ns.start_error else [(0.0, 0.0)]
+    if not all(math.isfinite(v) for e in errors for v in e):
+        raise CliError(f"start errors must be finite, got {errors}")
+    grid = ns.ground_stiffness or ns.start_error
     records, results = [], []
     for ground in _grounds(ns):
-        results = [simulate(plan, d, ground=ground) for d in offsets]
-        if ns.ground_stiffness:
-            print(f"\nground stiffness {ground.stiffness:g} m g/l0, damping {ground.damping:g}")
-        print(format_table(results))
-        for r in results:
-            records.append(
-                {
-                    **r.record(),
-                    "ground_stiffness": None if ground.rigid else ground.stiffness,
-                    "ground_damping": ground.damping,
-                }
-            )
+        for err in errors:
+            results = [simulate(plan, d, ground=ground, start_error=err) for d in offsets]
+            if grid:
+                print(
+                    f"\nground stiffness {ground.stiffness:g} m g/l0, damping {ground.damping:g}; "
+                    f"start apex off by {err[0]:+g} l0, {err[1]:+g} sqrt(g l0)"
+                )
+            print(format_table(results))
+            stiffness = None if ground.rigid else ground.stiffness  # null: rigid
+            records += [
+                {**r.record(), "ground_stiffness": stiffness, "ground_damping": ground.damping}
+                for r in results
+            ]
     if ns.out:
-        Path(ns.out).write_text(
-            json.dumps(records if ns.ground_stiffness else [r.record() for r in results], indent=1)
-        )
+        out = records if grid else [r.record() for r in results]
+        Path(ns.out).write_text(json.dumps(out, indent=1))
         print(f"results -> {ns.out}")
     if ns.plot:
         from .core.plotting import plot_simulation
@@ -333,6 +339,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--ground-damping", type=float, default=0.0, metavar="B", help="[m sqrt(g / l0)]"
+    )
+    p.add_argument(
+        "--start-error",
+        type=float,
+        nargs=2,
+        action="append",
+        metavar=("DH", "DV"),
+        help="the true start apex is off by DH [l0], DV [sqrt(g l0)] (repeat for a grid)",
     )
     p.add_argument("--out", help="results file (JSON)")
     p.add_argument("--plot")

@@ -136,6 +136,13 @@ def _burst_of_thirty_calls_is_answered(planner):
     # holds them (its default keeps 10): the planner's SERVICE_QOS.
     bursty = client.node.create_client(PlanStep, "plan", qos_profile=SERVICE_QOS)
     assert all(c.wait_for_service(timeout_sec=10) for c in [*callers, bursty])
+    # wait_for_service sees the request side only; a reply sent before the
+    # server has discovered the caller's reply reader is lost (a DDS discovery
+    # race, more likely on a loaded machine). So each caller first gets one
+    # quick answer (INVALID_FRAME, no solve) before the burst.
+    quick = client.request(client.apex(1.1, V, frame="odom"), STEADY[1])
+    for c in [*callers, bursty]:
+        assert any(client.wait_done(c.call_async(quick), timeout=5) for _ in range(6))
     for source in ("thirty callers", "one caller"):
         solving = client.call_async(*HARD)
         time.sleep(0.3)

@@ -91,6 +91,12 @@ def test_simulate_command_runs_a_grid_of_ground_stiffnesses(tmp_path, min_effort
     ]
     assert np.all([r["success"] for r in records])
     one_line_error(run("simulate", str(plan), "--ground-stiffness", "-5"), 2)
+    res = run(
+        "simulate", str(plan), "--offsets", "0", "--start-error", "0", "0.02", "--out", str(out)
+    )
+    assert res.returncode == 0, res.stderr
+    (rec,) = json.loads(out.read_text())
+    assert rec["start_speed_error"] == 0.02 and rec["ground_stiffness"] is None
 
 
 def test_on_an_undamped_ground_the_leg_force_builds_up_from_zero():
@@ -104,3 +110,24 @@ def test_on_an_undamped_ground_the_leg_force_builds_up_from_zero():
         res = simulate(plan, offset, ground=Ground(1000.0, 0.0))
         assert res.success, (offset, res.reason)
         assert 1e-3 < abs(res.apex_height_error) < 5e-2
+
+
+def test_a_start_height_error_is_a_ground_offset(robust_plan):
+    # Starting higher above the ground is the same step as ground that is lower
+    # (integrated in shifted coordinates: equal to the integrator's accuracy).
+    for dh in (-0.03, 0.02):
+        a = simulate(robust_plan, 0.0, start_error=(dh, 0.0))
+        b = simulate(robust_plan, -dh)
+        assert a.success and b.success
+        assert a.apex_height_error == pytest.approx(b.apex_height_error, abs=1e-7)
+        assert a.apex_speed_error == pytest.approx(b.apex_speed_error, abs=1e-7)
+        assert a.start_height_error == dh and a.record()["start_height_error"] == dh
+
+
+def test_a_start_speed_error_is_beyond_the_height_cases(robust_plan):
+    exact = simulate(robust_plan, 0.0, start_error=(0.0, 0.0))
+    assert exact.apex_height == simulate(robust_plan, 0.0).apex_height
+    errors = [_error(simulate(robust_plan, 0.0, start_error=(0.0, dv))) for dv in (0.01, 0.03)]
+    assert 1e-3 < errors[0] < errors[1]  # grows with the speed error; no height case covers it
+    with pytest.raises(ValueError):
+        simulate(robust_plan, 0.0, start_error=(math.nan, 0.0))

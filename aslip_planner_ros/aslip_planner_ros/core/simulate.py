@@ -10,6 +10,10 @@ small damping) and enters the touchdown guard.
 Ground offset: positive = the ground is higher than the plan expected.
 Apex height is measured above the ground the step ran on.
 
+Start error: the true start apex is the plan's plus (height, speed) errors
+(an apex estimate that is off); the plan runs unchanged, in time since the
+apex, and its apex errors are measured to its goal.
+
 Ground: rigid (default), or compliant (model.Ground: a spring-damper in
 series with the leg, its massless contact point deflecting by d); stance then
 carries d as a fifth state, integrated by Radau (a stiff ground is a stiff
@@ -51,6 +55,8 @@ class SimResult:
     offset: float
     success: bool
     reason: str
+    start_height_error: float = 0.0  # true start apex minus the plan's [l0]
+    start_speed_error: float = 0.0  # [sqrt(g l0)]
     apex_height_error: float = math.nan
     apex_speed_error: float = math.nan
     apex_height: float = math.nan
@@ -139,13 +145,19 @@ def simulate(
     params: mdl.ModelParams | None = None,
     t_max: float = 6.0,
     ground: mdl.Ground = mdl.Ground(),
+    start_error: tuple = (0.0, 0.0),
 ) -> SimResult:
-    """Run one step of the plan on ground shifted by offset [l0] (rigid, or compliant)."""
+    """Run one step of the plan on ground shifted by offset [l0] (rigid, or
+    compliant), from its start apex off by start_error (height, speed)."""
     if params is None:
         params = mdl.ModelParams(**plan.config.get("model", {}))
     ground.validate()
     run = _Run(plan, float(offset), params, t_max, ground)
+    dh, dv = (float(e) for e in start_error)
+    if not (math.isfinite(dh) and math.isfinite(dv)):
+        raise ValueError(f"start error must be finite, got {start_error!r}")
     res = SimResult(offset=float(offset), success=False, reason="no_apex")
+    res.start_height_error, res.start_speed_error = dh, dv
     out = _descend(run, res)
     if out is not None:
         out = _stance(run, res, *out)
@@ -161,7 +173,8 @@ def _fail(res: SimResult, reason: str):
 
 
 def _descend(run: _Run, res: SimResult):
-    h0, v0 = run.plan.start
+    h0 = run.plan.start[0] + res.start_height_error
+    v0 = run.plan.start[1] + res.start_speed_error
     td = run.plan.touchdown
 
     rp0 = 0.0  # the spring has relaxed at the apex (see README)
