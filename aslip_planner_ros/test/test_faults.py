@@ -131,9 +131,14 @@ def _burst_of_thirty_calls_is_answered(planner):
     from aslip_planner_ros.ros.qos import SERVICE_QOS
 
     client, proc, _ = planner
-    callers = [client.node.create_client(PlanStep, "plan") for _ in range(30)]
-    # One caller that sends 30 at once needs a request queue of its own that
-    # holds them (its default keeps 10): the planner's SERVICE_QOS.
+    # Callers that can see a burst of answers size their queues: a client's
+    # default keeps 10, and with 30 clients in one node and 30 answers within
+    # 50 ms one answer was lost in 2 of 5 full runs (the planner had sent all
+    # 30, its log showed). One caller that sends 30 at once needs a request
+    # queue that holds them too. Both use the planner's SERVICE_QOS (depth 100).
+    callers = [
+        client.node.create_client(PlanStep, "plan", qos_profile=SERVICE_QOS) for _ in range(30)
+    ]
     bursty = client.node.create_client(PlanStep, "plan", qos_profile=SERVICE_QOS)
     assert all(c.wait_for_service(timeout_sec=10) for c in [*callers, bursty])
     # wait_for_service sees the request side only; a reply sent before the
