@@ -11,7 +11,7 @@ A plan reports them per case and their worst over the cases (robust plans).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -58,9 +58,6 @@ class GaitLimits:
     def active(self) -> bool:
         return any((self.max_leg_force, self.min_leg_length, self.max_compression))
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 def stance_figures(p: mdl.ModelParams, body: np.ndarray, setpoint: np.ndarray) -> dict:
     """METRICS of one stance from its samples (body 4 x N foot-relative, set point 2 x N)."""
@@ -78,15 +75,3 @@ def worst(per_case: list) -> dict:
     """The worst of each figure over the cases."""
     pick = {"peak_leg_force": max, "min_leg_length": min, "max_compression": max}
     return {k: float(pick[k](c[k] for c in per_case)) for k in METRICS}
-
-
-def violations(figures: dict, limits: GaitLimits, tol: float = 0.0) -> list:
-    """The limits these figures break (beyond tol), as readable strings."""
-    out = []
-    if limits.max_leg_force and figures["peak_leg_force"] > limits.max_leg_force + tol:
-        out.append(f"peak leg force {figures['peak_leg_force']:.4g} > {limits.max_leg_force} m g")
-    if limits.min_leg_length and figures["min_leg_length"] < limits.min_leg_length - tol:
-        out.append(f"leg length {figures['min_leg_length']:.4g} < {limits.min_leg_length} l0")
-    if limits.max_compression and figures["max_compression"] > limits.max_compression + tol:
-        out.append(f"compression {figures['max_compression']:.4g} > {limits.max_compression} l0")
-    return out
