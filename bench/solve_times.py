@@ -104,7 +104,7 @@ def table_cases(pairs):
         f"{'iters med':>10} {'ms/iter':>8}"
     )
     for n in (3, 5, 9, 13):
-        cfg = PlannerConfig(offsets=offsets(n))
+        cfg = PlannerConfig(disturbances=offsets(n))
         t0 = time.perf_counter()
         ipopt.solver_for(cfg)
         build = time.perf_counter() - t0

@@ -14,6 +14,7 @@ from .errors import EXIT_INPUT, EXIT_SOLVER, CliError
 
 
 def _config_args(p: argparse.ArgumentParser) -> None:
+    from .core.cases import CASE_SETS, CaseSetOptions
     from .core.config import COLLOCATION_SCHEMES, DEFAULT_OFFSETS, METHODS, PlannerConfig
     from .core.setpoint import LINKING_METHODS
 
@@ -24,7 +25,38 @@ def _config_args(p: argparse.ArgumentParser) -> None:
         nargs="+",
         default=list(DEFAULT_OFFSETS),
         metavar="D",
-        help="ground errors of the robust cases [l0]",
+        help="ground-height errors of the robust cases [l0]",
+    )
+    d = CaseSetOptions()
+    c = p.add_argument_group("disturbance cases beyond ground height (core.cases)")
+    c.add_argument(
+        "--case-set",
+        choices=CASE_SETS,
+        default="height",
+        help="height: the paper's; height+impedance: and soft ground; all: and start-speed errors",
+    )
+    c.add_argument(
+        "--ground-stiffness-ratios",
+        type=float,
+        nargs="+",
+        default=list(d.ground_stiffness_ratios),
+        metavar="R",
+        help="soft-ground cases: ground stiffness / leg stiffness",
+    )
+    c.add_argument(
+        "--ground-damping-ratio",
+        type=float,
+        default=d.ground_damping_ratio,
+        metavar="R",
+        help="ground damping / leg damping",
+    )
+    c.add_argument(
+        "--speed-errors",
+        type=float,
+        nargs="+",
+        default=list(d.speed_errors),
+        metavar="DV",
+        help="start-speed error cases [sqrt(g l0)]",
     )
     p.add_argument("--linking", choices=LINKING_METHODS, default="linear")
     p.add_argument(
@@ -42,9 +74,21 @@ def _config_args(p: argparse.ArgumentParser) -> None:
 
 
 def _config(ns):
+    from .core.cases import CaseSetOptions, case_set
     from .core.config import PlannerConfig
     from .core.gait import GaitLimits
+    from .core.model import ModelParams
 
+    options = CaseSetOptions(
+        offsets=tuple(ns.disturbances),
+        ground_stiffness_ratios=tuple(ns.ground_stiffness_ratios),
+        ground_damping_ratio=ns.ground_damping_ratio,
+        speed_errors=tuple(ns.speed_errors),
+    )
+    try:
+        disturbances = case_set(ns.case_set, ModelParams(), options)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
     limits = GaitLimits(
         max_leg_force=ns.max_leg_force,
         min_leg_length=ns.min_leg_length,
@@ -53,7 +97,7 @@ def _config(ns):
     )
     cfg = PlannerConfig(
         method=ns.method,
-        offsets=tuple(ns.disturbances),
+        disturbances=disturbances,
         linking=ns.linking,
         nodes=tuple(ns.nodes),
         collocation=ns.collocation,
@@ -87,12 +131,21 @@ def cmd_plan(ns) -> int:
         f"max constraint violation {s.constraint_violation:.1e} -> {ns.out}"
     )
     print(gait_line(plan.gait["worst"]))
+    print(cases_table(plan))
     if ns.plot:
         from .core.plotting import plot_plan
 
         plot_plan(plan, ns.plot)
         print(f"plot -> {ns.plot}")
     return 0
+
+
+def cases_table(plan) -> str:
+    """One line per case: its spec and its goal error in the plan itself."""
+    lines = [f"{len(plan.cases)} cases (goal error in the plan: end apex minus goal)"]
+    for i, (c, (eh, ev)) in enumerate(zip(plan.cases, plan.goal_errors())):
+        lines.append(f"  {i:2d} {c.case.label():<52} height {eh:+.1e} speed {ev:+.1e}")
+    return "\n".join(lines)
 
 
 def gait_line(figures: dict) -> str:
@@ -398,6 +451,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-leg-force", type=float, default=0.0, help="[m g]; 0 = none")
     p.add_argument("--min-leg-length", type=float, default=0.0, help="[l0]; 0 = none")
     p.add_argument("--apex-leg-length", type=float, default=0.0, help="[l0]; 0 = none")
+    from .core.cases import CASE_SETS
+
+    p.add_argument("--case-set", choices=CASE_SETS, default="height", help="planner's cases")
+    p.add_argument(
+        "--ground-stiffness",
+        type=float,
+        nargs="+",
+        metavar="K",
+        help="true ground stiffness per step, cycled [m g/l0]; 0 = rigid (default: rigid)",
+    )
+    p.add_argument("--ground-damping", type=float, default=0.0, help="[m sqrt(g/l0)]")
     p.set_defaults(func=_ros_command("closed_loop", "cmd_closed_loop"))
 
     p = sub.add_parser("bag-report", help="per-step apex errors, falls and solve times of a bag")

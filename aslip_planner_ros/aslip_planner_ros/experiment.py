@@ -38,16 +38,20 @@ class Grid:
             yield i, (h0, v0), (h1, v1)
 
 
-def run_task(pair_id, start, goal, method, offsets) -> dict:
-    """Plan one pair one way and simulate it; never raises (the record says)."""
-    from .core.config import PlannerConfig
+def run_task(pair_id, start, goal, method, offsets, disturbances="height") -> dict:
+    """Plan one pair one way and simulate it; never raises (the record says).
+    disturbances other than "height": the disturbance study's methods and
+    simulation grid (disturbance_study)."""
+    from . import disturbance_study as study
     from .core.simulate import simulate_many
     from .core.solver import PlanningError, plan_step
 
     rec = {"pair": pair_id, "method": method, "start": list(start), "goal": list(goal)}
+    if disturbances != "height":
+        rec["case_set"] = disturbances
     t0 = time.perf_counter()
     try:
-        plan = plan_step(PlannerConfig(method=method), start, goal)
+        plan = plan_step(study.config_for(method, disturbances), start, goal)
         stats = plan.solver
     except PlanningError as exc:
         plan, stats = None, exc.stats
@@ -59,7 +63,11 @@ def run_task(pair_id, start, goal, method, offsets) -> dict:
     rec["sims"] = []
     if plan is not None:
         t1 = time.perf_counter()
-        rec["sims"] = [r.record() for r in simulate_many(plan, offsets)]
+        if disturbances == "height":
+            rec["sims"] = [r.record() for r in simulate_many(plan, offsets)]
+        else:
+            rec["sims"] = study.simulate_grid(plan, disturbances)
+            rec.update(study.plan_figures(plan))
         rec["sim_time"] = time.perf_counter() - t1
     return rec
 
@@ -92,8 +100,13 @@ def _progress(done, total, started, skipped):
     )
 
 
-def run_experiment(grid: Grid, out, workers=None, resume=False, offsets=None, limit=None):
+def run_experiment(
+    grid: Grid, out, workers=None, resume=False, offsets=None, limit=None, disturbances="height"
+):
+    from . import disturbance_study as study
     from .core.simulate import default_offsets
+
+    methods = METHODS if disturbances == "height" else study.METHODS
 
     offsets = offsets or default_offsets()
     out = Path(out)
@@ -104,7 +117,7 @@ def run_experiment(grid: Grid, out, workers=None, resume=False, offsets=None, li
         out.write_text("".join(json.dumps(r) + "\n" for r in good))  # drop a torn line
     elif out.exists():
         out.unlink()
-    tasks = [(i, s, g, m) for i, s, g in grid.pairs() for m in METHODS if (i, m) not in done]
+    tasks = [(i, s, g, m) for i, s, g in grid.pairs() for m in methods if (i, m) not in done]
     if limit is not None:
         tasks = tasks[:limit]
     total = len(tasks) + len(done)
@@ -115,7 +128,7 @@ def run_experiment(grid: Grid, out, workers=None, resume=False, offsets=None, li
     started = time.monotonic()
     count = len(done)
     with open(out, "a") as fh, ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_task, *t, offsets) for t in tasks]
+        futures = [pool.submit(run_task, *t, offsets, disturbances) for t in tasks]
         for fut in as_completed(futures):
             fh.write(json.dumps(fut.result()) + "\n")
             fh.flush()
@@ -146,12 +159,15 @@ def cmd_experiment(ns) -> int:
             raise CliError(f"grid values must be comma-separated numbers: {exc}") from None
     if ns.workers is not None and ns.workers < 1:
         raise CliError("--workers must be at least 1")
-    wall = run_experiment(grid, ns.out, ns.workers, ns.resume, limit=ns.limit)
+    wall = run_experiment(
+        grid, ns.out, ns.workers, ns.resume, limit=ns.limit, disturbances=ns.disturbances
+    )
     print(f"experiment finished in {wall / 60:.1f} min -> {ns.out}")
     return 0
 
 
 def cmd_report(ns) -> int:
+    from . import disturbance_study as study
     from .errors import CliError
     from .report import build_report, write_figures
 
@@ -159,7 +175,10 @@ def cmd_report(ns) -> int:
     if not records:
         raise CliError(f"no records in {ns.results}")
     report = build_report(records)
-    md = report.markdown()
+    # The disturbance study's records are simulated on soft ground too: the
+    # paper's table (rigid ground alone) does not describe them.
+    combined = any(r["method"] == "combined" for r in records)
+    md = study.markdown(records) if combined else report.markdown()
     print(md)
     if ns.markdown:
         Path(ns.markdown).write_text(md + "\n")
@@ -168,16 +187,28 @@ def cmd_report(ns) -> int:
     if ns.figures:
         for path in write_figures(records, ns.figures):
             print(f"figure -> {path}")
+        if combined:
+            path = study.write_maps(records, Path(ns.figures) / "disturbance_maps.png")
+            print(f"figure -> {path}")
     return 0
 
 
 def add_commands(sub) -> None:
+    from .core.cases import CASE_SETS
+
     p = sub.add_parser("experiment", help="the paper's study over a grid of start/goal apexes")
     p.add_argument("--out", default="results.jsonl")
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted run")
     p.add_argument("--quick", action="store_true", help="2 values per axis (16 pairs)")
     p.add_argument("--limit", type=int, help=argparse.SUPPRESS)
+    p.add_argument(
+        "--disturbances",
+        choices=CASE_SETS,
+        default="height",
+        help="height: the paper's study; height+impedance, all: min-effort, height-robust and "
+        "the combined robust plan over ground height x stiffness (x start-speed error)",
+    )
     join = ",".join
     p.add_argument("--start-heights", default=join(map(str, DEFAULT_HEIGHTS)))
     p.add_argument("--start-speeds", default=join(map(str, DEFAULT_SPEEDS)))

@@ -3,7 +3,11 @@
 aslip_planner:
   ros__parameters:
     method: robust              # robust | min_effort
-    disturbances: [0.10, 0.05, -0.05, -0.10]   # ground errors of the robust cases [l0]
+    disturbances: [0.10, 0.05, -0.05, -0.10]   # ground-height errors of the robust cases [l0]
+    case_set: height            # height | height+impedance (and soft ground) | all (and start-speed errors)
+    ground_stiffness_ratios: [2.0, 10.0]  # soft-ground cases: ground / leg stiffness
+    ground_damping_ratio: 1.0   # soft-ground cases: ground / leg damping
+    speed_errors: [0.02, -0.02] # start-speed error cases [sqrt(g l0)]
     linking: linear             # linear | cubic
     nodes: [12, 24, 12]         # descending flight, stance, ascending flight
     control_points: 20

@@ -223,3 +223,22 @@ def test_the_set_point_is_continuous_across_replans(loops):
     assert jumps.shape == (19, 2)
     dr, dv = jumps.max(axis=0)
     assert dr < 1e-6 and dv < 1e-6, (dr, dv)
+
+
+def test_combined_cases_on_mixed_ground_with_soft_patches(tmp_path):
+    """Steps, ramps and soft patches (ros/mixed_ground.py): the planner with the
+    combined case set does not fall and misses its apexes on soft ground by
+    less than the height-only planner (bench/mixed_ground.py: 200 steps)."""
+    from aslip_planner_ros.ros import mixed_ground
+
+    steps = 14  # two cycles of the soft-patch pattern
+    got = {}
+    for k, case_set in enumerate(("height", "height+impedance")):
+        res = mixed_ground.run(tmp_path / case_set, case_set, steps, domain_for_tests(50 + k))
+        assert res.exit_code in (0, 1), _logs(res)
+        got[case_set] = mixed_ground.summary(res.steps)
+    height, combined = got["height"], got["height+impedance"]
+    assert combined["steps"] == steps and combined["falls"] == 0, combined
+    assert combined["planning_failures"] == 0 and combined["soft_steps"] == 6
+    assert height["falls"] > 0 or combined["soft_median"] < 0.8 * height["soft_median"], got
+    assert combined["rigid_max"] < 1e-2, combined

@@ -104,3 +104,31 @@ def test_bad_grid_is_a_clear_error(tmp_path):
     res = _run(["experiment", "--start-heights", "1.1,abc", "--out", str(tmp_path / "x")])
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert "comma-separated" in res.stderr
+
+
+def test_disturbance_study_records_and_report(tmp_path):
+    """--disturbances height+impedance on one pair: the three methods, each
+    plan simulated over ground height x stiffness, and the report's table
+    and maps from those records."""
+    from aslip_planner_ros import disturbance_study as study
+
+    out = tmp_path / "study.jsonl"
+    args = ["experiment", "--quick", "--disturbances", "height+impedance", "--limit", "3"]
+    res = _run([*args, "--out", str(out)])
+    assert res.returncode == 0, res.stderr[-2000:]
+    records = read_records(out)
+    assert sorted(r["method"] for r in records) == sorted(study.METHODS)
+    assert all(r["solved"] and r["case_set"] == "height+impedance" for r in records)
+    grid = study.sim_grid("height+impedance")
+    for r in records:
+        assert len(r["sims"]) == len(grid) and r["effort"] >= 0 and r["peak_leg_force"] > 0
+        seen = {(s["offset"], s["ground_stiffness"]) for s in r["sims"]}
+        assert len(seen) == len(grid)
+    stats = {m: study.method_stats(records, m, "height+impedance") for m in study.METHODS}
+    # What the combined cases buy, and that the height cases still hold.
+    assert stats["combined"]["err_median_soft"] < stats["robust"]["err_median_soft"]
+    assert stats["combined"]["err_max_rigid"] < 1e-2 and stats["robust"]["err_max_rigid"] < 1e-2
+    rep = _run(["report", str(out), "--figures", str(tmp_path / "fig")])
+    assert rep.returncode == 0, rep.stderr[-2000:]
+    assert "combined robust" in rep.stdout and "Solve time, combined over" in rep.stdout
+    assert (tmp_path / "fig" / "disturbance_maps.png").stat().st_size > 10_000

@@ -49,7 +49,7 @@ def test_library_reloads_with_every_point(library):
     assert len(lib) == 16 and lib.serves(PlannerConfig())
     assert lib.serves(PlannerConfig(max_wall_time=10.0, method="min_effort"))
     assert not lib.serves(PlannerConfig(nodes=(10, 20, 10)))
-    assert not lib.serves(PlannerConfig(offsets=(0.1, -0.1)))
+    assert not lib.serves(PlannerConfig(disturbances=(0.1, -0.1)))
     data = _arrays(library)
     assert data["robust_ok"].all() and data["min_effort_ok"].all()
     assert lib.plan("robust", 3).start == tuple(lib.keys[3][:2])

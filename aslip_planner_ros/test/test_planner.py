@@ -166,7 +166,7 @@ def test_cache_keys_follow_the_config_fields():
     # ... IPOPT options change only the solver key, the offsets neither.
     assert base.with_(tol=1e-6).structure_key() == base.structure_key()
     assert base.with_(tol=1e-6).solver_key() != base.solver_key()
-    assert base.with_(offsets=(0.2, 0.1, -0.1, -0.2)).solver_key() == base.solver_key()
+    assert base.with_(disturbances=(0.2, 0.1, -0.1, -0.2)).solver_key() == base.solver_key()
 
 
 @pytest.mark.parametrize("method", ["min_effort", "robust"])

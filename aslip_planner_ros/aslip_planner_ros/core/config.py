@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
+from .cases import NOMINAL, CaseSpec, coerce, dedupe
 from .gait import GaitLimits
 from .model import ModelParams
 from .setpoint import LINKING_METHODS
@@ -12,6 +13,7 @@ from .setpoint import LINKING_METHODS
 METHODS = ("robust", "min_effort")
 COLLOCATION_SCHEMES = ("trapezoidal", "hermite_simpson")
 DEFAULT_OFFSETS = (0.10, 0.05, -0.05, -0.10)
+DEFAULT_DISTURBANCES = tuple(CaseSpec(offset=d) for d in DEFAULT_OFFSETS)
 FALLBACKS = ("none", "min_effort", "library")
 HESSIANS = ("lbfgs", "exact")
 # Version of the NLP's transcription: decision vectors (gait libraries) of
@@ -29,8 +31,10 @@ _SOLVER = {"key": "solver"}
 class PlannerConfig:
     """How a plan is transcribed and solved.
 
-    offsets: ground-height errors of the robust disturbance cases [l0];
-        positive = the ground is higher than expected (a step up).
+    disturbances: the robust problem's disturbance cases (cases.CaseSpec:
+        ground offset, ground stiffness and damping, start-apex error); a
+        number is a ground-height case (offset [l0], positive = the ground is
+        higher than expected, a step up). The nominal case is always case 0.
     nodes: collocation nodes in (descending flight, stance, ascending flight).
     collocation: body dynamics in stance by the paper's trapezoidal rule or by
         Hermite-Simpson (flight is ballistic, which the trapezoidal rule
@@ -65,7 +69,7 @@ class PlannerConfig:
     """
 
     method: str = field(default="robust", metadata=_NLP)
-    offsets: tuple = DEFAULT_OFFSETS
+    disturbances: tuple = DEFAULT_DISTURBANCES
     linking: str = field(default="linear", metadata=_NLP)
     nodes: tuple = field(default=(12, 24, 12), metadata=_NLP)
     collocation: str = field(default="hermite_simpson", metadata=_NLP)
@@ -87,8 +91,8 @@ class PlannerConfig:
 
     def __post_init__(self):
         # Sequences given as lists still make a hashable config (the cache keys).
-        for name in ("offsets", "nodes"):
-            object.__setattr__(self, name, tuple(getattr(self, name)))
+        object.__setattr__(self, "nodes", tuple(self.nodes))
+        object.__setattr__(self, "disturbances", tuple(map(coerce, self.disturbances)))
 
     def validate(self) -> None:
         self.model.validate()
@@ -105,9 +109,8 @@ class PlannerConfig:
             raise ValueError(f"nodes must be three integers in [3, 400], got {self.nodes!r}")
         if not 3 <= self.control_points <= 200:
             raise ValueError(f"control_points must be in [3, 200], got {self.control_points}")
-        for d in self.offsets:
-            if not (math.isfinite(d) and abs(d) < 0.5):
-                raise ValueError(f"disturbance offset {d!r} must be finite with |offset| < 0.5")
+        for spec in self.disturbances:
+            spec.validate()
         if not (math.isfinite(self.span_margin) and 1.0 <= self.span_margin <= 3.0):
             raise ValueError(f"span_margin must be in [1, 3], got {self.span_margin}")
         if not 0 <= self.quasi_newton_warm_iter <= 1000:
@@ -125,19 +128,27 @@ class PlannerConfig:
 
     @property
     def cases(self) -> tuple:
-        """Ground offsets of all cases, nominal first (only it for min_effort)."""
+        """CaseSpecs of all cases, nominal first (only it for min_effort)."""
         if self.method == "min_effort":
-            return (0.0,)
-        rest = tuple(float(d) for d in self.offsets if abs(d) > 1e-12)
-        return (0.0, *dict.fromkeys(rest))
+            return (NOMINAL,)
+        return (NOMINAL, *dedupe(self.disturbances))
+
+    @property
+    def cold_hessian_used(self) -> str:
+        """The Hessian of a robust cold solve: cold_hessian, except "exact" where
+        cases share a touchdown: their goal slacks give the problem a cost of
+        its own, and L-BFGS then ran out of iterations on the wide sample."""
+        shared = any(twin != i for i, (_, twin) in enumerate(case_layout(self.cases)))
+        return "exact" if shared else self.cold_hessian
 
     def with_(self, **changes) -> PlannerConfig:
         return replace(self, **changes)
 
     def structure_key(self) -> tuple:
-        """Everything that changes the NLP's structure (offsets are parameters):
-        the fields marked "nlp", and the number of cases."""
-        return (*_values(self, "nlp"), len(self.cases))
+        """Everything that changes the NLP's structure (the cases' numbers are
+        parameters): the fields marked "nlp", and per case whether its ground
+        is compliant and which earlier case it shares its touchdown with."""
+        return (*_values(self, "nlp"), case_layout(self.cases))
 
     def solver_key(self) -> tuple:
         """The NLP's structure plus the IPOPT options set from the config."""
@@ -145,7 +156,7 @@ class PlannerConfig:
 
     def to_dict(self) -> dict:
         d = asdict(self)
-        d["offsets"] = list(self.offsets)
+        d["disturbances"] = [c.to_dict() for c in self.disturbances]
         d["nodes"] = list(self.nodes)
         return d
 
@@ -154,7 +165,9 @@ class PlannerConfig:
         d = dict(d)
         d["model"] = ModelParams(**d.get("model", {}))
         d["limits"] = GaitLimits(**d.get("limits", {}))
-        d["offsets"] = tuple(d.get("offsets", DEFAULT_OFFSETS))
+        # Written before cases were specs: "offsets", ground-height cases.
+        d["disturbances"] = tuple(d.get("disturbances", d.pop("offsets", DEFAULT_OFFSETS)))
+        d.pop("offsets", None)
         d["nodes"] = tuple(d.get("nodes", (12, 24, 12)))
         d.setdefault("formulation", 1)  # written before the field existed
         return cls(**d)
@@ -162,3 +175,14 @@ class PlannerConfig:
 
 def _values(config: PlannerConfig, role: str) -> tuple:
     return tuple(getattr(config, f.name) for f in fields(config) if f.metadata.get("key") == role)
+
+
+def case_layout(cases) -> tuple:
+    """Per case (compliant ground?, index of the first case of equal drop)."""
+    return tuple((c.compliant, touchdown_twin(cases, i)) for i, c in enumerate(cases))
+
+
+def touchdown_twin(cases, i: int) -> int:
+    """The first case with case i's drop (CaseSpec.drop): both touch down at
+    one time, so a schedule of the angle by time gives both one angle."""
+    return next(j for j in range(i + 1) if abs(cases[j].drop - cases[i].drop) < 1e-12)

@@ -59,11 +59,21 @@ class GaitLimits:
         return any((self.max_leg_force, self.min_leg_length, self.max_compression))
 
 
-def stance_figures(p: mdl.ModelParams, body: np.ndarray, setpoint: np.ndarray) -> dict:
-    """METRICS of one stance from its samples (body 4 x N foot-relative, set point 2 x N)."""
+def stance_force(p: mdl.ModelParams, body, setpoint, ground=None, deflection=None):
+    """(leg force, leg length) at stance samples (body 4 x N relative to the
+    undeflected contact point, set point 2 x N); on compliant ground
+    (model.Ground) with the contact point's deflection (1 x N)."""
     x, y, vx, vy = body
-    r = np.hypot(x, y)
-    force = mdl.leg_force(p, x, y, vx, vy, setpoint[0], setpoint[1])
+    if ground is None or ground.rigid:
+        return mdl.leg_force(p, x, y, vx, vy, setpoint[0], setpoint[1]), np.hypot(x, y)
+    d = np.asarray(deflection).ravel()
+    force = mdl.compliant_stance(p, ground, x, y, vx, vy, d, setpoint[0], setpoint[1])[3]
+    return force, np.hypot(x, y + d)
+
+
+def stance_figures(p: mdl.ModelParams, body, setpoint, ground=None, deflection=None) -> dict:
+    """METRICS of one stance from its samples (see stance_force)."""
+    force, r = stance_force(p, body, setpoint, ground, deflection)
     return {
         "peak_leg_force": float(np.max(force)),
         "min_leg_length": float(np.min(r)),

@@ -149,7 +149,7 @@ def _options(config: PlannerConfig, mode: str) -> dict:
     }
     if mode != COLD:
         opts.update(WARM_OPTIONS)
-    elif config.method == "robust" and config.cold_hessian == "lbfgs":
+    elif config.method == "robust" and config.cold_hessian_used == "lbfgs":
         opts["ipopt.hessian_approximation"] = "limited-memory"
     if mode == WARM_LBFGS:
         opts["ipopt.hessian_approximation"] = "limited-memory"

@@ -17,13 +17,17 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import PchipInterpolator, PPoly
 
+from .cases import CaseSpec
 from .setpoint import integrate_setpoint
 
 # 2: the set point ends with its braking tail (plan_end says where the plan
 # itself ends) and a plan may be a fallback. Version 1 files are still read:
 # their set point holds its last velocity after the last break.
-FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+# 3: each case records its disturbance spec (cases.CaseSpec) and its ground
+# deflection; the config's "offsets" became "disturbances". Files of versions
+# 1 and 2 are read as ground-height cases on rigid ground.
+FORMAT_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 TOUCHDOWN_INTERPOLATION = ("linear", "pchip")
 
 
@@ -95,7 +99,8 @@ class TouchdownSchedule:
 
 @dataclass
 class CaseTrajectory:
-    """One optimised case: node samples, phases marked by phase index 0, 1, 2."""
+    """One optimised case: node samples, phases marked by phase index 0, 1, 2;
+    spec is its cases.CaseSpec as a dict, deflection the ground's (0 where rigid)."""
 
     offset: float
     theta: float
@@ -112,6 +117,18 @@ class CaseTrajectory:
     dr0: list
     accel: list
     force: list
+    deflection: list = field(default_factory=list)
+    spec: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not self.spec:  # written before version 3: a ground offset alone
+            self.spec = CaseSpec(offset=float(self.offset)).to_dict()
+        if not self.deflection:
+            self.deflection = [0.0] * len(self.time)
+
+    @property
+    def case(self) -> CaseSpec:
+        return CaseSpec.from_dict(self.spec)
 
 
 @dataclass
@@ -153,6 +170,13 @@ class Plan:
     @property
     def nominal(self) -> CaseTrajectory:
         return self.cases[0]
+
+    def goal_errors(self) -> list:
+        """Per case, (height, speed) at its end apex minus the goal: 0 to the
+        solver's tolerance, except for cases met as closely as the input allows
+        (those that touch down with another case, problem._apex_conditions)."""
+        h1, v1 = self.goal
+        return [(c.y[-1] - h1, c.vx[-1] - v1) for c in self.cases]
 
     def to_dict(self) -> dict:
         d = {

@@ -1,37 +1,48 @@
 """Direct-collocation NLP for one apex-to-apex step (variables, constraints, costs).
 
 One *case* is a copy of the three-phase step (descending flight, stance,
-ascending flight) on ground shifted by a disturbance offset. The minimum-effort
-problem has the nominal case only; the robust problem has the nominal case plus
-the disturbance cases, all sharing one set-point profile in absolute time.
+ascending flight) in the world of its disturbance spec (cases.CaseSpec: ground
+offset, ground compliance, start-apex error). The minimum-effort problem has
+the nominal case only; the robust problem has the nominal case plus the
+disturbance cases, all sharing one set-point profile in absolute time.
 
 Per phase and node the variables are the body state (x, y, vx, vy) and the set
 point (r0, r0'); the minimum-effort problem also has the acceleration u = r0''
 at each node. In the robust problem the acceleration is the shared profile
 itself (no per-node copy: linking one would add a constraint that is only C0 in
 the node time, kinked at every control point). Each case's frame has its own
-ground at y = 0, so case c starts at height H0 - offset_c and must reach the
-goal apex height H1 above the ground it ran on.
+ground at y = 0, so case c starts at height H0 - offset_c + height_error_c
+with speed V0 + speed_error_c and must reach the goal apex (H1 above the
+ground it ran on, V1).
 
-NLP parameters: PARAMS (start, goal, control span, given leg state), then the
-ground offsets of the disturbance cases. Problem owns both layouts.
+Compliant ground (model.Ground, model.compliant_stance): the case's stance
+carries the contact point's deflection d as a fifth collocated state, zero at
+touchdown; rigid cases are built exactly as without compliance. Cases of equal
+drop (CaseSpec.drop) touch down at one time, so they share one leg angle (the
+touchdown schedule is a function of time).
+
+NLP parameters: PARAMS (start, goal, control span, given leg state), then
+CASE_PARAMS for each disturbance case. Problem owns both layouts.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from . import model as mdl
-from .config import PlannerConfig
+from .config import PlannerConfig, case_layout, touchdown_twin
 from .setpoint import TruncatedPowerBasis, node_interval_setpoint
 
 PHASES = ("descent", "stance", "ascent")
 BODY = ("x", "y", "vx", "vy")
 PARAMS = ("h0", "v0", "h1", "v1", "span", "r0_start", "dr0_start")
 N_FIXED_PARAMS = len(PARAMS)
+# Per disturbance case; a rigid case's ground entries are 0 and unused.
+CASE_PARAMS = ("offset", "height_error", "speed_error", "ground_stiffness", "ground_damping")
 
 
 class NlpBuilder:
@@ -94,8 +105,15 @@ class Phase:
     duration: ca.SX
     start_time: object  # SX expression: sum of earlier durations
     prefix: str = ""
-    # Hermite-Simpson interval midpoints (body, set point), stance only
+    # Hermite-Simpson interval midpoints (state, set point), stance only
     midpoints: list = field(default_factory=list)
+    deflection: ca.SX | None = None  # 1 x N, stance on compliant ground
+
+    def state(self, j: int):
+        """Collocated state at node j: the body, plus d on compliant ground."""
+        if self.deflection is None:
+            return self.body[:, j]
+        return ca.vertcat(self.body[:, j], self.deflection[0, j])
 
     @property
     def n(self) -> int:
@@ -112,8 +130,9 @@ class Phase:
 @dataclass
 class Case:
     index: int
-    offset: ca.SX
+    spec: dict  # CASE_PARAMS as SX (parameters; nominal: zeros)
     theta: ca.SX
+    ground: mdl.Ground | None = None  # None = rigid; else SX stiffness, damping
     phases: dict = field(default_factory=dict)
 
     def end_time(self):
@@ -140,12 +159,15 @@ class Problem:
         """A decision vector of this NLP, all zero."""
         return np.zeros(self.builder.size)
 
-    def params(self, start, goal, span=1.0, leg=(0.95, 0.0), offsets=None) -> np.ndarray:
-        """The parameter vector; offsets default to the config's cases."""
-        offsets = self.config.cases[1:] if offsets is None else offsets
-        if len(offsets) != self.n_cases - 1:
-            raise ValueError(f"expected {self.n_cases - 1} offsets, got {len(offsets)}")
-        return np.array([*start, *goal, span, *leg, *offsets], float)
+    def params(self, start, goal, span=1.0, leg=(0.95, 0.0), cases=None) -> np.ndarray:
+        """The parameter vector; cases (CaseSpecs, nominal first) default to
+        the config's. Their layout (compliant or not, touchdown twins) must be
+        the one the problem was built for."""
+        cases = self.config.cases if cases is None else cases
+        if case_layout(cases) != case_layout(self.config.cases):
+            raise ValueError("these cases do not have the layout the problem was built for")
+        values = [_case_values(c) for c in cases[1:]]
+        return np.array([*start, *goal, span, *leg, *(v for row in values for v in row)], float)
 
     @staticmethod
     def param(params: np.ndarray, name: str) -> float:
@@ -176,14 +198,16 @@ class Problem:
 
     def read_case(self, x: np.ndarray, c: int) -> dict:
         """Per-phase arrays of case c; accel is NaN where the NLP has none
-        (robust: the acceleration is the shared profile)."""
+        (robust: the acceleration is the shared profile); deflection is the
+        ground's (zeros on rigid ground)."""
         out = {"theta": float(self.unpack(x, f"c{c}_theta")[0, 0])}
         for name in PHASES:
             ph = {key: self.unpack(x, f"c{c}_{name}_{key}") for key in ("body", "setpoint")}
             ph["duration"] = float(self.unpack(x, f"c{c}_{name}_duration")[0, 0])
-            acc = f"c{c}_{name}_accel"
+            acc, defl = f"c{c}_{name}_accel", f"c{c}_{name}_deflection"
             n = ph["body"].shape[1]
             ph["accel"] = self.unpack(x, acc) if self.has(acc) else np.full((1, n), np.nan)
+            ph["deflection"] = self.unpack(x, defl) if self.has(defl) else np.zeros((1, n))
             out[name] = ph
         return out
 
@@ -195,16 +219,26 @@ class Problem:
         return values, r0_0, dr0_0
 
 
-CASE_ARRAYS = ("body", "setpoint", "accel", "duration")
+CASE_ARRAYS = ("body", "setpoint", "accel", "duration", "deflection")
+
+
+def _case_values(spec) -> list:
+    k = 0.0 if math.isinf(spec.ground_stiffness) else spec.ground_stiffness
+    return [spec.offset, spec.height_error, spec.speed_error, k, spec.ground_damping]
 
 
 def build_problem(config: PlannerConfig) -> Problem:
     config.validate()
     b = NlpBuilder()
-    n_cases = len(config.cases)
-    params = ca.SX.sym("p", N_FIXED_PARAMS + n_cases - 1)
+    specs = config.cases
+    n_cases = len(specs)
+    nc = len(CASE_PARAMS)
+    params = ca.SX.sym("p", N_FIXED_PARAMS + nc * (n_cases - 1))
     h0, v0, h1, v1, span, r0_start, dr0_start = (params[i] for i in range(N_FIXED_PARAMS))
-    offsets = [ca.SX(0.0)] + [params[N_FIXED_PARAMS + i] for i in range(n_cases - 1)]
+    case_params = [dict.fromkeys(CASE_PARAMS, ca.SX(0.0))] + [
+        {k: params[N_FIXED_PARAMS + nc * i + j] for j, k in enumerate(CASE_PARAMS)}
+        for i in range(n_cases - 1)
+    ]
     robust = config.method == "robust"
     p = config.model
 
@@ -215,19 +249,31 @@ def build_problem(config: PlannerConfig) -> Problem:
         def profile(t):
             return profile_expressions(basis, shared, t)
 
-    cases = [_case_variables(b, config, c, offsets[c], profile) for c in range(n_cases)]
+    cases = [
+        _case_variables(b, config, c, case_params[c], specs[c].compliant, profile)
+        for c in range(n_cases)
+    ]
     for case in cases:
         _dynamics(b, config, case, profile)
         _phase_links(b, case, link_setpoint=not robust)
         _guards_and_paths(b, p, case)
         _gait_limits(b, config, case)
-        _apex_conditions(b, case, h0 - case.offset, v0, h1, v1)
+        sp = case.spec
+        y_start = h0 - sp["offset"] + sp["height_error"]
+        twin = touchdown_twin(specs, case.index)
+        slack = None
+        if twin != case.index:
+            slack = b.var(f"c{case.index}_goal_slack", (1, 1), 0.0, 1.0)
+            b.cost += slack
+        _apex_conditions(b, case, y_start, v0 + sp["speed_error"], h1, v1, slack)
+        if twin != case.index:
+            b.equal(case.theta, cases[twin].theta)
         if robust:
             _link_to_profile(b, case, profile)
             b.constrain(span - case.end_time(), 0.0, np.inf)
 
     nominal = cases[0]
-    b.cost = _apex_leg_cost(config, nominal)
+    b.cost += _apex_leg_cost(config, nominal)
     if robust:
         start_leg = ca.vertcat(shared["r0_0"], shared["dr0_0"])
         # Control points past the longest case touch no constraint; a tiny
@@ -258,10 +304,11 @@ def build_problem(config: PlannerConfig) -> Problem:
     return Problem(config, b, nlp, bounds, basis, n_cases)
 
 
-def _case_variables(b: NlpBuilder, config: PlannerConfig, c: int, offset, profile) -> Case:
+def _case_variables(b: NlpBuilder, config: PlannerConfig, c, spec, compliant, profile) -> Case:
     p = config.model
     theta = b.var(f"c{c}_theta", (1, 1), -1.2, 1.2)
-    case = Case(c, offset, theta)
+    ground = mdl.Ground(spec["ground_stiffness"], spec["ground_damping"]) if compliant else None
+    case = Case(c, spec, theta, ground)
     start_time = ca.SX(0.0)
     body_lb = np.array([[-5.0], [0.0], [-1.0], [-10.0]])
     body_ub = np.array([[20.0], [5.0], [20.0], [10.0]])
@@ -273,6 +320,10 @@ def _case_variables(b: NlpBuilder, config: PlannerConfig, c: int, offset, profil
         sp = b.var(f"{pre}_setpoint", (2, n), sp_lb, sp_ub)
         dur = b.var(f"{pre}_duration", (1, 1), 0.02, 3.0)
         phase = Phase(name, body, sp, None, dur, start_time, pre)
+        if compliant and name == "stance":
+            # Deflection d [l0], down positive: an undamped ground never pulls,
+            # so d >= 0 is no restriction; the bound keeps IPOPT near it.
+            phase.deflection = b.var(f"{pre}_deflection", (1, n), -0.1, 0.5)
         if profile is None:
             phase.accel = b.var(f"{pre}_accel", (1, n), -p.accel_max, p.accel_max)
         else:
@@ -286,9 +337,20 @@ def _flight_rhs(body):
     return ca.vertcat(body[2], body[3], 0.0, -mdl.GRAVITY)
 
 
-def _stance_rhs(p, body, sp):
-    ax, ay = mdl.stance_accel(p, body[0], body[1], body[2], body[3], sp[0], sp[1])
-    return ca.vertcat(body[2], body[3], ax, ay)
+def _stance_rhs(p, ground, state, sp):
+    return _stance_eval(p, ground, state, sp)[0]
+
+
+def _stance_eval(p, ground, state, sp):
+    """(state derivative, leg force, leg length) in stance; ground None = rigid."""
+    x, y, vx, vy = (state[i] for i in range(4))
+    if ground is None:
+        ax, ay = mdl.stance_accel(p, x, y, vx, vy, sp[0], sp[1])
+        force = mdl.leg_force(p, x, y, vx, vy, sp[0], sp[1])
+        return ca.vertcat(vx, vy, ax, ay), force, mdl.leg_length(x, y)
+    d = state[4]
+    ax, ay, dd, force = mdl.compliant_stance(p, ground, x, y, vx, vy, d, sp[0], sp[1])
+    return ca.vertcat(vx, vy, ax, ay, dd), force, mdl.leg_length(x, y + d)
 
 
 def _dynamics(b: NlpBuilder, config: PlannerConfig, case: Case, profile) -> None:
@@ -302,15 +364,16 @@ def _dynamics(b: NlpBuilder, config: PlannerConfig, case: Case, profile) -> None
                 fa, fb = _flight_rhs(xa), _flight_rhs(xb)
                 b.equal(xb, xa + h / 2 * (fa + fb))
                 continue
-            fa = _stance_rhs(p, xa, phase.setpoint[:, j])
-            fb = _stance_rhs(p, xb, phase.setpoint[:, j + 1])
+            xa, xb = phase.state(j), phase.state(j + 1)
+            fa = _stance_rhs(p, case.ground, xa, phase.setpoint[:, j])
+            fb = _stance_rhs(p, case.ground, xb, phase.setpoint[:, j + 1])
             if config.collocation == "trapezoidal":
                 b.equal(xb, xa + h / 2 * (fa + fb))
             else:
                 xm = (xa + xb) / 2 + h / 8 * (fa - fb)
                 spm = _midpoint_setpoint(phase, j, profile, b)
                 phase.midpoints.append((xm, spm))
-                fm = _stance_rhs(p, xm, spm)
+                fm = _stance_rhs(p, case.ground, xm, spm)
                 b.equal(xb, xa + h / 6 * (fa + 4 * fm + fb))
         if config.method == "min_effort":
             _integrate_node_setpoint(b, phase)
@@ -347,6 +410,8 @@ def _phase_links(b: NlpBuilder, case: Case, link_setpoint: bool) -> None:
     foot_dx = td_sp[0] * ca.sin(case.theta)
     b.equal(s.body[:, 0], ca.vertcat(-foot_dx, td_body[1], td_body[2], td_body[3]))
     b.equal(a.body[:, 0], s.body[:, -1])
+    if s.deflection is not None:
+        b.equal(s.deflection[0, 0], 0.0)  # each step lands on an undeflected patch
     if link_setpoint:
         for prev, nxt in ((d, s), (s, a)):
             b.equal(nxt.setpoint[:, 0], prev.setpoint[:, -1])
@@ -362,10 +427,7 @@ def _guards_and_paths(b: NlpBuilder, p, case: Case) -> None:
     for j in range(d.n - 1):
         b.constrain(mdl.touchdown_guard(d.body[1, j], d.setpoint[0, j], 0.0, cos_t), 0.0, np.inf)
     # Lift-off guard, and a leg that pushes (never pulls) throughout stance.
-    forces = [
-        mdl.leg_force(p, *(s.body[i, j] for i in range(4)), s.setpoint[0, j], s.setpoint[1, j])
-        for j in range(s.n)
-    ]
+    forces = [_stance_eval(p, case.ground, s.state(j), s.setpoint[:, j])[1] for j in range(s.n)]
     b.equal(forces[-1], 0.0)
     for f in forces[:-1]:
         b.constrain(f, 0.0, np.inf)
@@ -377,11 +439,10 @@ def _gait_limits(b: NlpBuilder, config: PlannerConfig, case: Case) -> None:
     if not lim.active:
         return
     s = case.phases["stance"]
-    points = [(s.body[:, j], s.setpoint[:, j]) for j in range(s.n)] + s.midpoints
-    for body, sp in points:
-        r = mdl.leg_length(body[0], body[1])
+    points = [(s.state(j), s.setpoint[:, j]) for j in range(s.n)] + s.midpoints
+    for state, sp in points:
+        _, force, r = _stance_eval(p, case.ground, state, sp)
         if lim.max_leg_force:
-            force = mdl.leg_force(p, *(body[i] for i in range(4)), sp[0], sp[1])
             b.constrain(force, -np.inf, lim.max_leg_force)
         if lim.min_leg_length:
             b.constrain(r, lim.min_leg_length, np.inf)
@@ -398,11 +459,31 @@ def _apex_leg_cost(config: PlannerConfig, nominal: Case):
     return lim.apex_leg_weight * (r0_end - lim.apex_leg_length) ** 2
 
 
-def _apex_conditions(b: NlpBuilder, case: Case, y_start, v_start, y_goal, v_goal) -> None:
+def _apex_conditions(b: NlpBuilder, case: Case, y_start, v_start, y_goal, v_goal, slack=None):
+    """Start apex exactly; goal apex exactly, or within +-slack in height and
+    speed. Why a slack: a case that touches down with an earlier one (equal
+    drop: a soft-ground or a start-speed-error case) meets the same input at
+    the same time with the same leg angle, its stance overlapping its twin's.
+    Exactly, IPOPT finds that locally infeasible (start speed +-0.01; the
+    height cases with one soft ground at 2-10x the leg's stiffness; even 40
+    control points), and where it converged (one soft case alone) the testing
+    simulation showed goal errors of 0.04-0.16: the stance nodes resolve the
+    ground's fast mode (time constant about (b + b_g) / k_g, 0.009 at 10x the
+    leg's stiffness, against a node spacing near 0.013) too coarsely, and an
+    exact goal let the NLP live off that error. So such cases get their goal
+    as closely as the input allows: each has a slack, its larger goal error
+    (height or speed, leg units), and the cost is the sum of the slacks; with
+    it the plan's goal errors and the simulation's agree (test_cases.py)."""
     first = case.phases["descent"].body[:, 0]
     last = case.phases["ascent"].body[:, -1]
     b.equal(first, ca.vertcat(0.0, y_start, v_start, 0.0))
-    b.equal(last[1:], ca.vertcat(y_goal, v_goal, 0.0))
+    if slack is None:
+        b.equal(last[1:], ca.vertcat(y_goal, v_goal, 0.0))
+        return
+    b.equal(last[3], 0.0)
+    for err in (last[1] - y_goal, last[2] - v_goal):
+        b.constrain(err + slack, 0.0, np.inf)
+        b.constrain(slack - err, 0.0, np.inf)
 
 
 def _effort(case: Case):

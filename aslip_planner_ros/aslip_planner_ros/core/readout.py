@@ -7,8 +7,7 @@ import math
 import numpy as np
 
 from . import gait
-from . import model as mdl
-from .config import PlannerConfig
+from .config import PlannerConfig, touchdown_twin
 from .ipopt import RawSolution
 from .plan import CaseTrajectory, Plan, SetpointProfile, TouchdownSchedule
 from .problem import PHASES, Problem
@@ -21,13 +20,17 @@ TAIL_HOLD = 0.25
 def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
     problem, x = raw.problem, raw.x
     cases = [problem.read_case(x, c) for c in range(problem.n_cases)]
-    trajectories = [
-        _trajectory(config.model, offset, case) for offset, case in zip(config.cases, cases)
-    ]
+    specs = config.cases
+    trajectories = [_trajectory(config.model, spec, case) for spec, case in zip(specs, cases)]
     if problem.robust:
         setpoint, residual = _robust_setpoint(problem, raw, trajectories)
         raw.stats.linking_residual = residual
-        pts = sorted((t.t_touchdown, t.theta) for t in trajectories)
+        # Cases of equal drop share one touchdown (time and angle): one point.
+        pts = sorted(
+            (t.t_touchdown, t.theta)
+            for i, t in enumerate(trajectories)
+            if touchdown_twin(specs, i) == i
+        )
         # Cases are few (5 by default): monotone cubic interpolation between them
         # leaves 10x smaller apex errors at the disturbances in between than linear.
         touchdown = TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "pchip")
@@ -52,8 +55,8 @@ def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
 def gait_record(config: PlannerConfig, cases: list) -> dict:
     """gait.METRICS at the stance nodes of every case, and their worst."""
     per_case = [
-        gait.stance_figures(config.model, c["stance"]["body"], c["stance"]["setpoint"])
-        for c in cases
+        gait.stance_figures(config.model, *_stance_arrays(spec, c["stance"]))
+        for spec, c in zip(config.cases, cases)
     ]
     return {"worst": gait.worst(per_case), "cases": per_case}
 
@@ -120,8 +123,14 @@ def _touchdown_index(tr: CaseTrajectory) -> int:
     return tr.phase.index(1) - 1
 
 
-def _trajectory(p, offset, case) -> CaseTrajectory:
-    cols = {k: [] for k in ("time", "phase", "x", "y", "vx", "vy", "r0", "dr0", "accel", "force")}
+def _stance_arrays(spec, stance: dict) -> tuple:
+    """(body, set point, ground, deflection): gait.stance_force's arguments."""
+    return stance["body"], stance["setpoint"], spec.ground, stance["deflection"]
+
+
+def _trajectory(p, spec, case) -> CaseTrajectory:
+    keys = ("time", "phase", "x", "y", "vx", "vy", "r0", "dr0", "accel", "force", "deflection")
+    cols = {k: [] for k in keys}
     t0 = 0.0
     foot_x = 0.0
     for i, name in enumerate(PHASES):
@@ -132,21 +141,20 @@ def _trajectory(p, offset, case) -> CaseTrajectory:
         if name == "stance":
             foot_x = cols["x"][-1] - body[0, 0]
         xs = body[0] + (foot_x if name != "descent" else 0.0)
-        force = (
-            mdl.leg_force(p, body[0], body[1], body[2], body[3], sp[0], sp[1])
-            if name == "stance"
-            else np.zeros(n)
-        )
+        force = np.zeros(n)
+        if name == "stance":
+            force = gait.stance_force(p, *_stance_arrays(spec, ph))[0]
         for key, val in zip(
-            ("time", "x", "y", "vx", "vy", "r0", "dr0", "accel", "force"),
-            (t, xs, body[1], body[2], body[3], sp[0], sp[1], acc[0], force),
+            ("time", "x", "y", "vx", "vy", "r0", "dr0", "accel", "force", "deflection"),
+            (t, xs, body[1], body[2], body[3], sp[0], sp[1], acc[0], force, ph["deflection"][0]),
         ):
             cols[key].extend(float(v) for v in val)
         cols["phase"].extend([i] * n)
         t0 += ph["duration"]
     d, s = case["descent"]["duration"], case["stance"]["duration"]
     return CaseTrajectory(
-        offset=float(offset),
+        offset=float(spec.offset),
+        spec=spec.to_dict(),
         theta=case["theta"],
         t_touchdown=d,
         t_liftoff=d + s,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import ipopt
+from . import gait, ipopt
 from .config import FALLBACKS, PlannerConfig
 from .ipopt import WARM, WARM_LBFGS, Deadline, RawSolution
 from .plan import Plan
@@ -82,13 +82,17 @@ def robust_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     nom_case = nominal.problem.read_case(nominal.x, 0)
     nominal_leg = tuple(nom_case["descent"]["setpoint"][:, 0])  # the given one, if given
     durations = []
-    for c, offset in enumerate(config.cases):
-        case = nom_case
-        if c:
-            case_start = (start[0] - offset, start[1])
+    rigid_seeds = {(0.0, 0.0): nom_case}  # by (drop, speed error): one solve each
+    for c, spec in enumerate(config.cases):
+        key = (spec.drop, spec.speed_error)
+        if key not in rigid_seeds:
+            case_start = (start[0] + spec.drop, start[1] + spec.speed_error)
             seed = solve_min_effort(config, case_start, goal, nominal_leg, nominal.x, deadline)
-            if seed.stats.success:
-                case = seed.problem.read_case(seed.x, 0)
+            ok = seed.stats.success
+            rigid_seeds[key] = seed.problem.read_case(seed.x, 0) if ok else nom_case
+        case = rigid_seeds[key]
+        if spec.compliant:
+            case = _soft_ground_seed(config, spec, case)
         problem.fill_case(x0, c, case)
         durations.append(sum(case[n]["duration"] for n in PHASES))
     span = config.span_margin * max(durations)
@@ -99,10 +103,22 @@ def robust_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     return x0, problem.params(start, goal, span=span, leg=leg or DEFAULT_LEG)
 
 
+def _soft_ground_seed(config: PlannerConfig, spec, case: dict) -> dict:
+    """A rigid-ground case seed for a compliant-ground case: the same body
+    motion, the ground deflected as a static spring under the rigid step's
+    vertical force (the NLP then finds the compliant motion)."""
+    stance = dict(case["stance"])
+    body, sp = stance["body"], stance["setpoint"]
+    force, r = gait.stance_force(config.model, body, sp)
+    d = np.maximum(force, 0.0) * body[1] / r / spec.ground_stiffness
+    stance["deflection"] = d[None, :]
+    return {**case, "stance": stance}
+
+
 def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None, leg=None) -> RawSolution:
     x0, params = robust_seed(config, start, goal, deadline, leg)
     raw = ipopt.solve(config, params, x0, deadline=deadline)
-    raw.stats.hessian = config.cold_hessian
+    raw.stats.hessian = config.cold_hessian_used
     return raw
 
 

@@ -128,13 +128,15 @@ def cmd_closed_loop(ns) -> int:
         max_leg_force=ns.max_leg_force,
         min_leg_length=ns.min_leg_length,
         apex_leg_length=ns.apex_leg_length,
+        case_set=ns.case_set,
     )
     if ns.library:
         planner["library"] = str(Path(ns.library).resolve())
     sim = loop_sim_params(ns)
     out = Path(ns.out_dir)
     print(
-        f"closed loop: {ns.steps} steps, {ns.method} planner, terrain {ns.terrain} "
+        f"closed loop: {ns.steps} steps, {ns.method} planner ({ns.case_set} cases), "
+        f"terrain {ns.terrain} "
         f"{ns.terrain_args or ''}, bumps uniform in [-{ns.disturbance}, {ns.disturbance}] m "
         f"(seed {ns.seed}), goal {describe_goal(ns)} ...",
         flush=True,
@@ -172,6 +174,9 @@ def loop_sim_params(ns) -> dict:
         sim["terrain_file"] = str(Path(ns.terrain_file).resolve())
     if ns.goal_schedule:
         sim.update(goal_mode="schedule", goal_schedule=[float(v) for v in ns.goal_schedule])
+    if ns.ground_stiffness:
+        sim["ground_stiffness"] = [float(v) for v in ns.ground_stiffness]
+        sim["ground_damping"] = float(ns.ground_damping)
     return sim
 
 

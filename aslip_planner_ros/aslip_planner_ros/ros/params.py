@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
+from ..core.cases import CaseSetOptions, case_set
 from ..core.config import DEFAULT_OFFSETS, FALLBACKS, PlannerConfig
 from ..core.gait import GaitLimits
 from ..core.model import ModelParams, Units
@@ -33,6 +34,25 @@ PLANNER_PARAMETERS = {
         ParameterDescriptor(
             description="ground-height errors of the robust cases, nondimensional [l0]"
         ),
+    ),
+    "case_set": (
+        "height",
+        ParameterDescriptor(
+            description="robust cases: height (the paper's) | height+impedance (and soft "
+            "ground) | all (and start-speed errors); core.cases"
+        ),
+    ),
+    "ground_stiffness_ratios": (
+        list(CaseSetOptions.ground_stiffness_ratios),
+        ParameterDescriptor(description="soft-ground cases: ground stiffness / leg stiffness"),
+    ),
+    "ground_damping_ratio": (
+        CaseSetOptions.ground_damping_ratio,
+        _float(0.0, 100.0, "soft-ground cases: ground damping / leg damping"),
+    ),
+    "speed_errors": (
+        list(CaseSetOptions.speed_errors),
+        ParameterDescriptor(description="start-speed error cases, nondimensional [sqrt(g l0)]"),
     ),
     "linking": ("linear", ParameterDescriptor(description="input linking: linear | cubic")),
     "nodes": (
@@ -166,9 +186,15 @@ def planner_settings(node) -> PlannerSettings:
     """Read the parameters into core settings; ValueError if they do not fit."""
     g = {name: node.get_parameter(name).value for name in PLANNER_PARAMETERS}
     model = ModelParams(stiffness=g["stiffness"], damping=g["damping"], accel_max=g["accel_limit"])
+    options = CaseSetOptions(
+        offsets=tuple(float(v) for v in g["disturbances"]),
+        ground_stiffness_ratios=tuple(float(v) for v in g["ground_stiffness_ratios"]),
+        ground_damping_ratio=float(g["ground_damping_ratio"]),
+        speed_errors=tuple(float(v) for v in g["speed_errors"]),
+    )
     config = PlannerConfig(
         method=g["method"],
-        offsets=tuple(float(v) for v in g["disturbances"]),
+        disturbances=case_set(str(g["case_set"]), model, options),
         linking=g["linking"],
         nodes=tuple(int(v) for v in g["nodes"]),
         control_points=int(g["control_points"]),

@@ -1,0 +1,180 @@
+"""Disturbance cases as data: soft ground and start-speed errors in the robust NLP.
+
+Every plan is checked by the independent testing simulation: a case the plan
+says it meets exactly must be met there, and a case it meets as closely as the
+input allows must show there the goal error the plan predicts.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aslip_planner_ros.core.cases import NOMINAL, CaseSetOptions, CaseSpec, case_set
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.library import GaitLibrary
+from aslip_planner_ros.core.model import Ground, ModelParams
+from aslip_planner_ros.core.plan import Plan, PlanFileError
+from aslip_planner_ros.core.simulate import simulate
+from aslip_planner_ros.core.solver import plan_step, plan_step_raw
+
+START, GOAL = (1.1, 1.0), (1.15, 1.1)
+LEG = (0.9, 0.0)
+SOFT = (CaseSpec(0.0, 40.0, 0.89), CaseSpec(0.0, 200.0, 0.89))
+REFERENCE = Path(__file__).parent / "data" / "height_plan_reference.json"
+
+
+def _err(r) -> float:
+    assert r.success, r.reason
+    return max(abs(r.apex_height_error), abs(r.apex_speed_error))
+
+
+@pytest.fixture(scope="module")
+def height_plan():
+    return plan_step(PlannerConfig(), START, GOAL, leg=LEG)
+
+
+@pytest.fixture(scope="module")
+def combined_plan():
+    cfg = PlannerConfig(disturbances=case_set("height+impedance", ModelParams()))
+    return plan_step(cfg, START, GOAL, leg=LEG)
+
+
+def test_case_sets_and_specs():
+    m = ModelParams()
+    assert case_set("height", m) == PlannerConfig().disturbances
+    soft = case_set("height+impedance", m)
+    assert [c.ground_stiffness for c in soft if c.compliant] == [40.0, 200.0]
+    every = case_set("all", m, CaseSetOptions(speed_errors=(0.01,)))
+    assert every[-1] == CaseSpec(speed_error=0.01)
+    cfg = PlannerConfig(disturbances=(0.1, NOMINAL, 0.1, {"offset": -0.1}))
+    assert cfg.cases == (NOMINAL, CaseSpec(0.1), CaseSpec(-0.1))  # nominal first, once each
+    assert PlannerConfig(method="min_effort", disturbances=soft).cases == (NOMINAL,)
+    spec = SOFT[0]
+    assert json.loads(json.dumps(spec.to_dict()))["ground_stiffness"] == 40.0
+    assert CaseSpec.from_dict(NOMINAL.to_dict()) == NOMINAL  # rigid: null and back to inf
+    with pytest.raises(ValueError, match="case set"):
+        case_set("mud", m)
+    with pytest.raises(ValueError, match="ratio"):
+        case_set("height+impedance", m, CaseSetOptions(ground_stiffness_ratios=(-1.0,)))
+    for bad in (CaseSpec(speed_error=math.nan), CaseSpec(0.0, 0.0, 1.0), CaseSpec(0.6)):
+        with pytest.raises(ValueError):
+            PlannerConfig(disturbances=(bad,)).validate()
+
+
+def test_configs_written_with_offsets_still_read():
+    old = PlannerConfig().to_dict()
+    old.pop("disturbances")
+    old["offsets"] = [0.1, -0.1]
+    assert PlannerConfig.from_dict(old).cases == (NOMINAL, CaseSpec(0.1), CaseSpec(-0.1))
+
+
+def test_height_cases_plan_as_before():
+    """The default (rigid, height-only) plan equals the one planned before cases
+    were specs: same iterations, set point and touchdown schedule."""
+    ref = json.loads(REFERENCE.read_text())
+    plan = plan_step(PlannerConfig(), tuple(ref["start"]), tuple(ref["goal"]))
+    assert plan.solver.iterations == ref["iterations"]
+    np.testing.assert_allclose(plan.setpoint.breaks, ref["breaks"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(plan.setpoint.accel_coeffs, ref["coeffs"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(plan.touchdown.angles, ref["angles"], rtol=0, atol=1e-9)
+
+
+def test_one_soft_ground_case_and_the_simulation_agree():
+    """A soft-ground case shares the nominal case's touchdown, so the plan meets
+    its goal as closely as the input allows; the independent simulation on
+    that ground shows the goal error the plan predicts."""
+    cfg = PlannerConfig(disturbances=(SOFT[1],))
+    plan = plan_step(cfg, START, GOAL, leg=LEG)
+    (h0, v0), (h1, v1) = plan.goal_errors()
+    assert max(abs(h0), abs(v0)) < 1e-6
+    soft = plan.cases[1]
+    assert soft.case == SOFT[1] and max(soft.deflection) > 0.01  # the ground gave way
+    r = simulate(plan, 0.0, ground=SOFT[1].ground)
+    assert abs(r.apex_height_error - h1) < 2e-3 and abs(r.apex_speed_error - v1) < 2e-3
+    assert _err(simulate(plan, 0.0)) < 1e-3
+
+
+def test_combined_plan_keeps_the_height_cases_and_beats_height_only_on_soft_ground(
+    height_plan, combined_plan
+):
+    plan = combined_plan
+    for d in (-0.1, -0.05, 0.05, 0.1):  # optimised
+        assert _err(simulate(plan, d)) < 1e-3
+    for d in (-0.075, -0.025, 0.025, 0.075):  # between them
+        assert _err(simulate(plan, d)) < 1e-2
+    # The soft cases share the nominal case's touchdown: one angle, one point.
+    thetas = [c.theta for c in plan.cases]
+    assert thetas[5] == pytest.approx(thetas[0], abs=1e-9) == thetas[6]
+    assert len(plan.touchdown.times) == 5
+    errors = plan.goal_errors()
+    for i, spec in ((5, SOFT[0]), (6, SOFT[1])):
+        r = simulate(plan, 0.0, ground=spec.ground)
+        # The independent simulation reproduces the goal error the plan predicts ...
+        assert abs(r.apex_height_error - errors[i][0]) < 2e-3
+        assert abs(r.apex_speed_error - errors[i][1]) < 2e-3
+        # ... which is smaller than the height-only plan's on that ground.
+        assert _err(r) < 0.8 * _err(simulate(height_plan, 0.0, ground=spec.ground))
+
+
+def test_start_speed_error_cases(height_plan):
+    dv = 0.02
+    cfg = PlannerConfig(
+        disturbances=case_set(
+            "all",
+            ModelParams(),
+            CaseSetOptions(ground_stiffness_ratios=(10.0,), speed_errors=(dv, -dv)),
+        )
+    )
+    plan = plan_step(cfg, START, GOAL, leg=LEG)
+    errors = plan.goal_errors()
+    for i, e in ((-2, dv), (-1, -dv)):
+        assert plan.cases[i].case.speed_error == e
+        r = simulate(plan, 0.0, start_error=(0.0, e))
+        assert abs(r.apex_height_error - errors[i][0]) < 2e-3
+        assert abs(r.apex_speed_error - errors[i][1]) < 2e-3
+        assert _err(r) < 0.8 * _err(simulate(height_plan, 0.0, start_error=(0.0, e)))
+    for d in (-0.1, 0.1):
+        assert _err(simulate(plan, d)) < 1e-3
+
+
+def test_plan_file_records_cases(combined_plan, tmp_path):
+    path = tmp_path / "plan.json"
+    combined_plan.save(path)
+    d = json.loads(path.read_text())
+    assert d["format_version"] == 3
+    assert d["cases"][5]["spec"]["ground_stiffness"] == 40.0
+    assert d["cases"][0]["spec"]["ground_stiffness"] is None
+    back = Plan.load(path)
+    assert [c.case for c in back.cases] == [c.case for c in combined_plan.cases]
+    assert (
+        PlannerConfig.from_dict(back.config).cases
+        == PlannerConfig.from_dict(combined_plan.config).cases
+    )
+    # A version 2 file: cases had an offset alone, rigid ground.
+    for c in d["cases"]:
+        c.pop("spec"), c.pop("deflection")
+    d["format_version"] = 2
+    old = Plan.from_dict(d)
+    assert old.cases[5].case == CaseSpec(0.0) and not any(old.cases[5].deflection)
+    d["format_version"] = 4
+    with pytest.raises(PlanFileError, match="format_version"):
+        Plan.from_dict(d)
+
+
+def test_a_library_warm_starts_the_combined_case_set():
+    cfg = PlannerConfig(disturbances=(0.1, -0.1, SOFT[1]))
+    plan, raw = plan_step_raw(cfg, START, GOAL)
+    lib = GaitLibrary.empty(cfg)
+    lib.add("robust", (*START, *GOAL), raw, plan)
+    assert lib.serves(cfg) and not lib.serves(PlannerConfig(disturbances=(0.1, -0.1)))
+    warm = plan_step(cfg, (1.11, 1.01), (1.14, 1.09), library=lib)
+    assert warm.solver.warm_start
+    assert _err(simulate(warm, 0.1)) < 1e-3
+    r = simulate(warm, 0.0, ground=SOFT[1].ground)
+    assert abs(r.apex_speed_error - warm.goal_errors()[3][1]) < 2e-3
+    assert Ground(200.0, 0.89) == SOFT[1].ground
