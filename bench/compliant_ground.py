@@ -3,7 +3,8 @@ height-robust (the paper's cases) and the combined case sets (core.cases).
 
 Plans for the steady gait and --pairs pairs of the wide sample, each method
 solved --repeats times per pair (cold; the NLPs are built before timing);
-per method: pairs solved, median solve time and its ratio to the
+per method: pairs solved, median time of the whole plan_step call (seeds,
+retries and any staged solve included) and its ratio to the
 height-robust plan's (median over pairs of the per-pair ratio of medians,
 measured in this run). Then each plan simulated over ground offsets
 {-0.1, -0.05, 0, 0.05, 0.1} x ground stiffnesses (core.model.Ground, in series
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 
 import numpy as np
 
@@ -67,8 +69,9 @@ def timed_plans(cfgs: dict, pairs, repeats: int) -> tuple:
             got, t = None, []
             for _ in range(repeats):
                 try:
+                    t0 = time.perf_counter()
                     got = plan_step(cfg, start, goal)
-                    t.append(got.solver.wall_time)
+                    t.append(time.perf_counter() - t0)
                 except PlanningError as exc:
                     print(f"  {method} {start} -> {goal}: {exc.code}", flush=True)
                     got = None

@@ -105,7 +105,8 @@ def method_stats(records, method: str, case_set_name: str) -> dict:
     return {
         "plans": len(recs),
         "solved": len(solved),
-        "solve_median": q([r["wall_time"] for r in solved], 50),
+        # The whole plan_step call: a staged solve (solver.staged_seed) is two NLPs.
+        "solve_median": q([r["total_time"] for r in solved], 50),
         "simulations": len(sims),
         "sim_fail": (len(sims) - len(ok)) / len(sims) if sims else math.nan,
         "err_median": q([_err(s) for s in ok], 50),
@@ -120,11 +121,11 @@ def method_stats(records, method: str, case_set_name: str) -> dict:
 
 
 def solve_time_ratio(records) -> float:
-    """Median over pairs of combined / height-robust solve time."""
+    """Median over pairs of combined / height-robust plan_step call time."""
     t = {}
     for r in records:
         if r["solved"] and r["method"] in ("robust", "combined"):
-            t.setdefault(r["pair"], {})[r["method"]] = r["wall_time"]
+            t.setdefault(r["pair"], {})[r["method"]] = r["total_time"]
     ratios = [v["combined"] / v["robust"] for v in t.values() if len(v) == 2]
     return float(np.median(ratios)) if ratios else math.nan
 
@@ -134,7 +135,7 @@ def markdown(records) -> str:
     stats = {m: method_stats(records, m, name) for m in METHODS}
     rows = [
         ("plans solved", lambda s: f"{s['solved']}/{s['plans']}"),
-        ("solve time median [s]", lambda s: f"{s['solve_median']:.3f}"),
+        ("plan call time median [s]", lambda s: f"{s['solve_median']:.3f}"),
         ("simulated disturbances that failed", lambda s: f"{100 * s['sim_fail']:.1f} %"),
         ("apex error median", lambda s: f"{s['err_median']:.1e}"),
         ("apex error 95th pct", lambda s: f"{s['err_p95']:.1e}"),
@@ -157,7 +158,7 @@ def markdown(records) -> str:
         "|---|---|---|---|",
         *(f"| {label} | {' | '.join(f(stats[m]) for m in METHODS)} |" for label, f in rows),
         "",
-        f"Solve time, combined over height-robust (median of per-pair ratios): "
+        f"Plan call time, combined over height-robust (median of per-pair ratios): "
         f"{solve_time_ratio(records):.2f}x.",
     ]
     return "\n".join(lines)

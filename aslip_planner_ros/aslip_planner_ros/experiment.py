@@ -47,11 +47,13 @@ def run_task(pair_id, start, goal, method, offsets, disturbances="height") -> di
     from .core.solver import PlanningError, plan_step
 
     rec = {"pair": pair_id, "method": method, "start": list(start), "goal": list(goal)}
+    config = study.config_for(method, disturbances)
     if disturbances != "height":
         rec["case_set"] = disturbances
+        _prepare_once(config)  # total_time is then the call's, not the NLP builds'
     t0 = time.perf_counter()
     try:
-        plan = plan_step(study.config_for(method, disturbances), start, goal)
+        plan = plan_step(config, start, goal)
         stats = plan.solver
     except PlanningError as exc:
         plan, stats = None, exc.stats
@@ -70,6 +72,18 @@ def run_task(pair_id, start, goal, method, offsets, disturbances="height") -> di
             rec.update(study.plan_figures(plan))
         rec["sim_time"] = time.perf_counter() - t1
     return rec
+
+
+_PREPARED: set = set()
+
+
+def _prepare_once(config) -> None:
+    """Build this worker process's NLPs and solvers for config (solver.prepare)."""
+    from .core.solver import prepare
+
+    if config.solver_key() not in _PREPARED:
+        prepare(config)
+        _PREPARED.add(config.solver_key())
 
 
 def read_records(path) -> list:

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .core.cases import CASE_SETS, case_set
 from .core.config import PlannerConfig
 from .core.library import GaitLibrary, consolidate, save_shard, solve_grid_point
 from .core.samples import WIDE
@@ -110,7 +111,9 @@ def cmd_library_build(ns) -> int:
         f"{ns.max_dheight:g} in height and {ns.max_dspeed:g} in speed), "
         f"{'Dask at ' + ns.scheduler if ns.scheduler else 'local process pool'}"
     )
-    path = build_library(ns.out, points, PlannerConfig(), ns.scheduler, ns.workers)
+    base = PlannerConfig()
+    config = base.with_(disturbances=case_set(ns.case_set, base.model))
+    path = build_library(ns.out, points, config, ns.scheduler, ns.workers)
     lib = GaitLibrary.load(path)
     ok = {m: int(lib._data[f"{m}_ok"].sum()) for m in ("robust", "min_effort")}
     print(f"library {path}: {len(lib)} points, solved {ok}")
@@ -147,6 +150,12 @@ def add_commands(sub) -> None:
     b.add_argument("--max-dheight", type=float, default=WIDE.max_dheight)
     b.add_argument("--max-dspeed", type=float, default=WIDE.max_dspeed)
     b.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    b.add_argument(
+        "--case-set",
+        choices=CASE_SETS,
+        default="height",
+        help="the robust cases the library serves (core.cases; default options)",
+    )
     b.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     b.set_defaults(func=cmd_library_build)
     i = lsub.add_parser("info", help="what a library holds")

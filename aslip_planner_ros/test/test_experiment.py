@@ -130,5 +130,5 @@ def test_disturbance_study_records_and_report(tmp_path):
     assert stats["combined"]["err_max_rigid"] < 1e-2 and stats["robust"]["err_max_rigid"] < 1e-2
     rep = _run(["report", str(out), "--figures", str(tmp_path / "fig")])
     assert rep.returncode == 0, rep.stderr[-2000:]
-    assert "combined robust" in rep.stdout and "Solve time, combined over" in rep.stdout
+    assert "combined robust" in rep.stdout and "Plan call time, combined over" in rep.stdout
     assert (tmp_path / "fig" / "disturbance_maps.png").stat().st_size > 10_000

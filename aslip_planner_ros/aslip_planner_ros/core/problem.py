@@ -258,16 +258,7 @@ def build_problem(config: PlannerConfig) -> Problem:
         _phase_links(b, case, link_setpoint=not robust)
         _guards_and_paths(b, p, case)
         _gait_limits(b, config, case)
-        sp = case.spec
-        y_start = h0 - sp["offset"] + sp["height_error"]
-        twin = touchdown_twin(specs, case.index)
-        slack = None
-        if twin != case.index:
-            slack = b.var(f"c{case.index}_goal_slack", (1, 1), 0.0, 1.0)
-            b.cost += slack
-        _apex_conditions(b, case, y_start, v0 + sp["speed_error"], h1, v1, slack)
-        if twin != case.index:
-            b.equal(case.theta, cases[twin].theta)
+        _case_apexes(b, case, cases[touchdown_twin(specs, case.index)], (h0, v0, h1, v1))
         if robust:
             _link_to_profile(b, case, profile)
             b.constrain(span - case.end_time(), 0.0, np.inf)
@@ -457,6 +448,21 @@ def _apex_leg_cost(config: PlannerConfig, nominal: Case):
         return ca.SX(0.0)
     r0_end = nominal.phases["ascent"].setpoint[0, -1]
     return lim.apex_leg_weight * (r0_end - lim.apex_leg_length) ** 2
+
+
+def _case_apexes(b: NlpBuilder, case: Case, twin: Case, apexes) -> None:
+    """Start and goal apex of a case in its own frame; a case that touches
+    down with an earlier one (its twin) has its leg angle and a goal slack."""
+    h0, v0, h1, v1 = apexes
+    sp = case.spec
+    slack = None
+    if twin is not case:
+        slack = b.var(f"c{case.index}_goal_slack", (1, 1), 0.0, 1.0)
+        b.cost += slack
+    y_start = h0 - sp["offset"] + sp["height_error"]
+    _apex_conditions(b, case, y_start, v0 + sp["speed_error"], h1, v1, slack)
+    if twin is not case:
+        b.equal(case.theta, twin.theta)
 
 
 def _apex_conditions(b: NlpBuilder, case: Case, y_start, v_start, y_goal, v_goal, slack=None):
