@@ -68,21 +68,15 @@ def plan_figures(plan) -> dict:
     }
 
 
-def optimised(sim: dict, case_set_name: str) -> bool:
-    """Whether a simulated disturbance is one of the combined plan's cases."""
-    from .core.cases import CaseSetOptions
-    from .core.model import ModelParams
-
-    opts = CaseSetOptions()
-    d, k, v = sim["offset"], sim.get("ground_stiffness"), sim.get("start_speed_error", 0.0)
-    heights = (0.0, *opts.offsets)
-    rigid_case = k is None and abs(v) < 1e-12 and any(abs(d - h) < 1e-9 for h in heights)
-    soft = [r * ModelParams().stiffness for r in opts.ground_stiffness_ratios]
-    soft_case = k is not None and abs(d) < 1e-9 and abs(v) < 1e-12
-    soft_case = soft_case and any(abs(k - s) < 1e-9 for s in soft)
-    speed_case = case_set_name == "all" and k is None and abs(d) < 1e-9
-    speed_case = speed_case and any(abs(v - s) < 1e-9 for s in opts.speed_errors)
-    return rigid_case or soft_case or speed_case
+def optimised(sim: dict, cases) -> bool:
+    """Whether a simulated disturbance is one of these cases (CaseSpecs: the
+    combined plan's config.cases); ground damping is the study's throughout."""
+    k = sim.get("ground_stiffness")
+    got = (sim["offset"], math.inf if k is None else k, sim.get("start_speed_error", 0.0))
+    return any(
+        np.allclose(got, (c.offset, c.ground_stiffness, c.speed_error), rtol=0, atol=1e-9)
+        for c in cases
+    )
 
 
 def _err(s: dict) -> float:
@@ -94,8 +88,9 @@ def method_stats(records, method: str, case_set_name: str) -> dict:
     solved = [r for r in recs if r["solved"]]
     sims = [s for r in solved for s in r["sims"]]
     ok = [s for s in sims if s["success"]]
-    at = [_err(s) for s in ok if optimised(s, case_set_name)]
-    between = [_err(s) for s in ok if not optimised(s, case_set_name)]
+    cases = config_for("combined", case_set_name).cases
+    at = [_err(s) for s in ok if optimised(s, cases)]
+    between = [_err(s) for s in ok if not optimised(s, cases)]
     rigid = [_err(s) for s in ok if s.get("ground_stiffness") is None]
     soft = [_err(s) for s in ok if s.get("ground_stiffness") is not None]
 

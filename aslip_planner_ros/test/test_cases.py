@@ -17,7 +17,7 @@ import pytest
 from aslip_planner_ros.core.cases import NOMINAL, CaseSetOptions, CaseSpec, case_set
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.library import GaitLibrary
-from aslip_planner_ros.core.model import Ground, ModelParams
+from aslip_planner_ros.core.model import ModelParams
 from aslip_planner_ros.core.plan import Plan, PlanFileError
 from aslip_planner_ros.core.simulate import simulate
 from aslip_planner_ros.core.solver import plan_step, plan_step_raw
@@ -177,4 +177,3 @@ def test_a_library_warm_starts_the_combined_case_set():
     assert _err(simulate(warm, 0.1)) < 1e-3
     r = simulate(warm, 0.0, ground=SOFT[1].ground)
     assert abs(r.apex_speed_error - warm.goal_errors()[3][1]) < 2e-3
-    assert Ground(200.0, 0.89) == SOFT[1].ground

@@ -18,6 +18,8 @@ from .model import Ground, ModelParams
 
 # Names of the case sets the CLI and the nodes offer (see case_set).
 CASE_SETS = ("height", "height+impedance", "all")
+# The paper's ground-height cases [l0] (PlannerConfig's default disturbances).
+HEIGHT_OFFSETS = (0.10, 0.05, -0.05, -0.10)
 
 
 @dataclass(frozen=True)
@@ -116,7 +118,7 @@ class CaseSetOptions:
         simulation shows it), so the height cases cover it.
     """
 
-    offsets: tuple = (0.10, 0.05, -0.05, -0.10)
+    offsets: tuple = HEIGHT_OFFSETS
     ground_stiffness_ratios: tuple = (2.0, 10.0)
     ground_damping_ratio: float = 1.0
     soft_offsets: tuple = (0.0,)

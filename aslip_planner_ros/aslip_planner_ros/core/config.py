@@ -5,14 +5,14 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
-from .cases import NOMINAL, CaseSpec, coerce, dedupe
+from .cases import HEIGHT_OFFSETS, NOMINAL, CaseSpec, coerce, dedupe
 from .gait import GaitLimits
 from .model import ModelParams
 from .setpoint import LINKING_METHODS
 
 METHODS = ("robust", "min_effort")
 COLLOCATION_SCHEMES = ("trapezoidal", "hermite_simpson")
-DEFAULT_OFFSETS = (0.10, 0.05, -0.05, -0.10)
+DEFAULT_OFFSETS = HEIGHT_OFFSETS
 DEFAULT_DISTURBANCES = tuple(CaseSpec(offset=d) for d in DEFAULT_OFFSETS)
 FALLBACKS = ("none", "min_effort", "library")
 HESSIANS = ("lbfgs", "exact")
@@ -138,7 +138,7 @@ class PlannerConfig:
         """The Hessian of a robust cold solve: cold_hessian, except "exact" where
         cases share a touchdown: their goal slacks give the problem a cost of
         its own, and L-BFGS then ran out of iterations on the wide sample."""
-        shared = any(twin != i for i, (_, twin) in enumerate(case_layout(self.cases)))
+        shared = len(own_touchdowns(self.cases)) < len(self.cases)
         return "exact" if shared else self.cold_hessian
 
     def with_(self, **changes) -> PlannerConfig:
@@ -180,6 +180,12 @@ def _values(config: PlannerConfig, role: str) -> tuple:
 def case_layout(cases) -> tuple:
     """Per case (compliant ground?, index of the first case of equal drop)."""
     return tuple((c.compliant, touchdown_twin(cases, i)) for i, c in enumerate(cases))
+
+
+def own_touchdowns(cases) -> list:
+    """Indices of the cases that touch down at a time of their own (each of
+    the others shares an earlier case's touchdown: touchdown_twin)."""
+    return [i for i in range(len(cases)) if touchdown_twin(cases, i) == i]
 
 
 def touchdown_twin(cases, i: int) -> int:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from . import gait
-from .config import PlannerConfig, touchdown_twin
+from .config import PlannerConfig, own_touchdowns
 from .ipopt import RawSolution
 from .plan import CaseTrajectory, Plan, SetpointProfile, TouchdownSchedule
 from .problem import PHASES, Problem
@@ -26,11 +26,8 @@ def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
         setpoint, residual = _robust_setpoint(problem, raw, trajectories)
         raw.stats.linking_residual = residual
         # Cases of equal drop share one touchdown (time and angle): one point.
-        pts = sorted(
-            (t.t_touchdown, t.theta)
-            for i, t in enumerate(trajectories)
-            if touchdown_twin(specs, i) == i
-        )
+        own = [trajectories[i] for i in own_touchdowns(specs)]
+        pts = sorted((t.t_touchdown, t.theta) for t in own)
         # Cases are few (5 by default): monotone cubic interpolation between them
         # leaves 10x smaller apex errors at the disturbances in between than linear.
         touchdown = TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "pchip")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import gait, ipopt
-from .config import FALLBACKS, PlannerConfig, touchdown_twin
+from .config import FALLBACKS, PlannerConfig, own_touchdowns, touchdown_twin
 from .ipopt import WARM, WARM_LBFGS, Deadline, RawSolution
 from .plan import Plan
 from .problem import PHASES
@@ -115,13 +115,6 @@ def _soft_ground_seed(config: PlannerConfig, spec, case: dict) -> dict:
     return {**case, "stance": stance}
 
 
-def own_touchdown_cases(config: PlannerConfig) -> list:
-    """Indices of the cases that touch down at a time of their own (the
-    others share an earlier case's touchdown: config.touchdown_twin)."""
-    cases = config.cases
-    return [i for i in range(len(cases)) if touchdown_twin(cases, i) == i]
-
-
 def staged_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     """(x0, params) for a problem whose cases share touchdowns, from the robust
     plan of its own-touchdown cases alone (a problem without slacks, solved
@@ -130,7 +123,7 @@ def staged_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     one. On 6 wide pairs (height+impedance) this cut the slowest cold solve
     from 16.6 s to 3.8 s and the median from 2.9 s to 2.4 s. None when the
     inner plan does not solve (the caller then seeds case by case)."""
-    own = own_touchdown_cases(config)
+    own = own_touchdowns(config.cases)
     inner = config.with_(disturbances=tuple(config.cases[i] for i in own[1:]))
     raw = solve_robust_cold(inner, start, goal, deadline, leg)
     if not raw.stats.success:
@@ -150,7 +143,7 @@ def staged_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
 
 def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None, leg=None) -> RawSolution:
     seed = None
-    if len(own_touchdown_cases(config)) < len(config.cases):
+    if len(own_touchdowns(config.cases)) < len(config.cases):
         seed = staged_seed(config, start, goal, deadline, leg)
     x0, params = seed or robust_seed(config, start, goal, deadline, leg)
     raw = ipopt.solve(config, params, x0, deadline=deadline)
