@@ -144,9 +144,18 @@ class PlannerClient:
         request = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
         return self.wait(self.set_params.call_async(request)).results[0].successful
 
-    def state(self) -> str:
+    def state(self, tries: int = 4) -> str:
+        """The planner's lifecycle state. A query, so it is asked again when no
+        answer comes within 15 s: a reply sent before DDS matched this new
+        caller's reply reader is lost (seen once in a fresh-clone run: the
+        first get_state of a test got no answer in 60 s)."""
         from lifecycle_msgs.srv import GetState
 
+        for _ in range(tries - 1):
+            future = self.get_state.call_async(GetState.Request())
+            if self.wait_done(future, 15.0):
+                return future.result().current_state.label
+            self.get_state.remove_pending_request(future)
         return self.wait(self.get_state.call_async(GetState.Request())).current_state.label
 
     @staticmethod
