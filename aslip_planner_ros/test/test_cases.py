@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from aslip_planner_ros.core import ipopt
 from aslip_planner_ros.core.cases import NOMINAL, CaseSetOptions, CaseSpec, case_set
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.library import GaitLibrary
@@ -54,6 +55,10 @@ def test_case_sets_and_specs():
     cfg = PlannerConfig(disturbances=(0.1, NOMINAL, 0.1, {"offset": -0.1}))
     assert cfg.cases == (NOMINAL, CaseSpec(0.1), CaseSpec(-0.1))  # nominal first, once each
     assert PlannerConfig(method="min_effort", disturbances=soft).cases == (NOMINAL,)
+    # Warm starts try the quick L-BFGS attempt only where no case shares a touchdown.
+    assert PlannerConfig().quick_warm_used
+    assert not PlannerConfig(disturbances=soft).quick_warm_used
+    assert not PlannerConfig(quasi_newton_warm_iter=0).quick_warm_used
     spec = SOFT[0]
     assert json.loads(json.dumps(spec.to_dict()))["ground_stiffness"] == 40.0
     assert CaseSpec.from_dict(NOMINAL.to_dict()) == NOMINAL  # rigid: null and back to inf
@@ -166,14 +171,28 @@ def test_plan_file_records_cases(combined_plan, tmp_path):
         Plan.from_dict(d)
 
 
+class _SolveCounter(ipopt.Monitor):
+    def __init__(self):
+        self.seen = set()
+
+    def due(self) -> bool:
+        return True
+
+    def on_iteration(self, solve, iteration, objective, violation):
+        self.seen.add(solve)
+
+
 def test_a_library_warm_starts_the_combined_case_set():
     cfg = PlannerConfig(disturbances=(0.1, -0.1, SOFT[1]))
     plan, raw = plan_step_raw(cfg, START, GOAL)
     lib = GaitLibrary.empty(cfg)
     lib.add("robust", (*START, *GOAL), raw, plan)
     assert lib.serves(cfg) and not lib.serves(PlannerConfig(disturbances=(0.1, -0.1)))
-    warm = plan_step(cfg, (1.11, 1.01), (1.14, 1.09), library=lib)
-    assert warm.solver.warm_start
+    with ipopt.monitored(_SolveCounter()) as solves:
+        warm = plan_step(cfg, (1.11, 1.01), (1.14, 1.09), library=lib)
+    # One IPOPT solve: the exact-Hessian warm start, no L-BFGS attempt first.
+    assert warm.solver.warm_start and warm.solver.hessian == "exact"
+    assert solves.seen == {1}
     assert _err(simulate(warm, 0.1)) < 1e-3
     r = simulate(warm, 0.0, ground=SOFT[1].ground)
     assert abs(r.apex_speed_error - warm.goal_errors()[3][1]) < 2e-3

@@ -134,12 +134,27 @@ class PlannerConfig:
         return (NOMINAL, *dedupe(self.disturbances))
 
     @property
+    def shares_touchdowns(self) -> bool:
+        """Whether some case touches down with an earlier one (and so meets
+        its goal within a slack: the problem then has a cost of its own)."""
+        return len(own_touchdowns(self.cases)) < len(self.cases)
+
+    @property
     def cold_hessian_used(self) -> str:
         """The Hessian of a robust cold solve: cold_hessian, except "exact" where
-        cases share a touchdown: their goal slacks give the problem a cost of
-        its own, and L-BFGS then ran out of iterations on the wide sample."""
-        shared = len(own_touchdowns(self.cases)) < len(self.cases)
-        return "exact" if shared else self.cold_hessian
+        cases share a touchdown: L-BFGS then ran out of iterations on the wide
+        sample."""
+        return "exact" if self.shares_touchdowns else self.cold_hessian
+
+    @property
+    def quick_warm_used(self) -> bool:
+        """Whether a robust warm start begins with the L-BFGS attempt
+        (quasi_newton_warm_iter > 0). Not where cases share a touchdown: from
+        the nearest entry of a 49-point library that attempt converged on 0 of
+        20 wide requests (height+impedance), costing 0.4 s before the exact-Hessian
+        solve that every one of them needed."""
+        robust = self.method == "robust"
+        return robust and self.quasi_newton_warm_iter > 0 and not self.shares_touchdowns
 
     def with_(self, **changes) -> PlannerConfig:
         return replace(self, **changes)

@@ -164,7 +164,7 @@ def prepare(config: PlannerConfig, library=None, leg_states=False) -> None:
             pass  # the solvers are built whether or not this step converges
         cfg = config.with_(fixed_start_leg=leg is not None)
         if library is not None and library.serves(cfg):
-            for mode in (WARM_LBFGS, WARM) if _quick_warm(cfg) else (WARM,):
+            for mode in (WARM_LBFGS, WARM) if cfg.quick_warm_used else (WARM,):
                 ipopt.solver_for(cfg, mode)
 
 
@@ -309,15 +309,10 @@ def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=N
     return plan
 
 
-def _quick_warm(config: PlannerConfig) -> bool:
-    """Whether warm starts begin with the L-BFGS attempt (robust only, see PlannerConfig)."""
-    return config.method == "robust" and config.quasi_newton_warm_iter > 0
-
-
 def _warm_attempts(config: PlannerConfig, entries: list) -> list:
     """(mode, entry) in the order tried: the quick L-BFGS attempt from the
     nearest entry, then exact-Hessian starts from each entry."""
-    first = [(WARM_LBFGS, entries[0])] if _quick_warm(config) and entries else []
+    first = [(WARM_LBFGS, entries[0])] if config.quick_warm_used and entries else []
     return first + [(WARM, e) for e in entries]
 
 
