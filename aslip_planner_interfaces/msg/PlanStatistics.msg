@@ -3,6 +3,15 @@
 string method                 # method of the plan returned: robust | min_effort ("" = no plan)
 string fallback               # "" = the plan asked for; min_effort | library = a stand-in (not robust)
 bool robust                   # method is robust and the plan is not a fallback
+# Where the answer came from (parameter prepare_next): prepared (the plan prepared a step
+# ahead, from the apex and leg state the previous plan predicted: answered at once) |
+# replanned (a prediction existed but the request missed it: solved for the request, warm
+# from the latest solution) | planned (no prediction: solved for the request) | fallback
+string source
+# The request's start minus the prediction (NaN = no prediction, or no leg state given):
+float64 prediction_height_error   # [m]
+float64 prediction_speed_error    # [m/s]
+float64 prediction_leg_error      # leg set point [m]
 string start_leg              # free (the plan chose the leg state at the start apex) | given (it
                               # starts from the request's: continuous) | reset (one was given, no
                               # plan started from it, this one starts from a free leg: a jump)

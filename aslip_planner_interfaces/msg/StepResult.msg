@@ -20,6 +20,12 @@ float64 min_leg_length        # shortest body-to-foot distance [m]
 float64 max_compression       # largest spring compression [m]
 
 float64 latency               # simulator: plan call until both trajectories arrived [s]
+# Clocked runs (simulator parameter clock: clocked), robot time since the apex [s]:
+bool late                     # no new plan was in force at touchdown
+float64 plan_arrival          # when the answer was in force (NaN: it never was in this step)
+float64 deadline              # the touchdown that happened
+float64 setpoint_jump         # new plan's set point minus the one followed, at the handover [m]
+float64 setpoint_rate_jump    # the same for its rate [m/s]
 uint16 error_code             # the planner's answer (PlanStep.Response constants)
 string planner_message        # the planner's message for people
 PlanStatistics planner

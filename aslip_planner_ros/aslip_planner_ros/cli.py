@@ -418,11 +418,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out-dir", default="demo_output/closed_loop")
     p.add_argument(
+        "--clock",
+        choices=("clocked", "waiting"),
+        default="clocked",
+        help="clocked: the robot's time runs on while the planner works (default); "
+        "waiting: the simulation waits for each plan",
+    )
+    p.add_argument(
+        "--rate-factor", type=float, default=1.0, help="clocked: robot seconds per wall second"
+    )
+    p.add_argument(
+        "--prepare",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="planner prepare_next: plan each next step a step ahead",
+    )
+    p.add_argument(
+        "--cpu-hog", type=int, default=0, metavar="N", help="busy processes loading the machine"
+    )
+    p.add_argument(
         "--time-budget",
         type=float,
-        default=-1.0,
-        help="planner time_budget [s] (0 = descending flight; default -1: none, the "
-        "simulation waits for the plan)",
+        default=None,
+        help="planner time_budget [s] (0 = the touchdown deadline; -1: none; default: 0 "
+        "clocked, -1 waiting)",
     )
     p.add_argument("--fallback", choices=("none", "min_effort", "library"), default="none")
     p.add_argument("--timeout", type=float, default=900.0, help="[s] for the whole run")

@@ -123,6 +123,17 @@ class SolverWorker:
                 raise WorkerDied(f"the solver process is not running ({exc})") from None
         return job.future
 
+    def cancel(self, future: Future) -> None:
+        """Ask the job of future to stop (its answer comes back CANCELED, or
+        its plan when it was already done)."""
+        with self._lock:
+            job_id = next((i for i, job in self._jobs.items() if job.future is future), None)
+            if job_id is not None:
+                try:
+                    self._req.send(("cancel", job_id))
+                except OSError:
+                    pass
+
     def cancel_all(self) -> None:
         """Ask the running job to stop (its answer comes back CANCELED)."""
         with self._lock:
@@ -269,6 +280,7 @@ def _die_with_parent() -> None:
 # -- the jobs (in the child) ------------------------------------------------------
 _LIBRARIES: dict = {}  # loaded gait libraries by path
 _SAVES = None  # one thread that writes library files, in order
+_RECENT = None  # recent.RecentSolutions: this process's latest solution per NLP layout
 
 
 def solve(
@@ -281,28 +293,38 @@ def solve(
     learn=False,
     leg=None,
     step_bounds=None,
+    warm_recent=False,
 ) -> dict:
     """A plan dict (with the reason when it is a fallback) or an error dict.
     With step_bounds (height, speed), goals beyond them are planned towards
-    through intermediate apexes (core.sequence). With learn, a plan solved
+    through intermediate apexes (core.sequence). With warm_recent, the latest
+    solution of the same NLP layout (kept in this process: a prepared step,
+    or the step before) is tried as a warm start before the library's
+    entries, and this solve's is kept in turn. With learn, a plan solved
     cold is added to the library, whose file a background thread then
     rewrites (atomically), after the answer."""
     from concurrent.futures import ThreadPoolExecutor
 
     from .core.config import PlannerConfig
     from .core.library import LibraryError
+    from .core.recent import RecentSolutions
     from .core.sequence import StepBounds, plan_towards
     from .core.solver import PlanningError, plan_step_raw
 
-    global _SAVES
+    global _SAVES, _RECENT
     cfg = PlannerConfig.from_dict(config)
     try:
         lib = _library(library, cfg if learn else None)
+        warm = lib
+        if warm_recent:
+            _RECENT = _RECENT or RecentSolutions()
+            _RECENT.library = lib
+            warm = _RECENT
         if step_bounds is None:
-            plan, raw = plan_step_raw(cfg, start, goal, lib, budget_s, fallback, leg)
+            plan, raw = plan_step_raw(cfg, start, goal, warm, budget_s, fallback, leg)
         else:
             bounds = StepBounds(*step_bounds)
-            plan, raw = plan_towards(cfg, start, goal, lib, budget_s, fallback, leg, bounds)
+            plan, raw = plan_towards(cfg, start, goal, warm, budget_s, fallback, leg, bounds)
     except LibraryError as exc:
         return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
     except PlanningError as exc:
@@ -311,6 +333,8 @@ def solve(
         if exc.fallback is not None:
             out["plan"] = exc.fallback.to_dict()
         return out
+    if warm_recent:
+        _RECENT.remember(raw, plan.start, plan.goal)
     if learn and not raw.stats.warm_start and lib.serves(cfg):
         lib.add(cfg.method, (*plan.start, *plan.goal), raw, plan)
         _SAVES = _SAVES or ThreadPoolExecutor(max_workers=1)
@@ -318,10 +342,13 @@ def solve(
     return {"plan": plan.to_dict()}
 
 
-def prepare(config: dict, library: str = "", learn=False, leg_states=False) -> dict:
+def prepare(
+    config: dict, library: str = "", learn=False, leg_states=False, warm_recent=False
+) -> dict:
     """Load the library and build every solver the config can ask for (with
-    leg_states, also those of requests that give the start leg state). The
-    dict holds a warning when the library cannot serve the config."""
+    leg_states, also those of requests that give the start leg state; with
+    warm_recent, the warm-start solvers). The dict holds a warning when the
+    library cannot serve the config."""
     from .core.config import PlannerConfig
     from .core.library import LibraryError
     from .core.solver import prepare as build_all
@@ -331,7 +358,7 @@ def prepare(config: dict, library: str = "", learn=False, leg_states=False) -> d
         lib = _library(library, cfg if learn else None)
     except LibraryError:
         lib = None  # reported by the first plan call, which loads it again
-    build_all(cfg, lib, leg_states)
+    build_all(cfg, lib, leg_states, warm_recent)
     if lib is not None and not lib.serves(cfg):
         return {
             "warning": f"the gait library {library} was built for another problem (method, "

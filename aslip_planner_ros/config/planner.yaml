@@ -24,7 +24,9 @@ aslip_planner:
     multi_step: true            # goals beyond step_bounds: plan the first of several steps
     step_bounds: [0.15, 0.6]    # largest one-step change of apex height [l0] and speed [sqrt(g l0)]
     solve_time_limit: 10.0      # [s] per IPOPT solve
-    time_budget: 0.0            # [s] per plan call; 0 = the start apex's descending flight; < 0 = no limit
+    time_budget: 0.0            # [s] per plan call; 0 = the touchdown deadline (none without a leg state); < 0 = no limit
+    prepare_next: true          # plan the next step in the background from the apex the plan predicts
+    prediction_tolerance: [0.005, 0.001, 1.0e-6]  # request - prediction: height [m], speed [m/s], leg [m, m/s]
     fallback: none              # none | min_effort | library: answered (flagged) when the robust plan is late
     apex_vz_tolerance: 0.05     # [m/s]
     diagnostics_rate: 2.0       # [Hz]

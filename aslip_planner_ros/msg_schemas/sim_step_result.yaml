@@ -22,6 +22,11 @@ fields:
   min_leg_length: {meaning: shortest body-to-foot distance of the simulated stance, units: m}
   max_compression: {meaning: largest spring compression of the simulated stance, units: m}
   latency: {meaning: the plan call as the simulator saw it, units: s}
+  late: {meaning: "clocked runs: no new plan was in force at this step's touchdown", units: "-"}
+  plan_arrival: {meaning: "clocked runs: robot time since the apex at which the answer took over (NaN: it never did in this step)", units: s}
+  deadline: {meaning: "clocked runs: robot time since the apex of the touchdown that happened", units: s}
+  setpoint_jump: {meaning: "the new plan's leg set point minus the one the actuator followed, at the handover", units: m}
+  setpoint_rate_jump: {meaning: the same for the set point's rate, units: m/s}
   error_code: {meaning: the planner's answer (PlanStep constants), units: "-"}
   planner_message: {meaning: the planner's message, units: "-"}
   planner: {meaning: the planner's statistics (PlanStatistics), units: "-"}

@@ -82,11 +82,20 @@ def test_height_cases_plan_as_before():
     """The default (rigid, height-only) plan equals the one planned before cases
     were specs: same iterations, set point and touchdown schedule."""
     ref = json.loads(REFERENCE.read_text())
-    plan = plan_step(PlannerConfig(), tuple(ref["start"]), tuple(ref["goal"]))
+    start, goal = tuple(ref["start"]), tuple(ref["goal"])
+    # The holds change the published profile in flight only (readout.apex_hold,
+    # start_hold); without them it is the reference's.
+    plan = plan_step(PlannerConfig(apex_leg_hold=False, start_hold=0.0), start, goal)
     assert plan.solver.iterations == ref["iterations"]
     np.testing.assert_allclose(plan.setpoint.breaks, ref["breaks"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(plan.setpoint.accel_coeffs, ref["coeffs"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(plan.touchdown.angles, ref["angles"], rtol=0, atol=1e-9)
+    held = plan_step(PlannerConfig(), start, goal)
+    assert held.solver.iterations == ref["iterations"]
+    np.testing.assert_allclose(held.touchdown.angles, ref["angles"], rtol=0, atol=1e-9)
+    first_touchdown = min(c.t_touchdown for c in held.cases)
+    t = np.linspace(first_touchdown, held.setpoint.hold_from - 1e-9, 200)
+    np.testing.assert_allclose(held.setpoint.evaluate(t), plan.setpoint.evaluate(t), atol=1e-9)
 
 
 def test_one_soft_ground_case_and_the_simulation_agree():
@@ -151,7 +160,7 @@ def test_plan_file_records_cases(combined_plan, tmp_path):
     path = tmp_path / "plan.json"
     combined_plan.save(path)
     d = json.loads(path.read_text())
-    assert d["format_version"] == 3
+    assert d["format_version"] == 4
     assert d["cases"][5]["spec"]["ground_stiffness"] == 40.0
     assert d["cases"][0]["spec"]["ground_stiffness"] is None
     back = Plan.load(path)
@@ -166,7 +175,7 @@ def test_plan_file_records_cases(combined_plan, tmp_path):
     d["format_version"] = 2
     old = Plan.from_dict(d)
     assert old.cases[5].case == CaseSpec(0.0) and not any(old.cases[5].deflection)
-    d["format_version"] = 4
+    d["format_version"] = 5
     with pytest.raises(PlanFileError, match="format_version"):
         Plan.from_dict(d)
 

@@ -33,8 +33,11 @@ def loops(tmp_path_factory):
     out = {}
     for k, method in enumerate(("robust", "min_effort")):
         folder = tmp_path_factory.mktemp(method)
+        # Each plan solved for its request, so the bag's plans are the core's
+        # (steps prepared ahead: test_clocked_loop_with_preparation_is_never_late).
+        planner = {"method": method, "prepare_next": False}
         out[method] = run_closed_loop(
-            folder, {"method": method}, SIM, domain=domain_for_tests(10 + k), timeout=600
+            folder, planner, SIM, domain=domain_for_tests(10 + k), timeout=600
         )
     return out
 
@@ -242,3 +245,37 @@ def test_combined_cases_on_mixed_ground_with_soft_patches(tmp_path):
     assert combined["planning_failures"] == 0 and combined["soft_steps"] == 6
     assert height["falls"] > 0 or combined["soft_median"] < height["soft_median"], got
     assert combined["rigid_max"] < 1e-2, combined
+
+
+def test_clocked_loop_with_preparation_is_never_late(tmp_path):
+    """The robot's time runs on while the planner works (clock: clocked): with
+    steps prepared a step ahead, every step's plan is in force before its
+    touchdown over 100 steps, the prepared plans answer most apexes, and none
+    of them jumps the set point beyond 1e-6 m without being flagged."""
+    sim = {
+        "clock": "clocked",
+        "steps": 100,
+        "disturbance_mode": "uniform",
+        "disturbance_range": [-0.05, 0.05],
+        "seed": 5,
+        "goal_mode": "schedule",
+        "goal_schedule": [40.0, 1.1, 0.8 * V, 30.0, 1.1, 1.2 * V, 30.0, 1.1, 1.0 * V],
+        "publish_rate": 100.0,
+    }
+    res = run_closed_loop(
+        tmp_path, {"time_budget": 0.0}, sim, domain=domain_for_tests(16), timeout=400
+    )
+    assert res.exit_code == 0, _logs(res)
+    steps = res.steps
+    assert len(steps) == 100 and all(s["success"] for s in steps)
+    late = [s["step"] for s in steps if s.get("late")]
+    assert not late, (late, _logs(res))
+    prepared = [s for s in steps if s.get("source") == "prepared"]
+    assert len(prepared) >= 60, [s.get("source") for s in steps]
+    # A prepared answer starts from the leg state the actuator holds at the apex.
+    assert max(abs(s["setpoint_jump_m"]) for s in prepared) < 1e-3
+    for s in steps[1:]:
+        if abs(s["setpoint_jump_m"]) > 1e-6:  # a jump comes with its flag
+            assert s["source"] in ("replanned", "planned", "fallback"), s
+    h, v = _nondim_errors(steps)
+    assert h.max() < 1e-3 and v.max() < 1e-3

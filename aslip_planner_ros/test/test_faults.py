@@ -53,7 +53,10 @@ def _planner(ros, name, **params):
     client, tmp = ros
     client.diagnostics.clear()  # only the new node's count
     log = tmp.mktemp(name) / "planner.log"
-    proc = start_node("planner_node", {"time_budget": -1.0, "autostart": True, **params}, log)
+    # Solves as slow as cold ones (no warm starts from the last solution), so a
+    # solve is still running when a fault strikes.
+    params = {"time_budget": -1.0, "autostart": True, "prepare_next": False, **params}
+    proc = start_node("planner_node", params, log)
     assert client.plan.wait_for_service(timeout_sec=30), log.read_text()
     # autostart: active once the warm-up is done; until then INACTIVE.
     assert wait_until(lambda: _diag(client).get("active") == "True", timeout=120), log.read_text()

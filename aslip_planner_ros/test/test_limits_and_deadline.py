@@ -41,10 +41,15 @@ def test_set_point_stays_in_range_everywhere(pair_plans):
         assert acc <= P.accel_max + 1e-9, (plan.method, acc)
 
 
-def test_plan_ends_at_rest_after_the_longest_case(pair_plans):
+def test_plan_ends_at_rest_before_the_first_apex(pair_plans):
+    """The apex hold: at rest before the first case's apex, after the last
+    lift-off (readout.apex_hold), and continuous where its brake begins."""
     for plan in pair_plans:
         sp = plan.setpoint
-        assert sp.plan_end >= max(c.duration for c in plan.cases) - 1e-9
+        assert sp.hold_from is not None and sp.plan_end == sp.hold_from
+        assert sp.hold_from > max(c.t_liftoff for c in plan.cases)
+        at_rest = sp.breaks[-2]  # the brake's end; the last piece is at rest
+        assert at_rest < min(c.duration for c in plan.cases)
         r_end, v_end, a_end = sp.evaluate(sp.t_end)
         later, v_later, a_later = sp.evaluate(sp.t_end + 5.0)
         assert v_end == pytest.approx(0.0, abs=1e-9) and a_later == 0.0

@@ -54,11 +54,17 @@ def test_robust_beats_min_effort_over_eleven_disturbances(fixture, request, min_
 
 def test_input_linking_holds_at_every_node(robust_plan):
     sp = robust_plan.setpoint
+    # The published profile is the NLP's from before the first touchdown to the
+    # apex hold (in flight outside that the set point moves only the leg).
+    lo = min(c.t_touchdown for c in robust_plan.cases) - 0.05
     for case in robust_plan.cases:
         # The input is the shared profile itself; each node's set point is linked.
-        r0, dr0, _ = sp.evaluate(np.asarray(case.time))
-        assert np.max(np.abs(np.asarray(case.r0) - r0)) < 1e-7
-        assert np.max(np.abs(np.asarray(case.dr0) - dr0)) < 1e-7
+        t = np.asarray(case.time)
+        inside = (t >= lo) & (t <= sp.hold_from)
+        assert inside.sum() > len(t) / 2
+        r0, dr0, _ = sp.evaluate(t[inside])
+        assert np.max(np.abs(np.asarray(case.r0)[inside] - r0)) < 1e-7
+        assert np.max(np.abs(np.asarray(case.dr0)[inside] - dr0)) < 1e-7
     assert robust_plan.solver.linking_residual < 1e-7
 
 

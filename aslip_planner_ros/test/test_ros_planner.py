@@ -51,8 +51,11 @@ def planner(tmp_path_factory):
     domain = domain_for_tests(1)
     init_client(domain)
     log = tmp_path_factory.mktemp("planner") / "planner.log"
-    # No time budget: these tests time cold robust solves (the budget has its own).
-    proc = start_node("planner_node", {"time_budget": -1.0}, log)
+    # No time budget: these tests time cold robust solves (the budget has its
+    # own), and compare answers with the core's plans for the same request: no
+    # steps prepared ahead, no warm starts from the last solution
+    # (test_steps_prepared_ahead has its own node).
+    proc = start_node("planner_node", {"time_budget": -1.0, "prepare_next": False}, log)
     client = PlannerClient()
     assert client.plan.wait_for_service(timeout_sec=30), log.read_text()
     assert client.change_state.wait_for_service(timeout_sec=30)

@@ -51,6 +51,14 @@ class PlannerConfig:
     limit_samples: the set point's length limits are imposed at this many
         evenly spaced times per control interval over the whole profile (robust),
         with a margin that makes them hold between the samples too.
+    apex_leg_hold: the published set point brakes to rest once every case has
+        lifted off and holds before the first case's apex (readout.apex_hold),
+        so the next step's leg state is known a step ahead (plans prepared in
+        advance); the NLP is the same either way.
+    start_hold: the published set point rests at its start state for this long
+        after the apex [sqrt(l0/g)] before joining the plan's profile ahead of
+        the first touchdown (readout.start_hold): an answer that reaches the
+        actuator within it takes over without a jump; 0 = none.
     tail_brake: after the plan's end the set point brakes to rest at this
         fraction of the acceleration limit and then holds (see README).
     limits: optional bounds on the gait's leg force, leg length and spring
@@ -82,6 +90,8 @@ class PlannerConfig:
     limits: GaitLimits = field(default_factory=GaitLimits, metadata=_NLP)
     limit_samples: int = field(default=6, metadata=_NLP)
     tail_brake: float = field(default=1.0, metadata=_NLP)
+    apex_leg_hold: bool = True
+    start_hold: float = 0.15
     formulation: int = field(default=FORMULATION, metadata=_NLP)
     cold_hessian: str = field(default="lbfgs", metadata=_SOLVER)
     quasi_newton_warm_iter: int = field(default=25, metadata=_SOLVER)
@@ -119,6 +129,8 @@ class PlannerConfig:
             )
         if not 1 <= self.limit_samples <= 50:
             raise ValueError(f"limit_samples must be in [1, 50], got {self.limit_samples}")
+        if not (math.isfinite(self.start_hold) and 0.0 <= self.start_hold <= 0.5):
+            raise ValueError(f"start_hold must be in [0, 0.5], got {self.start_hold}")
         if not (math.isfinite(self.tail_brake) and 0.05 <= self.tail_brake <= 1.0):
             raise ValueError(f"tail_brake must be in [0.05, 1], got {self.tail_brake}")
         if self.cold_hessian not in HESSIANS:

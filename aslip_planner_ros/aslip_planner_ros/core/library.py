@@ -228,7 +228,9 @@ class GaitLibrary:
         same_cases = mine.cases == config.cases
         return same_cases and mine.structure_key() == config.structure_key()
 
-    def nearest(self, method: str, start, goal, k: int = 2) -> list:
+    def nearest(self, method: str, start, goal, k: int = 2, config=None) -> list:
+        """The k entries nearest to (start, goal) (config: unused here, see
+        recent.RecentSolutions)."""
         ok, tree = self._trees[method]
         if tree is None:
             return []

@@ -15,7 +15,7 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator, PPoly
+from scipy.interpolate import CubicHermiteSpline, PchipInterpolator, PPoly
 
 from .cases import CaseSpec
 from .setpoint import integrate_setpoint
@@ -26,8 +26,10 @@ from .setpoint import integrate_setpoint
 # 3: each case records its disturbance spec (cases.CaseSpec) and its ground
 # deflection; the config's "offsets" became "disturbances". Files of versions
 # 1 and 2 are read as ground-height cases on rigid ground.
-FORMAT_VERSION = 3
-READABLE_VERSIONS = (1, 2, 3)
+# 4: the set point may hold the leg before the next apex (setpoint.hold_from,
+# readout.apex_hold) and at rest just after the start (readout.start_hold).
+FORMAT_VERSION = 4
+READABLE_VERSIONS = (1, 2, 3, 4)
 TOUCHDOWN_INTERPOLATION = ("linear", "pchip")
 
 
@@ -50,6 +52,10 @@ class SetpointProfile:
     r0_start: float
     dr0_start: float
     plan_end: float | None = None  # where the planned profile ends and its tail begins
+    # Apex hold (readout.apex_hold): from here the set point brakes to rest before
+    # the first case's apex and holds, so every case reaches its apex with the
+    # leg state held_leg. None: no hold (the leg state at the apex differs per case).
+    hold_from: float | None = None
 
     @cached_property
     def _polys(self):
@@ -60,6 +66,26 @@ class SetpointProfile:
     @property
     def t_end(self) -> float:
         return float(self.breaks[-1])
+
+    @classmethod
+    def from_samples(cls, t, r0, dr0) -> SetpointProfile:
+        """The set point through samples of r0 and r0' at times t: the cubic
+        Hermite spline through them (acceleration linear between samples).
+        Exact for a plan's profile sampled at every break of its acceleration
+        (a published set point), including where the acceleration jumps, and
+        free of the drift of integrating sampled accelerations."""
+        acc = CubicHermiteSpline(t, r0, dr0).derivative(2)
+        coeffs = np.asarray(acc.c).tolist()
+        return cls([float(v) for v in acc.x], coeffs, float(r0[0]), float(dr0[0]))
+
+    @property
+    def held_leg(self) -> tuple | None:
+        """(r0, r0') at every apex of the plan's cases (and for good after
+        the last break) when the profile holds the leg; else None."""
+        if self.hold_from is None:
+            return None
+        r, _, _ = self.evaluate(self.t_end)
+        return float(r), 0.0
 
     def evaluate(self, t):
         """(r0, r0', r0'') at times t (array or float)."""

@@ -5,16 +5,29 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.interpolate import PPoly
 
 from . import gait
 from .config import PlannerConfig, own_touchdowns
 from .ipopt import RawSolution
 from .plan import CaseTrajectory, Plan, SetpointProfile, TouchdownSchedule
 from .problem import PHASES, Problem
-from .setpoint import braking_tail, interpolant, piecewise_linear_accel
+from .setpoint import (
+    braking_tail,
+    held_from,
+    interpolant,
+    piecewise_linear_accel,
+    rest_then_join,
+)
 
 # How long the published set point shows the held leg state after its tail [sqrt(l0/g)].
 TAIL_HOLD = 0.25
+# Apex hold (PlannerConfig.apex_leg_hold): the set point brakes to rest no
+# earlier than this after the last case's lift-off and is at rest this long
+# before the first case's apex [sqrt(l0/g)], so ground offsets a little beyond
+# the cases' (which lift off later or reach the apex earlier) still see it.
+APEX_HOLD_MARGIN = 0.05
+APEX_HOLD_TRIES = 60  # brake start times tried, from the window's end back to its start
 
 
 def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
@@ -36,6 +49,10 @@ def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
         t, a = nominal_accel(cases[0])
         setpoint = _profile(config, piecewise_linear_accel(t, a), nom.r0[0], nom.dr0[0])
         touchdown = fixed_foot_schedule(nom, setpoint, start[1])
+    if config.apex_leg_hold:
+        setpoint = apex_hold(config, setpoint, trajectories)
+    if config.start_hold > 0:
+        setpoint = start_hold(config, setpoint, trajectories)
     return Plan(
         method=problem.config.method,
         start=tuple(start),
@@ -84,6 +101,90 @@ def _profile(config: PlannerConfig, acc, r0_start, dr0_start) -> SetpointProfile
         r0_start=float(r0_start),
         dr0_start=float(dr0_start),
         plan_end=plan_end,
+    )
+
+
+def apex_hold(config: PlannerConfig, sp: SetpointProfile, trajectories) -> SetpointProfile:
+    """The profile with its leg brought to rest between the last case's
+    lift-off and the first case's apex, so the leg state at the next apex,
+    (held r0, 0), is known when the plan is made, whichever case the ground
+    turns out to be (a step can then be prepared a step ahead). The body
+    motion of every case is unchanged: in ascending flight the set point
+    moves only the massless leg. The brake (at the tail's deceleration)
+    starts as late as lets it end before the window does, so the leg is held
+    close to where the plan itself has it at the apex (braking at lift-off
+    held the legs of soft-ground plans fully extended, a poor start for the
+    next step). The profile stays as it was (braking tail after plan_end)
+    where no brake fits in that window or keeps the set point in its range."""
+    t_from = max(tr.t_liftoff for tr in trajectories) + APEX_HOLD_MARGIN
+    t_rest = min(tr.duration for tr in trajectories) - APEX_HOLD_MARGIN
+    if sp.plan_end is None or t_from >= min(sp.plan_end, t_rest):
+        return sp
+    acc = PPoly(np.asarray(sp.accel_coeffs, float), np.asarray(sp.breaks, float))
+    decel = config.tail_brake * config.model.accel_max
+    m = config.model
+    for t_brake in np.linspace(t_rest, t_from, APEX_HOLD_TRIES):
+        held, r_held = held_from(acc, sp.r0_start, sp.dr0_start, float(t_brake), decel)
+        if held.x[-2] <= t_rest and m.r0_min <= r_held <= m.r0_max:
+            break
+    else:
+        return sp
+    return SetpointProfile(
+        breaks=[float(v) for v in held.x],
+        accel_coeffs=np.asarray(held.c).tolist(),
+        r0_start=sp.r0_start,
+        dr0_start=sp.dr0_start,
+        plan_end=float(t_brake),
+        hold_from=float(t_brake),
+    )
+
+
+# The start hold joins the plan's own profile at a break at least this far
+# before the first case's touchdown [sqrt(l0/g)] (ground a little higher than
+# the cases' touches down earlier) and this far after the rest ends.
+START_HOLD_MARGIN = 0.05
+# Fractions of config.start_hold tried, longest first, where the full rest does not fit.
+START_HOLD_TRIES = (1.0, 2.0 / 3.0, 1.0 / 3.0)
+
+
+def start_hold(config: PlannerConfig, sp: SetpointProfile, trajectories) -> SetpointProfile:
+    """The profile with the leg at rest, at the state it starts from, for
+    config.start_hold after the apex, then joining the plan's own profile
+    before the first case's touchdown. A plan that reaches the actuator
+    within that time takes over from the held leg without a jump (the
+    actuator holds its leg at the apex: apex_hold). Every case is unchanged:
+    in descending flight the set point moves only the massless leg, and from
+    the join on (before any touchdown) it is the plan's. Kept as it was when
+    the plan starts with the leg moving (a free start leg), when no break
+    fits, or where the join would leave the set point's range or its
+    acceleration limit."""
+    if abs(sp.dr0_start) > 1e-12:
+        return sp
+    t_td = min(tr.t_touchdown for tr in trajectories) - START_HOLD_MARGIN
+    breaks = np.asarray(sp.breaks, float)
+    acc = PPoly(np.asarray(sp.accel_coeffs, float), breaks)
+    m = config.model
+    # The longest rest that fits, joining at the latest break that works.
+    for t_rest in config.start_hold * np.array(START_HOLD_TRIES):
+        joins = breaks[(breaks >= t_rest + START_HOLD_MARGIN) & (breaks <= t_td)]
+        for t_join in joins[::-1]:
+            joined = rest_then_join(acc, sp.r0_start, t_rest, float(t_join))
+            probe = SetpointProfile(list(joined.x), joined.c.tolist(), sp.r0_start, 0.0)
+            r, _, a = probe.evaluate(np.linspace(0.0, float(t_join), 200))
+            if r.min() >= m.r0_min and r.max() <= m.r0_max and np.abs(a).max() <= m.accel_max:
+                break
+        else:
+            continue
+        break
+    else:
+        return sp
+    return SetpointProfile(
+        breaks=[float(v) for v in joined.x],
+        accel_coeffs=np.asarray(joined.c).tolist(),
+        r0_start=sp.r0_start,
+        dr0_start=0.0,
+        plan_end=sp.plan_end,
+        hold_from=sp.hold_from,
     )
 
 

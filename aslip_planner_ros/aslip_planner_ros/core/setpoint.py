@@ -145,3 +145,47 @@ def braking_tail(accel: PPoly, r0_start: float, dr0_start: float, decel: float, 
     tail = np.zeros((order, len(pieces)))
     tail[-1] = pieces
     return PPoly(np.hstack([accel.c, tail]), np.concatenate([accel.x, breaks]))
+
+
+def held_from(accel: PPoly, r0_start: float, dr0_start: float, t_from: float, decel: float):
+    """(acceleration, held r0): accel up to t_from, then braking to rest at
+    constant deceleration decel, then zero (the set point holds still for good).
+
+    Used for the apex hold (readout.apex_hold): in the ascending flight the
+    leg is massless and the body ballistic, so once every case has lifted off
+    the set point moves nothing; bringing it to rest there makes the leg state
+    at the next apex the same whenever that apex comes."""
+    pos, vel = integrate_setpoint(accel, r0_start, dr0_start)
+    r, v = float(pos(t_from)), float(vel(t_from))
+    t_stop = max(abs(v) / decel, MIN_BRAKE_TIME)
+    r_held = r + v * t_stop / 2.0
+    keep = accel.x < t_from - 1e-12
+    breaks = np.concatenate([accel.x[keep], [t_from, t_from + t_stop, t_from + t_stop + 1.0]])
+    order = accel.c.shape[0]
+    tail = np.zeros((order, 2))
+    tail[-1] = [-v / t_stop, 0.0]
+    coeffs = np.hstack([accel.c[:, keep[:-1]], tail])
+    return PPoly(coeffs, breaks), r_held
+
+
+def rest_then_join(accel: PPoly, r0_start: float, t_rest: float, t_join: float):
+    """Acceleration of a set point that rests at r0_start (r0' = 0) until
+    t_rest, then moves on the cubic (acceleration linear in time) that meets
+    the original profile's r0 and r0' at t_join, an interior break of accel,
+    and follows it from there. (The start hold, readout.start_hold.)"""
+    pos, vel = integrate_setpoint(accel, r0_start, 0.0)
+    r_j, v_j = float(pos(t_join)), float(vel(t_join))
+    T = t_join - t_rest
+    slope = -12.0 * (r_j - r0_start - v_j * T / 2.0) / T**3
+    a0 = (v_j - slope * T * T / 2.0) / T
+    j = int(np.searchsorted(accel.x, t_join))  # accel.x[j] == t_join
+    order = accel.c.shape[0]
+    head = np.zeros((order, 2))
+    head[-1, 1] = a0
+    if order >= 2:
+        head[-2, 1] = slope
+    else:
+        raise ValueError("a piecewise-constant acceleration cannot join")
+    coeffs = np.hstack([head, accel.c[:, j:]])
+    breaks = np.concatenate([[0.0, t_rest], accel.x[j:]])
+    return PPoly(coeffs, breaks)

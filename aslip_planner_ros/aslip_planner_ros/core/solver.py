@@ -151,11 +151,12 @@ def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None, leg=Non
     return raw
 
 
-def prepare(config: PlannerConfig, library=None, leg_states=False) -> None:
+def prepare(config: PlannerConfig, library=None, leg_states=False, warm=False) -> None:
     """Build every NLP and IPOPT solver a request may need, so that none pays
     for it (building the robust solvers takes seconds): the cold path's (which
     includes the minimum-effort fallback's), by planning one step, and the warm
-    modes' when the library serves config; with leg_states, the same again
+    modes' when the library serves config or warm is set (warm starts from
+    recent solutions, recent.RecentSolutions); with leg_states, the same again
     for requests that give the start leg state (their constraints differ)."""
     for leg in (None, DEFAULT_LEG) if leg_states else (None,):
         try:
@@ -163,7 +164,7 @@ def prepare(config: PlannerConfig, library=None, leg_states=False) -> None:
         except PlanningError:
             pass  # the solvers are built whether or not this step converges
         cfg = config.with_(fixed_start_leg=leg is not None)
-        if library is not None and library.serves(cfg):
+        if warm or (library is not None and library.serves(cfg)):
             for mode in (WARM_LBFGS, WARM) if cfg.quick_warm_used else (WARM,):
                 ipopt.solver_for(cfg, mode)
 
@@ -261,7 +262,8 @@ def _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset=True)
 
 def _solve(config, start, goal, library, deadline, leg=None):
     if library is not None and library.serves(config):
-        for mode, entry in _warm_attempts(config, library.nearest(config.method, start, goal)):
+        entries = library.nearest(config.method, start, goal, config=config)
+        for mode, entry in _warm_attempts(config, entries):
             raw = solve_warm(config, start, goal, entry, mode, deadline, leg)
             if raw.stats.success:
                 return finish(config, raw, start, goal), raw
@@ -292,6 +294,8 @@ def _robust_cold_with_retries(config: PlannerConfig, start, goal, deadline: Dead
 def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=None):
     """The plan a caller accepts when the robust one is not ready in time."""
     if kind == "library":
+        # The stored plans of a gait library (recent.RecentSolutions wraps one).
+        library = getattr(library, "library", library)
         if library is None or not library.serves(config):
             return None
         entries = library.nearest(config.method, start, goal, k=1)

@@ -86,16 +86,15 @@ def step_rows(contents: BagContents) -> list:
 
 
 def setpoint_profile(msg):
-    """A published set point (JointTrajectory) as the simulator rebuilds it (SI:
-    piecewise-linear r0'' through the samples, integrated exactly)."""
+    """A published set point (JointTrajectory) as the simulator rebuilds it
+    (SI; SetpointProfile.from_samples)."""
     from ..core.plan import SetpointProfile
-    from ..core.setpoint import piecewise_linear_accel
 
     pts = msg.points
     t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in pts])
-    pp = piecewise_linear_accel(t, np.array([p.accelerations[0] for p in pts]))
-    r0, dr0 = pts[0].positions[0], pts[0].velocities[0]
-    return SetpointProfile([float(v) for v in pp.x], np.asarray(pp.c).tolist(), r0, dr0)
+    r0 = np.array([p.positions[0] for p in pts])
+    dr0 = np.array([p.velocities[0] for p in pts])
+    return SetpointProfile.from_samples(t, r0, dr0)
 
 
 def setpoint_jumps(contents: BagContents) -> np.ndarray:
@@ -138,9 +137,66 @@ def summary_rows(steps: list) -> list:
             "steps_to_goal": int(s.get("steps_to_goal", 0)),
             "peak_leg_force_N": _or_nan(s.get("peak_leg_force_N")),
             "min_leg_length_m": _or_nan(s.get("min_leg_length_m")),
+            "source": s.get("source") or "-",
+            "late": "late" if s.get("late") else "",
         }
         for s in steps
     ]
+
+
+def clocked_summary(steps: list) -> dict:
+    """Figures of a clocked run from the simulator's record (steps after the
+    first, which is planned before the robot sets off): late steps, steps with
+    no new plan, the latency at the apex, answers by source, set-point jumps
+    (all, and those of answers not flagged: prepared or planned with the leg
+    state given), apex errors of the steps that reached an apex."""
+    clocked = [s for s in steps if s.get("clock") == "clocked" and s["step"] > 0]
+    lat = np.array([s["latency_s"] for s in clocked if s.get("latency_s") is not None], float)
+    lat = lat[np.isfinite(lat)]
+    jumps = [abs(s.get("setpoint_jump_m") or 0.0) for s in clocked]
+    unflagged = [
+        abs(s.get("setpoint_jump_m") or 0.0)
+        for s in clocked
+        if s.get("source") == "prepared" and s.get("start_leg") == "given"
+    ]
+    ok = [s for s in steps if s["success"] and s.get("apex_height_error_m") is not None]
+    sources = {}
+    for s in clocked:
+        sources[s.get("source") or "none"] = sources.get(s.get("source") or "none", 0) + 1
+
+    def q(p):
+        return float(np.percentile(lat, p)) if lat.size else math.nan
+
+    return {
+        "steps": len(steps),
+        "clocked_steps": len(clocked),
+        "late": sum(bool(s.get("late")) for s in clocked),
+        "no_plan": sum(bool(s.get("planning_error")) for s in clocked),
+        "falls": sum(not s["success"] and s["reason"] != "planning_failed" for s in steps),
+        "latency_median_s": q(50),
+        "latency_p95_s": q(95),
+        "latency_max_s": float(lat.max()) if lat.size else math.nan,
+        "sources": sources,
+        "largest_jump_m": max(jumps, default=0.0),
+        "largest_unflagged_jump_m": max(unflagged, default=0.0),
+        "largest_height_error_m": max(
+            (abs(s["apex_height_error_m"]) for s in ok), default=math.nan
+        ),
+        "largest_speed_error_mps": max(
+            (abs(s["apex_speed_error_mps"]) for s in ok), default=math.nan
+        ),
+    }
+
+
+def clocked_line(c: dict) -> str:
+    sources = ", ".join(f"{k} {v}" for k, v in sorted(c["sources"].items()))
+    return (
+        f"clocked: {c['late']} late of {c['clocked_steps']} steps after the first "
+        f"({c['no_plan']} without a new plan), latency at the apex median "
+        f"{1e3 * c['latency_median_s']:.1f} ms, p95 {1e3 * c['latency_p95_s']:.1f} ms, "
+        f"max {1e3 * c['latency_max_s']:.1f} ms; answers: {sources}; largest set-point "
+        f"jump at a handover {c['largest_jump_m']:.1e} m"
+    )
 
 
 def _field(msg, name: str, default=math.nan):
@@ -156,7 +212,8 @@ def format_rows(rows) -> str:
     head = (
         f"{'step':>4} {'ground [m]':>10} {'offset [m]':>10} {'goal v':>6} {'n':>2} "
         f"{'result':<16} {'height err [m]':>14} {'speed err [m/s]':>15} {'force [N]':>9} "
-        f"{'leg [m]':>7} {'solve [s]':>9} {'latency [s]':>11} {'warm':>5}"
+        f"{'leg [m]':>7} {'solve [s]':>9} {'latency [s]':>11} {'warm':>5} {'source':>9} "
+        f"{'late':>4}"
     )
     lines = [head]
     for r in rows:
@@ -165,7 +222,8 @@ def format_rows(rows) -> str:
             f"{r['goal_speed_mps']:>6.2f} {r['steps_to_goal']:>2} {r['reason']:<16} "
             f"{r['apex_height_error_m']:>+14.2e} {r['apex_speed_error_mps']:>+15.2e} "
             f"{r['peak_leg_force_N']:>9.1f} {r['min_leg_length_m']:>7.3f} "
-            f"{r['solve_time_s']:>9.3f} {r['latency_s']:>11.3f} {r['warm']:>5}"
+            f"{r['solve_time_s']:>9.3f} {r['latency_s']:>11.3f} {r['warm']:>5} "
+            f"{r.get('source', '-'):>9} {r.get('late', ''):>4}"
         )
     ok = [r for r in rows if r["success"]]
     unplanned = sum(r["reason"] == "planning_failed" for r in rows)

@@ -19,6 +19,8 @@ from pathlib import Path
 from .localhost_dds import loopback_env
 
 MODULE = "aslip_planner_ros.ros"
+# A busy process (ends by itself after an hour, should its runner die first).
+HOG = "import time\nend = time.time() + 3600\nwhile time.time() < end: pass"
 
 
 @dataclass
@@ -50,11 +52,18 @@ def node_command(name: str, params: dict, params_file: str | None = None) -> lis
 
 
 def run_closed_loop(
-    out_dir, planner_params=None, sim_params=None, domain=None, timeout=600.0, while_running=None
+    out_dir,
+    planner_params=None,
+    sim_params=None,
+    domain=None,
+    timeout=600.0,
+    while_running=None,
+    cpu_hog=0,
 ) -> LoopResult:
     """Run the three nodes to the simulator's end. while_running(procs), if
     given, runs in a thread once the simulator has started, with the
-    processes by node name (fault injection)."""
+    processes by node name (fault injection). cpu_hog busy processes load
+    the machine while the simulator runs (a robot computer with other work)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     domain = free_domain() if domain is None else domain
@@ -84,6 +93,8 @@ def run_closed_loop(
         start("planner_node", {"time_budget": -1.0, **(planner_params or {})})
         bring_up(env, logs / "lifecycle.log")
         start("simulator_node", sim)
+        for i in range(cpu_hog):
+            procs[f"cpu_hog_{i}"] = (subprocess.Popen([sys.executable, "-c", HOG]), None)
         if while_running is not None:
             running = {name: proc for name, (proc, _) in procs.items()}
             threading.Thread(target=while_running, args=(running,), daemon=True).start()
@@ -91,6 +102,10 @@ def run_closed_loop(
     finally:
         time.sleep(0.5)  # the recorder takes the last messages
         recorder_exit = procs["recorder_node"][0].poll() if "recorder_node" in procs else None
+        for name, (proc, _) in procs.items():
+            if name.startswith("cpu_hog"):
+                proc.kill()
+                proc.wait()
         for name in ("recorder_node", "planner_node", "simulator_node"):
             if name in procs:
                 _stop(procs[name][0])
@@ -121,9 +136,20 @@ def _stop(proc, grace=10.0):
 
 def cmd_closed_loop(ns) -> int:
     from ..errors import CliError
-    from .bag_report import format_rows, jump_line, plot_bag, summary_rows
+    from .bag_report import (
+        clocked_line,
+        clocked_summary,
+        format_rows,
+        jump_line,
+        plot_bag,
+        summary_rows,
+    )
 
-    planner = {"method": ns.method, "time_budget": ns.time_budget, "fallback": ns.fallback}
+    budget = ns.time_budget
+    if budget is None:  # clocked: the touchdown deadline; waiting: none (the robot waits)
+        budget = 0.0 if ns.clock == "clocked" else -1.0
+    planner = {"method": ns.method, "time_budget": budget, "fallback": ns.fallback}
+    planner["prepare_next"] = ns.prepare
     planner.update(
         max_leg_force=ns.max_leg_force,
         min_leg_length=ns.min_leg_length,
@@ -136,17 +162,22 @@ def cmd_closed_loop(ns) -> int:
     out = Path(ns.out_dir)
     print(
         f"closed loop: {ns.steps} steps, {ns.method} planner ({ns.case_set} cases), "
-        f"terrain {ns.terrain} "
+        f"{ns.clock} clock{'' if ns.rate_factor == 1 else f' x{ns.rate_factor:g}'}, "
+        f"preparation {'on' if ns.prepare else 'off'}, terrain {ns.terrain} "
         f"{ns.terrain_args or ''}, bumps uniform in [-{ns.disturbance}, {ns.disturbance}] m "
         f"(seed {ns.seed}), goal {describe_goal(ns)} ...",
         flush=True,
     )
     try:
-        res = run_closed_loop(out, planner, sim, domain=ns.domain, timeout=ns.timeout)
+        res = run_closed_loop(
+            out, planner, sim, domain=ns.domain, timeout=ns.timeout, cpu_hog=ns.cpu_hog
+        )
     except (ValueError, FileExistsError, RuntimeError) as exc:
         raise CliError(str(exc)) from None
     rows = summary_rows(res.steps)  # the simulator's record, not the bag
     print(format_rows(rows))
+    if ns.clock == "clocked":
+        print(clocked_line(clocked_summary(res.steps)))
     contents, recorder_line = bag_state(res)
     if contents is not None:
         print(jump_line(contents))
@@ -163,6 +194,8 @@ def loop_sim_params(ns) -> dict:
     """The simulator's parameters from the closed-loop command line."""
     sim = {
         "steps": ns.steps,
+        "clock": ns.clock,
+        "rate_factor": ns.rate_factor,
         "disturbance_mode": "uniform",
         "seed": ns.seed,
         "disturbance_range": [-ns.disturbance, ns.disturbance],

@@ -23,14 +23,21 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..core.model import Units
 from ..core.plan import Plan, SetpointProfile, TouchdownSchedule
-from ..core.setpoint import piecewise_linear_accel
 
 SETPOINT_JOINT = "leg_setpoint"
 TOUCHDOWN_JOINT = "leg_touchdown_angle"
-SAMPLE_DT = 0.01  # nondimensional spacing of the published set-point samples
+# Nondimensional spacing of the published set-point samples, besides every
+# break of the acceleration (a spline through positions and velocities then
+# carries a piecewise-linear acceleration exactly). Message size is answer
+# latency: deserialising a PlanStep response took 4.1 ms with 0.01 and 201
+# touchdown samples, 1.9 ms with 0.04 and 101 (the same apex errors over 11
+# offsets on 4 wide pairs, replayed from the messages).
+SAMPLE_DT = 0.04
 # A smoother-than-linear acceleration is carried by linear pieces: sample finer.
 SAMPLE_DT_CURVED = 0.002
-TOUCHDOWN_SAMPLES = 201  # dense enough that linear interpolation matches pchip
+# Of the pchip schedule, linear between them: with 101 a replay's apex errors
+# moved by up to 3e-6 from the plan's, with 151 by less than 1e-6.
+TOUCHDOWN_SAMPLES = 151
 
 
 class MessageError(ValueError):
@@ -116,11 +123,12 @@ def statistics_msg(
     """Statistics of a plan (or, without one, of the failed solve's stats dict);
     units convert the plan's gait figures and step goal to SI."""
     msg = PlanStatistics(latency=float(latency), time_budget=-1.0 if budget is None else budget)
-    for name in (*GAIT_FIELDS, "step_goal_height", "step_goal_speed"):
+    for name in (*GAIT_FIELDS, "step_goal_height", "step_goal_speed", *PREDICTION_FIELDS):
         setattr(msg, name, math.nan)
     if plan is not None:
         s = plan.solver
         msg.method, msg.fallback = plan.method, plan.fallback or ""
+        msg.source = "fallback" if plan.fallback else "planned"
         msg.robust = plan.method == "robust" and not plan.fallback
         msg.start_leg = plan.start_leg
         msg.warm_start, msg.hessian, msg.solver_status = bool(s.warm_start), s.hessian, s.status
@@ -136,6 +144,22 @@ def statistics_msg(
 
 
 GAIT_FIELDS = {"peak_leg_force": "force", "min_leg_length": "length", "max_compression": "length"}
+# PlanStatistics fields of core.prediction.Prediction.errors (height, speed, set point)
+PREDICTION_FIELDS = {
+    "prediction_height_error": "length",
+    "prediction_speed_error": "speed",
+    "prediction_leg_error": "length",
+}
+
+
+def mark_source(msg: PlanStatistics, source: str, errors, units: Units) -> PlanStatistics:
+    """Set where a plan came from (msg.method empty: no plan, no source) and
+    the request's prediction errors (nondimensional; None: no prediction)."""
+    if msg.method and msg.source != "fallback":  # a stand-in says so whatever it stood in for
+        msg.source = source
+    for (name, kind), value in zip(PREDICTION_FIELDS.items(), errors or ()):
+        setattr(msg, name, float(units.to_si(value, kind)))
+    return msg
 
 
 def _plan_figures(msg: PlanStatistics, plan: Plan, units: Units) -> None:
@@ -159,6 +183,10 @@ STEP_FIELDS = {  # StepResult field: key of the simulator's record (SI, None = n
     "apex_speed": "apex_speed_mps",
     "apex_height_error": "apex_height_error_m",
     "apex_speed_error": "apex_speed_error_mps",
+    "plan_arrival": "plan_arrival_s",
+    "deadline": "deadline_s",
+    "setpoint_jump": "setpoint_jump_m",
+    "setpoint_rate_jump": "setpoint_rate_jump_mps",
 }
 
 
@@ -172,6 +200,7 @@ def step_result_msg(rec: dict, stamp_ns: int, answer=None) -> StepResult:
         value = rec.get(key)
         setattr(msg, field, math.nan if value is None else float(value))
     msg.latency = float(rec.get("latency_s", math.nan))
+    msg.late = bool(rec.get("late", False))
     if answer is not None:
         msg.error_code, msg.planner_message = answer.error_code, answer.message
         msg.planner = answer.statistics
@@ -275,8 +304,8 @@ def plan_from_messages(
     goal,
     model: dict | None = None,
 ) -> Plan:
-    """Rebuild a core plan from the two published trajectories (set point with a
-    piecewise-linear acceleration through the samples)."""
+    """Rebuild a core plan from the two published trajectories (the set point
+    by SetpointProfile.from_samples; the accelerations are checked only)."""
     t = np.array([duration_to_seconds(p.time_from_start) for p in setpoint.points])
     t = units.from_si(t, "time")
     acc = units.from_si(_column(setpoint, SETPOINT_JOINT, "accelerations"), "accel")
@@ -284,8 +313,7 @@ def plan_from_messages(
     dr0 = units.from_si(_column(setpoint, SETPOINT_JOINT, "velocities"), "speed")
     if np.any(np.diff(t) <= 0) or not np.all(np.isfinite(np.concatenate([acc, r0, dr0]))):
         raise MessageError("set-point samples must be finite with increasing times")
-    pp = piecewise_linear_accel(t, acc)
-    sp = SetpointProfile([float(v) for v in pp.x], np.asarray(pp.c).tolist(), r0[0], dr0[0])
+    sp = SetpointProfile.from_samples(t, r0, dr0)
     td_t = units.from_si(
         np.array([duration_to_seconds(p.time_from_start) for p in touchdown.points]), "time"
     )

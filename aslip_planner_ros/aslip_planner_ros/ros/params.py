@@ -8,10 +8,12 @@ from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
+from ..core import timing
 from ..core.cases import CaseSetOptions, case_set
 from ..core.config import DEFAULT_OFFSETS, FALLBACKS, PlannerConfig
 from ..core.gait import GaitLimits
 from ..core.model import ModelParams, Units
+from ..core.prediction import Tolerance
 from ..core.sequence import StepBounds
 
 
@@ -97,8 +99,25 @@ PLANNER_PARAMETERS = {
         _float(
             -1.0,
             600.0,
-            "time for one plan call [s]; 0 = the start apex's descending flight "
-            "(sqrt(2 (height - leg_length) / gravity), at least 0.05 s); < 0 = no limit",
+            "time for one plan call [s]; 0 = the touchdown deadline: the earliest touchdown "
+            "of the start's leg state (a straight leg at its set point) on the highest case "
+            "ground, less 0.02 s (core.timing), none when the start carries no leg state "
+            "(no plan is in force yet); < 0 = no limit",
+        ),
+    ),
+    "prepare_next": (
+        True,
+        ParameterDescriptor(
+            description="after each answer, plan the next step in the background from the apex "
+            "and leg state the plan predicts, towards the latest goal; a request that meets "
+            "the prediction (prediction_tolerance) is answered with it at once"
+        ),
+    ),
+    "prediction_tolerance": (
+        [0.005, 0.001, 1e-6],
+        ParameterDescriptor(
+            description="largest difference between a request and the prepared prediction: "
+            "apex height [m], apex speed [m/s], leg set point and its rate [m, m/s]"
         ),
     ),
     "fallback": (
@@ -152,10 +171,6 @@ def declare_planner_parameters(node) -> None:
         node.declare_parameter(name, default, descriptor)
 
 
-# Shortest budget the descending-flight rule gives [s].
-MIN_DESCENT_BUDGET_S = 0.05
-
-
 @dataclass(frozen=True)
 class PlannerSettings:
     config: PlannerConfig
@@ -167,10 +182,15 @@ class PlannerSettings:
     library_learn: bool = False
     plan_from_leg_state: bool = True
     step_bounds: tuple | None = (0.15, 0.6)  # None: every goal is asked of one step
+    prepare_next: bool = True
+    prediction_tolerance: Tolerance = Tolerance()  # nondimensional
 
-    def budget_s(self, start_height: float, time_budget: float | None = None) -> float | None:
-        """Seconds for a plan call from an apex at start_height [l0]; time_budget
-        (the request's) in place of the parameter when given."""
+    def budget_s(
+        self, start_height: float, time_budget: float | None = None, leg=None
+    ) -> float | None:
+        """Seconds for a plan call from an apex at start_height [l0] with the
+        actuator's leg = (r0, r0') (nondimensional, or None); time_budget (the
+        request's) in place of the parameter when given."""
         value = self.time_budget if time_budget is None else time_budget
         if not math.isfinite(value):
             raise ValueError(f"time_budget must be finite, got {value}")
@@ -178,8 +198,13 @@ class PlannerSettings:
             return None
         if value > 0:
             return value
-        fall = math.sqrt(2.0 * max(start_height - 1.0, 0.0))  # to a full, vertical leg
-        return max(self.units.to_si(fall, "time"), MIN_DESCENT_BUDGET_S)
+        if leg is None:  # no plan in force: no touchdown to be late for
+            return None
+        config = self.config
+        highest = max(0.0, *(-spec.drop for spec in config.cases))
+        t = timing.earliest_touchdown(start_height, leg, highest, config.model)
+        left = self.units.to_si(t, "time") - timing.TOUCHDOWN_MARGIN_S
+        return max(left, timing.MIN_DEADLINE_S)
 
 
 def planner_settings(node) -> PlannerSettings:
@@ -219,6 +244,18 @@ def planner_settings(node) -> PlannerSettings:
         raise ValueError(f"step_bounds must be [height, speed], got {list(g['step_bounds'])}")
     bounds = StepBounds(*(float(v) for v in g["step_bounds"]))
     bounds.validate()
+    tol = [float(v) for v in g["prediction_tolerance"]]
+    if len(tol) != 3 or not all(math.isfinite(v) and v >= 0 for v in tol):
+        raise ValueError(
+            "prediction_tolerance must be three finite numbers >= 0 [m, m/s, m], "
+            f"got {list(g['prediction_tolerance'])}"
+        )
+    tolerance = Tolerance(
+        units.from_si(tol[0], "length"),
+        units.from_si(tol[1], "speed"),
+        units.from_si(tol[2], "length"),
+        units.from_si(tol[2], "speed"),
+    )
     return PlannerSettings(
         config,
         units,
@@ -229,4 +266,6 @@ def planner_settings(node) -> PlannerSettings:
         bool(g["library_learn"]),
         bool(g["plan_from_leg_state"]),
         (bounds.height, bounds.speed) if g["multi_step"] else None,
+        bool(g["prepare_next"]),
+        tolerance,
     )

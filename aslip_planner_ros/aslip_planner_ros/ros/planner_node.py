@@ -36,8 +36,10 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.task import Future as RclpyFuture
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core import timing
 from ..core.config import FALLBACKS, METHODS
 from ..core.plan import Plan
+from ..core.prediction import Prediction
 from ..core.requests import PlanningError, check_apex, check_leg
 from ..worker import SolverWorker, WorkerDied
 from . import convert
@@ -46,6 +48,7 @@ from .qos import DIAGNOSTICS_QOS, LATCHED, SERVICE_QOS, STATE_QOS
 from .spinning import run_node
 
 CONFIGURE_TIMEOUT_S = 600.0  # longest warm-up (building every solver) accepted
+PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's preparation
 
 
 @dataclass
@@ -68,6 +71,21 @@ class Answer:
         return out
 
 
+@dataclass
+class Preparation:
+    """A step planned ahead in the solver process (parameter prepare_next)."""
+
+    prediction: Prediction
+    key: tuple  # the settings the plan depends on (prepared_key)
+    future: object  # the solver job's concurrent Future
+    ready: tuple | None = None  # (plan, setpoint, touchdown) once solved (stamps unset)
+
+
+def prepared_key(settings) -> tuple:
+    """What a plan depends on besides its start, leg state and goal."""
+    return (settings.config, settings.units, settings.library, settings.step_bounds)
+
+
 class PlannerNode(LifecycleNode):
     def __init__(self):
         super().__init__("aslip_planner")
@@ -79,6 +97,8 @@ class PlannerNode(LifecycleNode):
         self._shutting_down = False
         self._state: ApexState | None = None  # latest apex_state
         self._goal: ApexState | None = None
+        self._goal_seq = 0  # goal messages received so far
+        self._preparation: Preparation | None = None
         self._counts = {"ok": 0, "failed": 0}
         self._last = {}
         # Reentrant, so a request arriving while another awaits its solve is
@@ -118,6 +138,7 @@ class PlannerNode(LifecycleNode):
             prepare = {"config": settings.config.to_dict(), "library": settings.library}
             prepare["learn"] = settings.library_learn
             prepare["leg_states"] = settings.plan_from_leg_state
+            prepare["warm_recent"] = self._job(settings, None, None, None, None)["warm_recent"]
         t0 = time.perf_counter()
         self._worker = SolverWorker(prepare, on_restart=self.get_logger().warning)
         try:
@@ -140,6 +161,7 @@ class PlannerNode(LifecycleNode):
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._active = False
+        self._drop_preparation()
         self.get_logger().info("inactive: requests are answered INACTIVE; solvers kept")
         return super().on_deactivate(state)
 
@@ -168,6 +190,7 @@ class PlannerNode(LifecycleNode):
 
     def _release(self):
         self._active = False
+        self._drop_preparation()
         if self._worker is not None:
             self._worker.close()
             self._worker = None
@@ -182,7 +205,120 @@ class PlannerNode(LifecycleNode):
         self._state = msg
 
     def _on_goal(self, msg: ApexState):
+        """A new goal invalidates the step prepared towards another one: it is
+        prepared again (after the answer, when a request is being served)."""
         self._goal = msg
+        self._goal_seq += 1
+        prep = self._preparation
+        if prep is None or self._busy.locked() or not self._active:
+            return
+        try:
+            settings = planner_settings(self)
+            goal = self._goal_from(msg, settings)
+        except (ValueError, convert.MessageError, PlanningError):
+            return  # a request with this goal is answered INVALID_GOAL
+        if goal != prep.prediction.goal:
+            self._prepare(settings, replace(prep.prediction, goal=goal))
+
+    @staticmethod
+    def _goal_from(msg: ApexState, settings) -> tuple:
+        units = settings.units
+        apex = convert.apex_from_msg(msg, units, settings.apex_vz_tolerance)
+        return check_apex("goal", apex, units=units)
+
+    # -- steps prepared a step ahead ----------------------------------------------
+    def _prepare(self, settings, prediction: Prediction | None) -> None:
+        """Start solving the step prediction describes in the solver process
+        (replacing any step being prepared)."""
+        self._drop_preparation()
+        if prediction is None or not settings.prepare_next or not settings.plan_from_leg_state:
+            return
+        if self._worker is None or not self._active or self._shutting_down:
+            return
+        job = self._job(settings, prediction.start, prediction.goal, prediction.leg, None)
+        try:
+            future = self._worker.submit("solve", job)
+        except WorkerDied:
+            return
+        prep = Preparation(prediction, prepared_key(settings), future)
+        future.add_done_callback(lambda f: self._on_prepared(prep, settings, f))
+        self._preparation = prep
+
+    def _prepare_soon(self, settings, answered, goal_seq: int, publish=()) -> None:
+        """Publish the messages publish on the latched topics and _prepare the
+        step after answered = (plan, the apex it answered, its goal), once the
+        answer in hand has been sent (an executor task runs after the callback
+        that created it): the caller waits for neither. The step is prepared
+        towards the latest goal message if one came after goal_seq."""
+        self._drop_preparation()
+
+        async def publish_now():
+            self._pub_setpoint.publish(publish[0])
+            self._pub_touchdown.publish(publish[1])
+
+        def prepare_now():
+            self.destroy_timer(timer)
+            if self._preparation is not None or self._busy.locked():
+                return
+            plan, apex, goal = answered
+            if not (settings.prepare_next and settings.plan_from_leg_state):
+                return
+            goal = self._next_goal(goal, goal_seq, settings)
+            self._prepare(settings, Prediction.of(plan, goal, apex))
+
+        if publish:
+            self.executor.create_task(publish_now)
+        # The solve starts a little later: on a machine of few cores, the
+        # caller (and any recorder) take the answer in first.
+        timer = self.create_timer(PREPARE_DELAY_S, prepare_now)
+
+    def _on_prepared(self, prep: Preparation, settings, future) -> None:
+        """(From the solver's reader thread.) Keep the prepared plan with its
+        messages built, so that answering it costs only the stamps."""
+        if future.exception() is not None:
+            return
+        out = future.result()
+        if "plan" not in out or out["plan"].get("fallback"):
+            return
+        plan = Plan.from_dict(out["plan"])
+        setpoint = convert.setpoint_message(plan, settings.units, 0)
+        touchdown = convert.touchdown_message(plan, settings.units, 0)
+        prep.ready = (plan, setpoint, touchdown)
+
+    def _drop_preparation(self) -> None:
+        prep, self._preparation = self._preparation, None
+        if prep is not None and not prep.future.done() and self._worker is not None:
+            self._worker.cancel(prep.future)
+
+    async def _answer_prepared(self, prep: Preparation, settings, request, stamp, budget, seq):
+        """The prepared plan as the answer to request (start, goal, leg) when its
+        prediction holds (waiting for it within the budget when it is still
+        being solved), or None."""
+        t0 = time.perf_counter()
+        start, goal, leg = request
+        tol = settings.prediction_tolerance
+        if not prep.prediction.holds(start, leg, goal, tol):
+            return None
+        if not prep.future.done():
+            try:
+                await self._wait_for(prep.future, budget if budget is not None else 1e9)
+            except TimeoutError:
+                return None
+        if prep.ready is None:
+            return None
+        errors = prep.prediction.errors(start, leg)
+        self._preparation = None  # used once
+        plan, setpoint, touchdown = prep.ready
+        setpoint.header.stamp = touchdown.header.stamp = stamp
+        latency = time.perf_counter() - t0
+        stats = convert.statistics_msg(plan, latency, budget, units=settings.units)
+        convert.mark_source(stats, "prepared", errors, settings.units)
+        self._note(stats, latency)
+        # The latched topics get the plan right after the answer has gone out.
+        answered = (plan, start, prep.prediction.goal)
+        self._prepare_soon(settings, answered, seq, (setpoint, touchdown))
+        message = f"SUCCESS: prepared {plan.method} plan (solved a step ahead)"
+        return Answer("SUCCESS", message, stamp, setpoint, touchdown, stats)
 
     # -- requests -----------------------------------------------------------------
     async def _on_plan(self, request, response):
@@ -229,7 +365,12 @@ class PlannerNode(LifecycleNode):
         self._counts["ok" if answer.code == "SUCCESS" else "failed"] += 1
         if answer.code != "SUCCESS":
             self.get_logger().warning(answer.message)
-        self._publish_diagnostics()
+
+        async def publish():  # once the answer has gone out
+            self._publish_diagnostics()
+
+        if self.executor is not None:
+            self.executor.create_task(publish)
         return answer
 
     async def _plan(self, request, on_progress) -> Answer:
@@ -265,11 +406,28 @@ class PlannerNode(LifecycleNode):
                 return Answer("INVALID_STATE", f"INVALID_STATE: {exc}")
         budget = request.time_budget[0] if request.time_budget else None
         try:
-            budget = settings.budget_s(start[0], budget)
+            budget = settings.budget_s(start[0], budget, leg)
         except ValueError as exc:
             return Answer("INVALID_PARAMETERS", f"INVALID_PARAMETERS: {exc}")
         stamp = start_msg.header.stamp
-        return await self._solve(settings, (start, goal, leg), stamp, budget, on_progress)
+        seq = self._goal_seq
+        request = (start, goal, leg)
+        prep, source, errors = self._preparation, "planned", None
+        if prep is not None:
+            if prep.key == prepared_key(settings):
+                t0 = time.perf_counter()
+                answer = await self._answer_prepared(prep, settings, request, stamp, budget, seq)
+                if answer is not None:
+                    return answer
+                if budget is not None:  # what the wait for it left of the budget
+                    budget = max(budget - (time.perf_counter() - t0), timing.MIN_DEADLINE_S)
+            errors = prep.prediction.errors(start, leg)
+            self._drop_preparation()
+            source = "replanned"
+        answer = await self._solve(settings, request, stamp, budget, on_progress, seq)
+        convert.mark_source(answer.statistics, source, errors, settings.units)
+        self._last["source"] = answer.statistics.source
+        return answer
 
     def _request_settings(self, request):
         """The node's settings with the request's method and fallback, if given."""
@@ -284,12 +442,21 @@ class PlannerNode(LifecycleNode):
             settings = replace(settings, fallback=request.fallback)
         return settings
 
-    async def _solve(self, settings, request, stamp, budget, on_progress) -> Answer:
-        t0 = time.perf_counter()
-        start, goal, leg = request
+    @staticmethod
+    def _job(settings, start, goal, leg, budget) -> dict:
+        """A solve job for the solver process (worker.solve's arguments)."""
         job = {"config": settings.config.to_dict(), "start": start, "goal": goal, "leg": leg}
         job.update(library=settings.library, budget_s=budget, fallback=settings.fallback)
         job.update(learn=settings.library_learn, step_bounds=settings.step_bounds)
+        # Warm starts from the latest solution serve prepared steps and re-plans;
+        # a learning library wants its plans solved cold.
+        job["warm_recent"] = settings.prepare_next and not settings.library_learn
+        return job
+
+    async def _solve(self, settings, request, stamp, budget, on_progress, goal_seq) -> Answer:
+        t0 = time.perf_counter()
+        start, goal, leg = request
+        job = self._job(settings, start, goal, leg, budget)
         hard_limit = 6.0 * settings.config.max_wall_time + 30.0
         try:
             future = self._worker.submit("solve", job, on_progress)
@@ -307,7 +474,19 @@ class PlannerNode(LifecycleNode):
             stats = convert.statistics_msg(None, latency, budget, out["stats"], settings.units)
             return Answer(out["code"], f"{out['code']}: {out['reason']}", stamp, statistics=stats)
         plan = Plan.from_dict(out["plan"])
-        return self._publish_plan(plan, out, settings, stamp, latency, budget)
+        answer = self._publish_plan(plan, out, settings, stamp, latency, budget)
+        self._prepare_soon(settings, (plan, start, tuple(goal)), goal_seq)
+        return answer
+
+    def _next_goal(self, goal, goal_seq: int, settings) -> tuple:
+        """The goal of the step after this one: the latest goal message when one
+        came after the request (the caller's next goal), else the request's."""
+        if self._goal_seq != goal_seq and self._goal is not None:
+            try:
+                return self._goal_from(self._goal, settings)
+            except (ValueError, convert.MessageError, PlanningError):
+                pass
+        return tuple(goal)
 
     def _publish_plan(self, plan, out, settings, stamp, latency, budget) -> Answer:
         stamp_ns = convert.stamp_to_ns(stamp)
@@ -316,22 +495,7 @@ class PlannerNode(LifecycleNode):
         self._pub_setpoint.publish(setpoint)
         self._pub_touchdown.publish(touchdown)
         stats = convert.statistics_msg(plan, latency, budget, units=settings.units)
-        self._last = {
-            "status": stats.solver_status,
-            "latency": latency,
-            "solve_time": stats.solve_time,
-            "iterations": stats.iterations,
-            "method": stats.method,
-            "warm": stats.warm_start,
-            "hessian": stats.hessian,
-            "budget": stats.time_budget,
-            "fallback": stats.fallback or "none",
-            "robust": stats.robust,
-            "peak_leg_force_N": stats.peak_leg_force,
-            "min_leg_length_m": stats.min_leg_length,
-            "max_compression_m": stats.max_compression,
-            "steps_to_goal": stats.steps_to_goal,
-        }
+        self._note(stats, latency)
         message = (
             f"SUCCESS: {plan.method} plan, solve {stats.solve_time:.3f} s, "
             f"{stats.iterations} iterations, {'warm' if stats.warm_start else 'cold'}"
@@ -349,6 +513,26 @@ class PlannerNode(LifecycleNode):
             self.get_logger().warning(f"{why}; published a {plan.fallback} fallback plan")
             message = f"SUCCESS: {plan.fallback} fallback plan (not robust); {why}"
         return Answer("SUCCESS", message, stamp, setpoint, touchdown, stats)
+
+    def _note(self, stats: PlanStatistics, latency: float) -> None:
+        """The answered plan's figures for the diagnostics."""
+        self._last = {
+            "status": stats.solver_status,
+            "latency": latency,
+            "solve_time": stats.solve_time,
+            "iterations": stats.iterations,
+            "method": stats.method,
+            "source": stats.source,
+            "warm": stats.warm_start,
+            "hessian": stats.hessian,
+            "budget": stats.time_budget,
+            "fallback": stats.fallback or "none",
+            "robust": stats.robust,
+            "peak_leg_force_N": stats.peak_leg_force,
+            "min_leg_length_m": stats.min_leg_length,
+            "max_compression_m": stats.max_compression,
+            "steps_to_goal": stats.steps_to_goal,
+        }
 
     async def _wait_for(self, future, timeout_s: float):
         """Await a worker future without blocking the executor; TimeoutError

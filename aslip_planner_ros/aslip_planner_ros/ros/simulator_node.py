@@ -28,6 +28,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ..core import terrain
+from ..core.handover import handed_over
+from ..core.handover import jump as handover_jump
 from ..core.model import Ground, ModelParams, Units
 from ..core.schedule import GoalSchedule
 from ..core.simulate import simulate
@@ -38,6 +40,7 @@ from .spinning import run_node
 EXIT_OK, EXIT_FALL, EXIT_PLAN = 0, 1, 2
 BUSY_RETRIES = 5  # another caller's solve in progress: ask again, this many times
 PLANNER = "aslip_planner"  # the planner node, whose lifecycle events are watched
+CLOCKS = ("waiting", "clocked")
 
 # name: (default, description); a callable default is computed from the
 # parameters declared before it (l0 = leg_length, g = gravity).
@@ -71,6 +74,16 @@ PARAMETERS = {
         lambda l0, g: [0.05 * l0, 0.2 * math.sqrt(g * l0)],
         "mode ramp: largest change per step of the goal height [m] and speed [m/s] on the way "
         "from the first apex to goal_height/goal_speed",
+    ),
+    "clock": (
+        "waiting",
+        "waiting: the robot's time stops while the planner works (deterministic) | clocked: "
+        "it runs on with wall time; the actuator follows the plan it has until an answer "
+        "arrives, and a step whose new plan was not in force at touchdown is late",
+    ),
+    "rate_factor": (
+        1.0,
+        "clock clocked: robot seconds per wall second (< 1: slower than real time)",
     ),
     "method": ("", "method asked of the planner ('' = the planner's parameter)"),
     "continuous_leg": (
@@ -113,6 +126,11 @@ class SimulatorNode(Node):
         self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
         self.units.validate()
         self.model.validate()
+        if self.p("clock") not in CLOCKS:
+            raise ValueError(f"clock must be one of {CLOCKS}, got {self.p('clock')!r}")
+        rate = self.p("rate_factor")
+        if not (math.isfinite(rate) and 0.01 <= rate <= 100.0):
+            raise ValueError(f"rate_factor must be in [0.01, 100], got {rate}")
         self.schedule = self._goal_schedule()  # SI
         self.terrain = self._terrain()
         for k in range(len(self.p("ground_stiffness"))):
@@ -131,6 +149,7 @@ class SimulatorNode(Node):
             TransitionEvent, f"/{PLANNER}/transition_event", self._on_transition, EVENTS_QOS
         )
         self.results = []
+        self.overruns = 0  # clocked: apexes this simulator reached after the robot's time
         self.exit_code = EXIT_PLAN
 
     def _on_transition(self, msg):
@@ -169,6 +188,8 @@ class SimulatorNode(Node):
         # The terrain's height under the last foothold, and that foothold's
         # height in the world (the terrain plus the bumps so far) [m].
         level = world = self.terrain.at(0.0)
+        if self.p("clock") == "clocked":
+            return self._run_clocked(apex, t_ns, x0, level, world)
         for step, bump_m in enumerate(self.disturbances()):
             goal = self._nondim(self.schedule.at(step))
             out = self._step(step, apex, goal, t_ns, x0, (level, world, bump_m), leg)
@@ -185,6 +206,156 @@ class SimulatorNode(Node):
             t_ns += int(round(u.to_si(res.t_apex, "time") * 1e9))
             x0 += res.trace["x"][-1]
         return EXIT_OK
+
+    # -- the clocked loop -------------------------------------------------------------
+    def _run_clocked(self, apex, t_ns, x0, level, world) -> int:
+        """The robot's time runs on with wall time (times rate_factor). At each
+        apex the request goes out and the step starts at once on the plan in
+        force (handover.handed_over); the answer takes over when it arrives.
+        The first step is planned before the clock starts (the robot sets off
+        with a plan). A failed or missing answer does not stop the robot."""
+        u, rate = self.units, self.p("rate_factor")
+        plan, shift, leg, wall_apex = None, 0.0, None, None
+        for step, bump_m in enumerate(self.disturbances()):
+            goal = self._nondim(self.schedule.at(step))
+            if plan is None:  # the first step: planned while the robot stands
+                t0 = time.perf_counter()
+                answer, arrived = self._plan_for(apex, goal, t_ns, leg), 0.0
+                latency = time.perf_counter() - t0
+                wall_apex = time.perf_counter()
+            else:
+                # Wait no longer than the lift-off of the plan in force (on
+                # this step's bump): an answer after that is of no use to it.
+                # (Found before the apex: the loop's own work does not delay
+                # the answer's arrival.)
+                previous = handed_over(plan, shift, None, math.inf, apex, goal)
+                cont = simulate(previous, u.from_si(bump_m, "length"), self.model)
+                lift = cont.t_liftoff if math.isfinite(cont.t_liftoff) else 6.0
+                lift_wall = wall_apex + u.to_si(lift, "time") / rate
+                _sleep_until(wall_apex)
+                request_at = time.perf_counter()
+                future = self._request(apex, goal, t_ns, leg)
+                answer, got_at = self._await(future, lift_wall)
+                latency = (got_at - request_at) if got_at is not None else math.nan
+                if answer is not None:
+                    arrived = u.from_si((got_at - wall_apex) * rate, "time")
+            self._publish_next_goal(step)
+            new, why = self._usable(answer, apex, goal)
+            rec = self._clocked_record(step, bump_m, goal, latency)
+            if new is not None:
+                t_switch = arrived
+                taking = handed_over(plan, shift, new, t_switch, apex, new.goal) if plan else new
+            else:
+                t_switch = math.inf
+                taking = handed_over(plan, shift, None, math.inf, apex, goal) if plan else None
+                rec["planning_error"] = why
+                self.get_logger().warning(f"step {step}: no new plan in force: {why}")
+            if taking is None:  # no plan for the first step: the robot cannot set off
+                return self._planning_failed(rec, t_ns, why, answer) or EXIT_PLAN
+            res, offset_m, under_foot = self._land(taking, step, x0, level, bump_m)
+            world += offset_m
+            rec.update(offset_m=float(offset_m), ground_m=float(world))
+            self._handover_record(rec, res, plan, shift, new, t_switch)
+            self._publish_trace(res, t_ns, x0)
+            self._report(rec, res, t_ns, answer)
+            if not res.success:
+                self.get_logger().error(f"step {step}: fall ({res.reason})")
+                return EXIT_FALL
+            if new is not None and res.t_apex >= t_switch:  # the new plan is the one in force
+                plan, shift = new, res.t_apex
+            else:
+                shift += res.t_apex
+            r0, dr0, _ = taking.setpoint.evaluate(res.t_apex)
+            leg = (float(r0), float(dr0)) if self.p("continuous_leg") else None
+            apex, level = (res.apex_height, res.apex_speed), under_foot
+            t_ns += int(round(u.to_si(res.t_apex, "time") * 1e9))
+            x0 += res.trace["x"][-1]
+            wall_apex += u.to_si(res.t_apex, "time") / rate
+            if time.perf_counter() > wall_apex:
+                self.overruns += 1  # this simulator was slower than the robot's time
+        return EXIT_OK
+
+    def _request(self, apex, goal, t_ns, leg):
+        """Send the plan request for this apex; a Future of the answer with
+        the wall time it came (future.arrived)."""
+        goal_msg = convert.apex_msg(*goal, self.units, t_ns)
+        apex_msg = convert.apex_msg(*apex, self.units, t_ns, leg=leg)
+        self.pub_apex.publish(apex_msg)
+        self.pub_clock.publish(convert.clock_msg(t_ns))
+        future = self.client.call_async(convert.plan_request(apex_msg, goal_msg, self.p("method")))
+        future.arrived = None
+
+        def stamp(f):
+            f.arrived = time.perf_counter()
+
+        future.add_done_callback(stamp)
+        return future
+
+    def _await(self, future, until: float):
+        """(answer, the wall time it came) once it is there, or (None, None)
+        at wall time until (the request is then abandoned)."""
+        while not future.done() and time.perf_counter() < until:
+            time.sleep(0.0005)
+        if not future.done():
+            self.client.remove_pending_request(future)
+            return None, None
+        return future.result(), future.arrived or time.perf_counter()
+
+    def _usable(self, answer, apex, goal):
+        """(plan, "") from a SUCCESS answer, else (None, why)."""
+        if answer is None:
+            return None, "no answer before lift-off"
+        if answer.error_code != PlanStep.Response.SUCCESS:
+            return None, answer.message
+        try:
+            plan = convert.plan_from_messages(
+                answer.setpoint, answer.touchdown, self.units, apex, goal, self.model.to_dict()
+            )
+        except convert.MessageError as exc:
+            return None, f"unusable plan: {exc}"
+        s = answer.statistics
+        if s.steps_to_goal > 1:
+            plan.goal = self._nondim((s.step_goal_height, s.step_goal_speed))
+        return plan, ""
+
+    def _publish_next_goal(self, step: int) -> None:
+        """The next step's goal, as soon as this step's answer is in: the
+        planner prepares the next step towards it."""
+        goal = self._nondim(self.schedule.at(step + 1))
+        self.pub_goal.publish(convert.apex_msg(*goal, self.units, 0))
+
+    def _land(self, plan, step, x0, level, bump_m):
+        """Run the step of plan on the terrain: (result, offset [m], height under the foot [m])."""
+        u, ground_here = self.units, self._ground(step)
+
+        def run_at(offset_m):
+            r = simulate(plan, u.from_si(offset_m, "length"), self.model, ground=ground_here)
+            return r, u.to_si(r.foot_x, "length")
+
+        return terrain.land(self.terrain, run_at, u.to_si(x0, "length"), level, bump_m)
+
+    def _clocked_record(self, step, bump_m, goal, latency) -> dict:
+        u = self.units
+        rec = {"step": step, "offset_m": float(bump_m), "latency_s": latency, "clock": "clocked"}
+        rec["wall_time"] = time.time()
+        rec["goal_height_m"] = u.to_si(goal[0], "length")
+        rec["goal_speed_mps"] = u.to_si(goal[1], "speed")
+        ground_here = self._ground(step)
+        rec["ground_stiffness"] = None if ground_here.rigid else ground_here.stiffness
+        return rec
+
+    def _handover_record(self, rec, res, previous, shift, new, t_switch) -> None:
+        u = self.units
+        in_force = new is not None and t_switch <= res.t_touchdown
+        rec["late"] = not in_force
+        rec["deadline_s"] = _si(u, res.t_touchdown, "time")
+        rec["plan_arrival_s"] = _si(u, t_switch, "time") if math.isfinite(t_switch) else None
+        if new is not None and previous is not None and math.isfinite(t_switch):
+            dr, dv = handover_jump(previous, shift, new, t_switch)
+            rec["setpoint_jump_m"] = _si(u, dr, "length")
+            rec["setpoint_rate_jump_mps"] = _si(u, dv, "speed")
+        else:
+            rec["setpoint_jump_m"] = rec["setpoint_rate_jump_mps"] = 0.0
 
     def _apex_param(self, which: str) -> tuple:
         return self._nondim((self.p(f"{which}_height"), self.p(f"{which}_speed")))
@@ -337,10 +508,14 @@ class SimulatorNode(Node):
                 rec[field + suffix] = _si(u, getattr(res, field), kind)
         for name, kind in convert.GAIT_FIELDS.items():
             rec[name + ("_N" if kind == "force" else "_m")] = _si(u, getattr(res, name), kind)
-        s = answer.statistics
-        rec.update(solve_time_s=s.solve_time, warm=s.warm_start, fallback=s.fallback)
-        rec.update(steps_to_goal=int(s.steps_to_goal), start_leg=s.start_leg)
-        rec["planner"] = answer.message
+        if answer is not None:
+            s = answer.statistics
+            rec.update(solve_time_s=s.solve_time, warm=s.warm_start, fallback=s.fallback)
+            rec.update(steps_to_goal=int(s.steps_to_goal), start_leg=s.start_leg)
+            rec.update(source=s.source, error_code=int(answer.error_code))
+            rec["prediction_height_error_m"] = _finite(s.prediction_height_error)
+            rec["prediction_speed_error_mps"] = _finite(s.prediction_speed_error)
+            rec["planner"] = answer.message
         self.results.append(rec)
         self.pub_result.publish(convert.step_result_msg(rec, t_ns, answer))
         he = rec["apex_height_error_m"]
@@ -355,8 +530,21 @@ class SimulatorNode(Node):
         if path:
             steps = self.results
             with open(path, "w") as fh:
-                json.dump({"exit_code": self.exit_code, "steps": steps}, fh, indent=1)
+                run = {"exit_code": self.exit_code, "clock": self.p("clock")}
+                run.update(rate_factor=self.p("rate_factor"), overruns=self.overruns)
+                json.dump({**run, "steps": steps}, fh, indent=1)
         time.sleep(0.3)  # let the last messages leave
+
+
+def _finite(value):
+    return float(value) if math.isfinite(value) else None
+
+
+def _sleep_until(wall: float) -> None:
+    """Sleep until time.perf_counter() reaches wall (at once if it has)."""
+    left = wall - time.perf_counter()
+    if left > 0:
+        time.sleep(left)
 
 
 def _si(units, value, kind):

@@ -128,11 +128,10 @@ class MemoryWatch:
         return within[0], within[-1]
 
 
-def run_soak(out_dir, steps: int, library: Path, domain=None, seed: int = 0) -> SoakFigures:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+def sim_params(out: Path, steps: int, seed: int = 0) -> dict:
+    """The simulator's parameters of the soak's run (its terrain file written in out)."""
     units = Units()
-    sim = {
+    return {
         "steps": steps,
         "start_height": HEIGHT * units.leg_length,
         "start_speed": SPEED_CYCLE[0] * units.speed,
@@ -145,6 +144,12 @@ def run_soak(out_dir, steps: int, library: Path, domain=None, seed: int = 0) -> 
         "seed": seed,
         "publish_rate": 100.0,
     }
+
+
+def run_soak(out_dir, steps: int, library: Path, domain=None, seed: int = 0) -> SoakFigures:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sim = sim_params(out, steps, seed)
     watch = MemoryWatch()
     try:
         res = run_closed_loop(
@@ -164,7 +169,7 @@ def run_soak(out_dir, steps: int, library: Path, domain=None, seed: int = 0) -> 
     after, before = (times[min(WARM_STEPS, len(times)) - 1], times[-1]) if times else (0, 0)
     nodes = ("planner_node", "simulator_node")
     memory = {name: watch.first_last(name, after, before) for name in nodes}
-    return figures(res.steps, memory, units)
+    return figures(res.steps, memory, Units())
 
 
 def figures(records: list, memory: dict, units: Units) -> SoakFigures:

@@ -1,0 +1,121 @@
+"""The pieces of planning against the clock (no ROS): the apex hold, the
+handover of plans mid-step, the touchdown deadline, predictions and warm
+starts from recent solutions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.handover import handed_over, jump
+from aslip_planner_ros.core.model import ModelParams
+from aslip_planner_ros.core.prediction import Prediction, Tolerance
+from aslip_planner_ros.core.recent import RecentSolutions
+from aslip_planner_ros.core.samples import wide_pairs
+from aslip_planner_ros.core.simulate import default_offsets, simulate
+from aslip_planner_ros.core.solver import plan_step, plan_step_raw
+from aslip_planner_ros.core.timing import earliest_touchdown
+
+P = ModelParams()
+# A pair of the wide sample drawn with a seed the defaults were not tuned on.
+((START, GOAL),) = wide_pairs(1, seed=23)
+LEG = (0.9, 0.0)
+
+
+@pytest.fixture(scope="module")
+def plans():
+    held = plan_step(PlannerConfig(), START, GOAL, leg=LEG)
+    free = plan_step(PlannerConfig(apex_leg_hold=False), START, GOAL, leg=LEG)
+    return held, free
+
+
+def test_every_apex_sees_the_held_leg_and_the_body_is_unchanged(plans):
+    held, free = plans
+    r_held, v_held = held.setpoint.held_leg
+    assert v_held == 0.0 and P.r0_min <= r_held <= P.r0_max
+    for d in default_offsets(13, 0.12):  # beyond the cases' +-0.1 too
+        a, b = simulate(held, d), simulate(free, d)
+        assert a.success and b.success, (d, a.reason, b.reason)
+        r, v, acc = held.setpoint.evaluate(a.t_apex)
+        assert abs(r - r_held) < 1e-12 and abs(v) < 1e-12 and acc == 0.0, d
+        # The hold acts in the ascending flight only: the body does not see it.
+        assert a.apex_height == pytest.approx(b.apex_height, abs=1e-9)
+        assert a.apex_speed == pytest.approx(b.apex_speed, abs=1e-9)
+    # Without the hold the leg state at the apex differs from case to case.
+    leg_at = [free.setpoint.evaluate(c.duration)[0] for c in free.cases]
+    assert np.ptp(leg_at) > 1e-3
+    # The hold keeps the set point's limits over the whole published profile.
+    t = np.arange(0.0, held.setpoint.t_end + 1.0, 1e-4)
+    r0, _, a = held.setpoint.evaluate(t)
+    assert r0.min() >= P.r0_min - 1e-9 and r0.max() <= P.r0_max + 1e-9
+    assert np.abs(a).max() <= P.accel_max + 1e-9
+
+
+def test_a_handover_continues_the_plan_in_force_until_the_new_one_arrives(plans):
+    held, _ = plans
+    shift = held.nominal.duration
+    nxt = plan_step(PlannerConfig(), GOAL, GOAL, leg=held.setpoint.held_leg)
+    cont = handed_over(held, shift, None, math.inf, GOAL, GOAL)
+    t = np.linspace(0.0, 2.0, 50)
+    np.testing.assert_array_equal(
+        cont.setpoint.evaluate(t)[0], held.setpoint.evaluate(t + shift)[0]
+    )
+    # From the apex, a new plan in force at once runs as that plan alone.
+    at_once = handed_over(held, shift, nxt, 0.0, GOAL, GOAL)
+    a, b = simulate(at_once, 0.03), simulate(nxt, 0.03)
+    assert a.success and a.apex_height == pytest.approx(b.apex_height, abs=1e-10)
+    assert jump(held, shift, nxt, 0.0) == pytest.approx((0.0, 0.0), abs=1e-12)
+    # Arriving 0.1 after the apex, it takes over there: the set point jumps by
+    # what the new plan moved meanwhile, and the angle at touchdown is its own.
+    late = handed_over(held, shift, nxt, 0.1, GOAL, GOAL)
+    dr, _ = jump(held, shift, nxt, 0.1)
+    r_new = nxt.setpoint.evaluate(0.1)[0]
+    assert dr == pytest.approx(r_new - held.setpoint.held_leg[0], abs=1e-12)
+    res = simulate(late, 0.0)
+    assert res.touchdown_angle == pytest.approx(float(nxt.touchdown.angle(res.t_touchdown)))
+
+
+def test_the_touchdown_deadline():
+    # A straight leg of 0.9 from an apex at 1.1 reaches ground 0.1 higher after
+    # a fall of 0.1: t = sqrt(2 * 0.1).
+    assert earliest_touchdown(1.1, (0.9, 0.0), 0.1) == pytest.approx(math.sqrt(0.2), abs=1e-9)
+    assert earliest_touchdown(1.1, (0.9, 0.0), 0.25) == 0.0  # the foot is there already
+    # A leg that is still growing lands earlier, never later.
+    assert earliest_touchdown(1.1, (0.9, 0.5), 0.1) < earliest_touchdown(1.1, (0.9, 0.0), 0.1)
+
+
+def test_a_prediction_answers_only_what_it_predicted(plans):
+    held, free = plans
+    pred = Prediction.of(held, GOAL)
+    assert pred.start == tuple(held.goal) and pred.leg == held.setpoint.held_leg
+    assert Prediction.of(free, GOAL) is None  # no hold: the next leg state is unknown
+    tol = Tolerance()
+    assert pred.holds(pred.start, pred.leg, GOAL, tol)
+    near = (pred.start[0] + 0.5 * tol.height, pred.start[1] - 0.5 * tol.speed)
+    assert pred.holds(near, pred.leg, GOAL, tol)
+    assert not pred.holds((pred.start[0] + 2 * tol.height, pred.start[1]), pred.leg, GOAL, tol)
+    assert not pred.holds(pred.start, (pred.leg[0] + 1e-4, 0.0), GOAL, tol)
+    assert not pred.holds(pred.start, None, GOAL, tol)
+    assert not pred.holds(pred.start, pred.leg, (GOAL[0], GOAL[1] + 0.1), tol)  # goal changed
+    dh, dv, dr, _ = pred.errors(near, pred.leg)
+    assert (dh, dv, dr) == pytest.approx((0.5 * tol.height, -0.5 * tol.speed, 0.0))
+
+
+def test_the_next_step_warm_starts_from_the_last_solution(plans):
+    held, _ = plans
+    recent = RecentSolutions()
+    cfg = PlannerConfig()
+    _, first = plan_step_raw(cfg, START, GOAL, recent, leg=LEG)
+    assert not first.stats.warm_start
+    recent.remember(first, START, GOAL)
+    near = (GOAL[0] + 0.01, GOAL[1] - 0.05)
+    plan, raw = plan_step_raw(cfg, GOAL, near, recent, leg=held.setpoint.held_leg)
+    assert raw.stats.warm_start and raw.stats.success
+    assert all(simulate(plan, d).success for d in (-0.1, 0.0, 0.1))
+    # Far from the last solution's start and goal: solved cold.
+    far = (GOAL[0] - 0.12, GOAL[1])
+    _, raw = plan_step_raw(cfg, GOAL, far, recent, leg=held.setpoint.held_leg)
+    assert raw.stats.success and not raw.stats.warm_start

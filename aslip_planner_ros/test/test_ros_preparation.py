@@ -1,0 +1,97 @@
+"""Steps prepared a step ahead, against the real planner node (prepare_next,
+its default): the next step is solved while the robot runs this one, a
+request that meets the prediction gets it at once, one that misses it is
+solved for itself, and a new goal prepares again."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+import rclpy  # noqa: E402
+
+from .ros_harness import (  # noqa: E402
+    PlannerClient,
+    code_name,
+    domain_for_tests,
+    init_client,
+    start_node,
+    stop,
+    wait_until,
+)
+
+V = math.sqrt(9.81)
+
+
+def _apex(height, speed, stamp_ns, leg):
+    msg = PlannerClient.apex(height, speed, stamp_ns)
+    msg.leg_setpoint, msg.leg_setpoint_rate = leg
+    return msg
+
+
+def _held_leg(res) -> tuple:
+    """The leg state the answered set point holds at the next apex [m, m/s]."""
+    last = res.setpoint.points[-1]
+    return last.positions[0], last.velocities[0]
+
+
+@pytest.fixture(scope="module")
+def planner(tmp_path_factory):
+    init_client(domain_for_tests(70))
+    log = tmp_path_factory.mktemp("prepared") / "planner.log"
+    proc = start_node("planner_node", {"autostart": True}, log)
+    client = PlannerClient("aslip_prepare_client")
+    assert client.plan.wait_for_service(timeout_sec=30), log.read_text()
+    assert wait_until(lambda: client.state() == "active", timeout=180), log.read_text()
+    yield client, proc, log
+    client.close()
+    rclpy.try_shutdown()
+    assert stop(proc) == 0, log.read_text()[-3000:]
+
+
+def test_the_next_step_is_prepared_and_answered_at_once(planner):
+    client, proc, log = planner
+    goal = PlannerClient.apex(1.1, 1.1 * V)
+    # A cold first step from a moving leg outlasts the touchdown deadline: no budget.
+    first = client.call(_apex(1.1, 1.0 * V, 5_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
+    assert code_name(first) == "SUCCESS", first.message
+    s = first.statistics
+    assert s.source == "planned" and math.isnan(s.prediction_height_error)
+    assert abs(first.setpoint.points[-1].velocities[0]) < 1e-12  # the apex hold
+    leg = _held_leg(first)
+    time.sleep(3.0)  # the next step is solved meanwhile
+    # The robot reaches the apex the plan predicts, with the leg it holds.
+    nxt = _apex(s.step_goal_height, s.step_goal_speed, 6_000_000_000, leg)
+    t0 = time.perf_counter()
+    second = client.call(nxt, goal)  # the default budget: the touchdown deadline
+    took = time.perf_counter() - t0
+    assert code_name(second) == "SUCCESS", second.message
+    s2 = second.statistics
+    assert s2.source == "prepared" and "prepared" in second.message, second.message
+    assert abs(s2.prediction_height_error) < 1e-4 and abs(s2.prediction_speed_error) < 1e-4
+    assert abs(s2.prediction_leg_error) < 1e-9
+    assert second.apex_stamp.sec == 6 and second.setpoint.header.stamp.sec == 6
+    assert second.setpoint.points[0].positions[0] == pytest.approx(leg[0], abs=1e-9)
+    assert took < 1.0, took  # no solve in the answer (a solve is 50 ms or more)
+    # An apex 2 cm off the prediction: solved for the request, warm.
+    s3 = second.statistics
+    off = _apex(s3.step_goal_height + 0.02, s3.step_goal_speed, 7_000_000_000, _held_leg(second))
+    time.sleep(3.0)
+    third = client.call(off, goal, time_budget=[-1.0])
+    assert code_name(third) == "SUCCESS", third.message
+    t = third.statistics
+    assert t.source == "replanned" and t.warm_start, third.message
+    assert t.prediction_height_error == pytest.approx(0.02, abs=1e-3)
+    # A new goal after the answer: the step is prepared towards it.
+    new_goal = PlannerClient.apex(1.1, 1.2 * V)
+    client.pub_goal.publish(new_goal)
+    time.sleep(3.0)
+    after = _apex(t.step_goal_height, t.step_goal_speed, 8_000_000_000, _held_leg(third))
+    fourth = client.call(after, new_goal)
+    assert code_name(fourth) == "SUCCESS" and fourth.statistics.source == "prepared", fourth.message
+    assert fourth.statistics.step_goal_speed == pytest.approx(1.2 * V, abs=1e-6)
+    assert proc.poll() is None

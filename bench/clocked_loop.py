@@ -1,0 +1,105 @@
+"""Clocked closed loop: the robot's time runs on while the planner works.
+
+Planner, simulator (clock: clocked) and recorder as three processes over
+loopback DDS, on the soak's ground and goals (aslip_planner_ros.ros.soak:
+mixed terrain of 7 cm stairs and 2 % ramps, bumps uniform in +-1 cm, goal
+speed cycling 0.6 -> 1.4 -> 0.6 -> 1.0 sqrt(g l0) every 25 steps), per mode:
+
+    cold          no preparation, no library (every plan solved at its apex)
+    library       no preparation, the soak's gait library
+    prepared      prepare_next (each step solved a step ahead)
+    prepared+lib  both
+and each of them again with --hog N busy processes loading the machine.
+
+Prints per mode: late steps, steps without a new plan, falls, the latency at
+the apex (median / p95 / max, the simulator's call), answers by source, the
+largest set-point jump at a handover (all, and of prepared answers), the
+largest apex errors. The planner's time_budget is its default (the touchdown
+deadline), its fallback none.
+
+    python bench/clocked_loop.py [--steps 1000] [--modes cold prepared ...] [--hog 2]
+        [--out /tmp/aslip_clocked] [--library /tmp/aslip_soak_library.npz]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from aslip_planner_ros.ros.bag_report import clocked_summary
+from aslip_planner_ros.ros.closed_loop import run_closed_loop
+from aslip_planner_ros.ros.soak import build_soak_library, sim_params
+
+MODES = {  # name: (prepare_next, use the library)
+    "cold": (False, False),
+    "library": (False, True),
+    "prepared": (True, False),
+    "prepared+lib": (True, True),
+}
+
+
+def run_mode(out: Path, steps: int, prepare: bool, library: str, hog: int, seed: int) -> dict:
+    sim = {**sim_params(out, steps, seed), "clock": "clocked"}
+    planner = {"prepare_next": prepare, "time_budget": 0.0}
+    if library:
+        planner["library"] = library
+    t0 = time.monotonic()
+    res = run_closed_loop(out / "run", planner, sim, timeout=120.0 + 3.0 * steps, cpu_hog=hog)
+    summary = clocked_summary(res.steps)
+    summary.update(exit_code=res.exit_code, wall_s=time.monotonic() - t0)
+    return summary
+
+
+def line(name: str, c: dict) -> str:
+    sources = " ".join(f"{k}={v}" for k, v in sorted(c["sources"].items()))
+    return (
+        f"{name:<18} {c['steps']:>5} {c['late']:>4} {c['no_plan']:>7} {c['falls']:>5} "
+        f"{1e3 * c['latency_median_s']:>8.1f} {1e3 * c['latency_p95_s']:>8.1f} "
+        f"{1e3 * c['latency_max_s']:>8.1f} {c['largest_jump_m']:>9.1e} "
+        f"{c['largest_unflagged_jump_m']:>9.1e} {c['largest_height_error_m']:>9.1e} "
+        f"{c['largest_speed_error_mps']:>9.1e}  {sources}"
+    )
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES))
+    ap.add_argument("--hog", type=int, default=2, help="busy processes of the loaded runs")
+    ap.add_argument("--no-loaded", action="store_true", help="skip the runs under the hog")
+    ap.add_argument("--out", default="/tmp/aslip_clocked")
+    ap.add_argument("--library", default="/tmp/aslip_soak_library.npz")
+    ap.add_argument("--seed", type=int, default=0)
+    ns = ap.parse_args()
+    out = Path(ns.out)
+    lib = ""
+    if any(MODES[m][1] for m in ns.modes):
+        lib = str(build_soak_library(Path(ns.library)))
+    runs = [(m, 0) for m in ns.modes]
+    if not ns.no_loaded:
+        runs += [(m, ns.hog) for m in ns.modes]
+    print(
+        f"{'mode':<18} {'steps':>5} {'late':>4} {'no plan':>7} {'falls':>5} "
+        f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'jump':>9} {'jump prep':>9} "
+        f"{'height e':>9} {'speed e':>9}  answers   (ms, m, m/s)",
+        flush=True,
+    )
+    results = {}
+    for mode, hog in runs:
+        name = mode + (f" +hog{hog}" if hog else "")
+        prepare, use_lib = MODES[mode]
+        where = out / name.replace(" ", "_").replace("+", "_")
+        if where.exists():
+            raise SystemExit(f"{where} exists: choose a new --out")
+        where.mkdir(parents=True)
+        c = run_mode(where, ns.steps, prepare, lib if use_lib else "", hog, ns.seed)
+        results[name] = c
+        print(line(name, c), flush=True)
+    (out / "clocked_loop.json").write_text(json.dumps(results, indent=1))
+    print(f"figures: {out / 'clocked_loop.json'}")
+
+
+if __name__ == "__main__":
+    main()
