@@ -9,7 +9,7 @@ speed cycling 0.6 -> 1.4 -> 0.6 -> 1.0 sqrt(g l0) every 25 steps), per mode:
     library       no preparation, the soak's gait library
     prepared      prepare_next (each step solved a step ahead)
     prepared+lib  both
-and each of them again with --hog N busy processes loading the machine.
+each of them once per --hog value (busy processes loading the machine).
 
 Prints per mode: late steps, steps without a new plan, falls, the latency at
 the apex (median / p95 / max, the simulator's call), answers by source, the
@@ -17,7 +17,7 @@ largest set-point jump at a handover (all, and of prepared answers), the
 largest apex errors. The planner's time_budget is its default (the touchdown
 deadline), its fallback none.
 
-    python bench/clocked_loop.py [--steps 1000] [--modes cold prepared ...] [--hog 2]
+    python bench/clocked_loop.py [--steps 1000] [--modes cold prepared ...] [--hog 0 2]
         [--out /tmp/aslip_clocked] [--library /tmp/aslip_soak_library.npz]
 """
 
@@ -67,8 +67,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1000)
     ap.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES))
-    ap.add_argument("--hog", type=int, default=2, help="busy processes of the loaded runs")
-    ap.add_argument("--no-loaded", action="store_true", help="skip the runs under the hog")
+    ap.add_argument(
+        "--hog", type=int, nargs="+", default=[0, 2], help="busy processes, one run per value"
+    )
     ap.add_argument("--out", default="/tmp/aslip_clocked")
     ap.add_argument("--library", default="/tmp/aslip_soak_library.npz")
     ap.add_argument("--seed", type=int, default=0)
@@ -77,9 +78,7 @@ def main():
     lib = ""
     if any(MODES[m][1] for m in ns.modes):
         lib = str(build_soak_library(Path(ns.library)))
-    runs = [(m, 0) for m in ns.modes]
-    if not ns.no_loaded:
-        runs += [(m, ns.hog) for m in ns.modes]
+    runs = [(m, hog) for hog in ns.hog for m in ns.modes]
     print(
         f"{'mode':<18} {'steps':>5} {'late':>4} {'no plan':>7} {'falls':>5} "
         f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'jump':>9} {'jump prep':>9} "
