@@ -13,9 +13,11 @@ each of them once per --hog value (busy processes loading the machine).
 
 Prints per mode: late steps, steps without a new plan, falls, the latency at
 the apex (median / p95 / max, the simulator's call), answers by source, the
-largest set-point jump at a handover (all, and of prepared answers), the
-largest apex errors. The planner's time_budget is its default (the touchdown
-deadline), its fallback none.
+largest set-point jump at a handover (all, and of prepared answers in force
+while their set point still rested), prepared answers in force only after
+that rest (moved: they take over with a jump), the largest apex errors.
+The planner's time_budget is its default (the touchdown deadline), its
+fallback none.
 
     python bench/clocked_loop.py [--steps 1000] [--modes cold prepared ...] [--hog 0 2]
         [--out /tmp/aslip_clocked] [--library /tmp/aslip_soak_library.npz]
@@ -58,7 +60,8 @@ def line(name: str, c: dict) -> str:
         f"{name:<18} {c['steps']:>5} {c['late']:>4} {c['no_plan']:>7} {c['falls']:>5} "
         f"{1e3 * c['latency_median_s']:>8.1f} {1e3 * c['latency_p95_s']:>8.1f} "
         f"{1e3 * c['latency_max_s']:>8.1f} {c['largest_jump_m']:>9.1e} "
-        f"{c['largest_unflagged_jump_m']:>9.1e} {c['largest_height_error_m']:>9.1e} "
+        f"{c['largest_unflagged_jump_m']:>9.1e} {c['prepared_after_rest']:>5} "
+        f"{c['largest_height_error_m']:>9.1e} "
         f"{c['largest_speed_error_mps']:>9.1e}  {sources}"
     )
 
@@ -82,7 +85,7 @@ def main():
     print(
         f"{'mode':<18} {'steps':>5} {'late':>4} {'no plan':>7} {'falls':>5} "
         f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'jump':>9} {'jump prep':>9} "
-        f"{'height e':>9} {'speed e':>9}  answers   (ms, m, m/s)",
+        f"{'moved':>5} {'height e':>9} {'speed e':>9}  answers   (ms, m, m/s)",
         flush=True,
     )
     results = {}

@@ -23,6 +23,7 @@ float64 latency               # simulator: plan call until both trajectories arr
 # Clocked runs (simulator parameter clock: clocked), robot time since the apex [s]:
 bool late                     # no new plan was in force at touchdown
 float64 plan_arrival          # when the answer was in force (NaN: it never was in this step)
+float64 plan_rest_until       # the new plan's set point rests at its start state until then (NaN: none)
 float64 deadline              # the touchdown that happened
 float64 setpoint_jump         # new plan's set point minus the one followed, at the handover [m]
 float64 setpoint_rate_jump    # the same for its rate [m/s]

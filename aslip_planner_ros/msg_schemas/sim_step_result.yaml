@@ -24,6 +24,7 @@ fields:
   latency: {meaning: the plan call as the simulator saw it, units: s}
   late: {meaning: "clocked runs: no new plan was in force at this step's touchdown", units: "-"}
   plan_arrival: {meaning: "clocked runs: robot time since the apex at which the answer took over (NaN: it never did in this step)", units: s}
+  plan_rest_until: {meaning: "clocked runs: robot time since the apex until which the new plan's set point rests at its start state; an answer in force by then takes over without a jump (NaN: none, or it never moves)", units: s}
   deadline: {meaning: "clocked runs: robot time since the apex of the touchdown that happened", units: s}
   setpoint_jump: {meaning: "the new plan's leg set point minus the one the actuator followed, at the handover", units: m}
   setpoint_rate_jump: {meaning: the same for the set point's rate, units: m/s}

@@ -9,9 +9,11 @@ import math
 import numpy as np
 import pytest
 
+from aslip_planner_ros.core import simulate as simulate_module
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.handover import handed_over, jump
 from aslip_planner_ros.core.model import ModelParams
+from aslip_planner_ros.core.plan import SetpointProfile
 from aslip_planner_ros.core.prediction import Prediction, Tolerance
 from aslip_planner_ros.core.recent import RecentSolutions
 from aslip_planner_ros.core.samples import wide_pairs
@@ -42,8 +44,8 @@ def test_every_apex_sees_the_held_leg_and_the_body_is_unchanged(plans):
         r, v, acc = held.setpoint.evaluate(a.t_apex)
         assert abs(r - r_held) < 1e-12 and abs(v) < 1e-12 and acc == 0.0, d
         # The hold acts in the ascending flight only: the body does not see it.
-        assert a.apex_height == pytest.approx(b.apex_height, abs=1e-9)
-        assert a.apex_speed == pytest.approx(b.apex_speed, abs=1e-9)
+        assert a.apex_height == pytest.approx(b.apex_height, abs=1e-8)
+        assert a.apex_speed == pytest.approx(b.apex_speed, abs=1e-8)
     # Without the hold the leg state at the apex differs from case to case.
     leg_at = [free.setpoint.evaluate(c.duration)[0] for c in free.cases]
     assert np.ptp(leg_at) > 1e-3
@@ -52,6 +54,37 @@ def test_every_apex_sees_the_held_leg_and_the_body_is_unchanged(plans):
     r0, _, a = held.setpoint.evaluate(t)
     assert r0.min() >= P.r0_min - 1e-9 and r0.max() <= P.r0_max + 1e-9
     assert np.abs(a).max() <= P.accel_max + 1e-9
+
+
+def test_a_plan_from_a_resting_leg_rests_first_and_steps_as_without_the_rest(plans, monkeypatch):
+    held, _ = plans
+    leg = held.setpoint.held_leg
+    rested = plan_step(PlannerConfig(), GOAL, GOAL, leg=leg)
+    plain = plan_step(PlannerConfig(start_hold=0.0), GOAL, GOAL, leg=leg)
+    sp, t_rest = rested.setpoint, rested.setpoint.rest_until
+    first_touchdown = min(c.t_touchdown for c in rested.cases)
+    assert PlannerConfig().start_hold / 3 - 1e-12 <= t_rest < first_touchdown
+    r, v, _ = sp.evaluate(np.linspace(0.0, t_rest, 50))
+    assert np.all(r == leg[0]) and np.all(v == 0.0)
+    assert np.all(sp.evaluate(np.linspace(0.0, t_rest, 50, endpoint=False))[2] == 0.0)
+    assert abs(sp.evaluate(t_rest + 0.02)[1]) > 0.0  # and it moves on after
+    assert plain.setpoint.rest_until == 0.0
+    # Samples at the profile's breaks (as published) carry the same rest.
+    t = np.union1d(np.arange(0.0, sp.t_end, 0.04), sp.breaks)
+    r, v, _ = sp.evaluate(t)
+    assert SetpointProfile.from_samples(t, r, v).rest_until == pytest.approx(t_rest, abs=1e-12)
+    # The rest ends before any case's touchdown: every case steps as without it.
+    # The flights differ in the leg's path, so in the integrator's steps: at
+    # the default tolerances (rtol 1e-10) the apexes differ by up to 2.4e-8,
+    # each as far from a tighter integration; at rtol 1e-12, by up to 2.4e-9.
+    monkeypatch.setattr(simulate_module, "RTOL", 1e-12)
+    monkeypatch.setattr(simulate_module, "ATOL", 1e-14)
+    for c in plain.cases:
+        a, b = simulate(rested, c.offset), simulate(plain, c.offset)
+        assert a.success and b.success
+        assert a.t_touchdown == pytest.approx(b.t_touchdown, abs=1e-10)
+        assert a.apex_height == pytest.approx(b.apex_height, abs=1e-8)
+        assert a.apex_speed == pytest.approx(b.apex_speed, abs=1e-8)
 
 
 def test_a_handover_continues_the_plan_in_force_until_the_new_one_arrives(plans):

@@ -31,6 +31,9 @@ from .setpoint import integrate_setpoint
 FORMAT_VERSION = 4
 READABLE_VERSIONS = (1, 2, 3, 4)
 TOUCHDOWN_INTERPOLATION = ("linear", "pchip")
+# A set-point acceleration at or below this is rest [g]: what a profile rebuilt
+# from published samples keeps of an exact zero.
+REST_ACCEL = 1e-9
 
 
 class PlanFileError(ValueError):
@@ -86,6 +89,20 @@ class SetpointProfile:
             return None
         r, _, _ = self.evaluate(self.t_end)
         return float(r), 0.0
+
+    @property
+    def rest_until(self) -> float:
+        """How long from t = 0 the set point stays at its start state with
+        r0' = 0 (readout.start_hold): 0 when it starts moving, inf when it
+        never does. A plan that takes over from a leg held at that state
+        before then takes over without a jump."""
+        if self.dr0_start != 0.0:
+            return 0.0
+        coeffs = np.asarray(self.accel_coeffs, float)
+        for j in range(coeffs.shape[1]):
+            if np.abs(coeffs[:, j]).max() > REST_ACCEL:
+                return float(self.breaks[j])
+        return math.inf
 
     def evaluate(self, t):
         """(r0, r0', r0'') at times t (array or float)."""

@@ -154,11 +154,11 @@ def clocked_summary(steps: list) -> dict:
     lat = np.array([s["latency_s"] for s in clocked if s.get("latency_s") is not None], float)
     lat = lat[np.isfinite(lat)]
     jumps = [abs(s.get("setpoint_jump_m") or 0.0) for s in clocked]
-    unflagged = [
-        abs(s.get("setpoint_jump_m") or 0.0)
-        for s in clocked
-        if s.get("source") == "prepared" and s.get("start_leg") == "given"
+    prepared = [
+        s for s in clocked if s.get("source") == "prepared" and s.get("start_leg") == "given"
     ]
+    after_rest = [s for s in prepared if not in_rest(s)]
+    unflagged = [abs(s.get("setpoint_jump_m") or 0.0) for s in prepared if in_rest(s)]
     ok = [s for s in steps if s["success"] and s.get("apex_height_error_m") is not None]
     sources = {}
     for s in clocked:
@@ -179,6 +179,7 @@ def clocked_summary(steps: list) -> dict:
         "sources": sources,
         "largest_jump_m": max(jumps, default=0.0),
         "largest_unflagged_jump_m": max(unflagged, default=0.0),
+        "prepared_after_rest": len(after_rest),
         "largest_height_error_m": max(
             (abs(s["apex_height_error_m"]) for s in ok), default=math.nan
         ),
@@ -188,6 +189,13 @@ def clocked_summary(steps: list) -> dict:
     }
 
 
+def in_rest(step: dict) -> bool:
+    """Whether a clocked step's answer was in force while the new plan's set
+    point still rested at its start state (so it took over without a jump)."""
+    arrival, rest = step.get("plan_arrival_s"), step.get("plan_rest_until_s")
+    return arrival is not None and rest is not None and arrival <= rest
+
+
 def clocked_line(c: dict) -> str:
     sources = ", ".join(f"{k} {v}" for k, v in sorted(c["sources"].items()))
     return (
@@ -195,7 +203,8 @@ def clocked_line(c: dict) -> str:
         f"({c['no_plan']} without a new plan), latency at the apex median "
         f"{1e3 * c['latency_median_s']:.1f} ms, p95 {1e3 * c['latency_p95_s']:.1f} ms, "
         f"max {1e3 * c['latency_max_s']:.1f} ms; answers: {sources}; largest set-point "
-        f"jump at a handover {c['largest_jump_m']:.1e} m"
+        f"jump at a handover {c['largest_jump_m']:.1e} m; prepared answers in force "
+        f"after their plan's rest: {c['prepared_after_rest']}"
     )
 
 

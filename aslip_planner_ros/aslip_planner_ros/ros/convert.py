@@ -184,6 +184,7 @@ STEP_FIELDS = {  # StepResult field: key of the simulator's record (SI, None = n
     "apex_height_error": "apex_height_error_m",
     "apex_speed_error": "apex_speed_error_mps",
     "plan_arrival": "plan_arrival_s",
+    "plan_rest_until": "plan_rest_until_s",
     "deadline": "deadline_s",
     "setpoint_jump": "setpoint_jump_m",
     "setpoint_rate_jump": "setpoint_rate_jump_mps",

@@ -350,6 +350,11 @@ class SimulatorNode(Node):
         rec["late"] = not in_force
         rec["deadline_s"] = _si(u, res.t_touchdown, "time")
         rec["plan_arrival_s"] = _si(u, t_switch, "time") if math.isfinite(t_switch) else None
+        # The new plan rests at its start state until then: one in force by then
+        # takes over from the held leg without a jump (readout.start_hold).
+        # (A set point that never moves rests to the end of its profile and on.)
+        rest = min(new.setpoint.rest_until, new.setpoint.t_end) if new is not None else None
+        rec["plan_rest_until_s"] = _si(u, rest, "time")
         if new is not None and previous is not None and math.isfinite(t_switch):
             dr, dv = handover_jump(previous, shift, new, t_switch)
             rec["setpoint_jump_m"] = _si(u, dr, "length")
