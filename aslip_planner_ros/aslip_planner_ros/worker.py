@@ -29,6 +29,7 @@ from concurrent.futures import Future
 from dataclasses import dataclass, field
 
 PROGRESS_PERIOD_S = 0.05  # at most one progress message per this interval
+RESPAWN_WAIT_S = 5.0  # longest wait of a job for the replacement of a dead child
 
 
 class WorkerDied(RuntimeError):
@@ -110,18 +111,27 @@ class SolverWorker:
         return rep_r
 
     def submit(self, kind: str, kwargs: dict, on_progress=None) -> Future:
+        """Send a job. A child that has just died (killed, not yet replaced)
+        gets none: the job waits up to RESPAWN_WAIT_S for its replacement and
+        goes to it (queued behind the new child's warm-up)."""
         job = Job(on_progress)
-        with self._lock:
-            if self._closing:
-                raise WorkerDied(self._failed or "the solver process is shut down")
-            self._next += 1
-            self._jobs[self._next] = job
-            try:
-                self._req.send(("run", self._next, kind, kwargs))
-            except OSError as exc:  # the child is gone; the supervisor replaces it
-                self._jobs.pop(self._next)
-                raise WorkerDied(f"the solver process is not running ({exc})") from None
-        return job.future
+        deadline = time.monotonic() + RESPAWN_WAIT_S
+        while True:
+            with self._lock:
+                if self._closing:
+                    raise WorkerDied(self._failed or "the solver process is shut down")
+                alive = self.process is not None and self.process.is_alive()
+                if alive:
+                    self._next += 1
+                    self._jobs[self._next] = job
+                    try:
+                        self._req.send(("run", self._next, kind, kwargs))
+                        return job.future
+                    except OSError:  # the child is gone; the supervisor replaces it
+                        self._jobs.pop(self._next)
+            if time.monotonic() > deadline:
+                raise WorkerDied("the solver process is not running (no replacement yet)")
+            time.sleep(0.01)
 
     def cancel(self, future: Future) -> None:
         """Ask the job of future to stop (its answer comes back CANCELED, or
@@ -148,6 +158,15 @@ class SolverWorker:
         with self._lock:
             if self.process is not None:
                 self.process.kill()
+
+    def kill_if_pending(self, future: Future) -> bool:
+        """End the child if the job of future is still pending in it (it did not
+        stop when told: a hung or stopped process); True if it was killed."""
+        with self._lock:
+            pending = any(job.future is future for job in self._jobs.values())
+            if pending and self.process is not None:
+                self.process.kill()
+        return pending
 
     def _read(self, conn) -> None:
         while True:
@@ -205,6 +224,7 @@ def _serve(req, rep) -> None:
     jobs: queue.Queue = queue.Queue()
     cancel = threading.Event()
     current = [None]
+    canceled = set()  # jobs canceled before they started: answered at once
 
     def listen():
         while True:
@@ -215,12 +235,18 @@ def _serve(req, rep) -> None:
             if msg[0] == "cancel":
                 if msg[1] == current[0]:
                     cancel.set()
+                else:
+                    canceled.add(msg[1])
             else:
                 jobs.put(msg)
 
     threading.Thread(target=listen, daemon=True).start()
     while True:
         _, job_id, kind, kwargs = jobs.get()
+        if job_id in canceled:  # its caller has had its answer
+            canceled.difference_update([i for i in canceled if i <= job_id])  # (ids ascend)
+            rep.send(("done", job_id, {"code": "CANCELED", "reason": "canceled", "stats": {}}))
+            continue
         current[0] = job_id
         cancel.clear()
         monitor = _PipeMonitor(rep, job_id, cancel)
@@ -314,7 +340,7 @@ def solve(
     global _SAVES, _RECENT
     cfg = PlannerConfig.from_dict(config)
     try:
-        lib = _library(library, cfg if learn else None)
+        lib = _library(library, cfg, learn)
         warm = lib
         if warm_recent:
             _RECENT = _RECENT or RecentSolutions()
@@ -338,27 +364,34 @@ def solve(
     if learn and not raw.stats.warm_start and lib.serves(cfg):
         lib.add(cfg.method, (*plan.start, *plan.goal), raw, plan)
         _SAVES = _SAVES or ThreadPoolExecutor(max_workers=1)
-        _SAVES.submit(lib.save, library)
+        _SAVES.submit(_save, lib, library)
     return {"plan": plan.to_dict()}
 
 
 def prepare(
-    config: dict, library: str = "", learn=False, leg_states=False, warm_recent=False
+    config: dict,
+    library: str = "",
+    learn=False,
+    leg_states=False,
+    warm_recent=False,
+    build=True,
 ) -> dict:
-    """Load the library and build every solver the config can ask for (with
-    leg_states, also those of requests that give the start leg state; with
-    warm_recent, the warm-start solvers). The dict holds a warning when the
-    library cannot serve the config."""
+    """Load and check the library, and with build, build every solver the
+    config can ask for (with leg_states, also those of requests that give the
+    start leg state; with warm_recent, the warm-start solvers). The dict holds
+    a warning when the library cannot serve the config, an error code and
+    reason when it is no library this planner can use."""
     from .core.config import PlannerConfig
     from .core.library import LibraryError
     from .core.solver import prepare as build_all
 
     cfg = PlannerConfig.from_dict(config)
     try:
-        lib = _library(library, cfg if learn else None)
-    except LibraryError:
-        lib = None  # reported by the first plan call, which loads it again
-    build_all(cfg, lib, leg_states, warm_recent)
+        lib = _library(library, cfg, learn)
+    except LibraryError as exc:  # refused at configure, with the reason
+        return {"code": "INVALID_PARAMETERS", "reason": str(exc)}
+    if build:
+        build_all(cfg, lib, leg_states, warm_recent)
     if lib is not None and not lib.serves(cfg):
         return {
             "warning": f"the gait library {library} was built for another problem (method, "
@@ -367,14 +400,30 @@ def prepare(
     return {}
 
 
-def _library(path: str, learn_config=None):
-    """The library at path (loaded once per process); with learn_config, a new
-    empty one for that config where the file does not exist yet."""
-    from .core.library import GaitLibrary
+def _library(path: str, config, learn: bool):
+    """The library at path (loaded once per process and checked against the
+    config's NLP); with learn, a new empty one for config where the file does
+    not exist yet. LibraryError when it cannot serve as one."""
+    from .core.library import GaitLibrary, check_path
+    from .core.solver import check_library
 
     if path and path not in _LIBRARIES:
-        if learn_config is not None and not os.path.exists(path):
-            _LIBRARIES[path] = GaitLibrary.empty(learn_config)
+        check_path(path, learn)
+        if learn and not os.path.lexists(path):
+            lib = GaitLibrary.empty(config)
         else:
-            _LIBRARIES[path] = GaitLibrary.load(path)
+            lib = GaitLibrary.load(path)
+        check_library(config, lib)
+        _LIBRARIES[path] = lib
     return _LIBRARIES.get(path)
+
+
+def _save(lib, path: str) -> None:
+    """A library file rewrite, in the save thread: a refusal is reported on
+    the solver process's stderr (the node's log), the entries stay in memory."""
+    from .core.library import LibraryError
+
+    try:
+        lib.save(path)
+    except (LibraryError, OSError) as exc:
+        print(f"gait library not saved: {exc}", file=sys.stderr, flush=True)

@@ -1,5 +1,8 @@
 # Defaults of the planner node (aslip_planner). Topics are SI; the model
 # parameters (stiffness, damping, accel_limit, disturbances) are nondimensional.
+# While configured only method, time_budget, fallback, prepare_next,
+# prediction_tolerance, apex_vz_tolerance, plan_from_leg_state, multi_step and
+# step_bounds can be changed (params.LIVE_PARAMETERS); the rest while unconfigured.
 aslip_planner:
   ros__parameters:
     method: robust              # robust | min_effort
@@ -34,5 +37,5 @@ aslip_planner:
     warm_up: true               # configure builds every solver (else the first request does)
     autostart: false            # configure and activate at start-up (else: lifecycle transitions)
     plan_from_leg_state: true   # plan from the start apex's leg state when it has one (continuity)
-    library: ""                 # gait library (.npz) for warm starts; "" = cold solves
-    library_learn: false        # add every cold-solved plan to the library file (atomic rewrite)
+    library: ""                 # gait library (.npz) for warm starts; "" = cold solves; read-only (set at launch)
+    library_learn: false        # add every cold-solved plan to the library file (atomic rewrite); read-only

@@ -144,6 +144,31 @@ class PlannerClient:
         request = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
         return self.wait(self.set_params.call_async(request)).results[0].successful
 
+    def set_param(self, name: str, value) -> tuple:
+        """Set one planner parameter through its parameter service, as any
+        participant on the domain can: (successful, reason)."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        if value == []:  # an empty list says no type of its own
+            param = Parameter(name, Parameter.Type.DOUBLE_ARRAY, [])
+        else:
+            param = Parameter(name, value=value)
+        msg = param.to_parameter_msg()
+        result = self.wait(self.set_params.call_async(SetParameters.Request(parameters=[msg])))
+        return result.results[0].successful, result.results[0].reason
+
+    def get_param(self, name: str):
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+
+        if not hasattr(self, "_get_params"):
+            self._get_params = self.node.create_client(
+                GetParameters, "/aslip_planner/get_parameters"
+            )
+        result = self.wait(self._get_params.call_async(GetParameters.Request(names=[name])))
+        return parameter_value_to_python(result.values[0])
+
     def state(self, tries: int = 4) -> str:
         """The planner's lifecycle state. A query, so it is asked again when no
         answer comes within 15 s: a reply sent before DDS matched this new

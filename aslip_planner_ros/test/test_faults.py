@@ -87,7 +87,9 @@ def _gone(pid: int, timeout=10.0) -> bool:
 
 @pytest.fixture(scope="class")
 def planner(ros):
-    proc, log = _planner(ros, "planner")
+    # On sim time with no /clock: nothing that bounds an answer or reports the
+    # node's health may wait for ROS time (a simulator's /clock can stop).
+    proc, log = _planner(ros, "planner", use_sim_time=True)
     yield ros[0], proc, log
     assert stop(proc) == 0, log.read_text()[-2000:]
 
@@ -103,6 +105,12 @@ class TestOnePlanner:
 
     def test_stamp_and_frame(self, planner):
         _apex_stamp_and_frame_are_checked(planner)
+
+    def test_parameter_updates_are_checked_when_set(self, planner):
+        _parameter_updates_are_checked(planner)
+
+    def test_a_stopped_solver_process_is_answered_in_time_and_replaced(self, planner):
+        _stopped_solver_process(planner)
 
 
 # -- 1. the solver process ---------------------------------------------------------
@@ -121,7 +129,8 @@ def _killed_solver_process_is_replaced(planner):
     os.kill(int(second["worker_pid"]), signal.SIGKILL)  # busy
     res = client.wait(pending, timeout=10)
     assert code_name(res) == "INTERNAL" and "solver process ended" in res.message
-    assert code_name(client.call(*STEADY)) == "SUCCESS"
+    res = client.call(*STEADY)
+    assert code_name(res) == "SUCCESS", res.message
     assert _gone(int(second["worker_pid"])) and proc.poll() is None
 
 
@@ -188,9 +197,115 @@ def _apex_stamp_and_frame_are_checked(planner):
     assert code_name(client.call(empty, empty)) == "SUCCESS"  # '' is documented
     time.sleep(0.3)
     assert len(client.setpoints) == n_before + 1  # only the valid request published
+    # Stamps that are no time: negative, or nanoseconds of a second and more.
+    for stamp in ((-5, 0), (5, 3_000_000_000)):
+        bad = client.apex(1.1, V)
+        bad.header.stamp.sec, bad.header.stamp.nanosec = stamp
+        res = client.call(bad, STEADY[1])
+        assert code_name(res) == "INVALID_STAMP" and str(stamp[0]) in res.message, res.message
     # Rejections quote SI values, as the caller sent them.
     res = client.call(client.apex(1.1, 1e9), STEADY[1])
     assert code_name(res) == "INVALID_STATE" and "1e+09 m/s" in res.message, res.message
+
+
+# -- 9. the domain's other participants ---------------------------------------------
+def _parameter_updates_are_checked(planner):
+    """Any participant can call the parameter services: files are set at
+    launch only, the problem's shape only while unconfigured, and every
+    value is checked when set (refused with the reason, the old one kept)."""
+    client, proc, _ = planner
+    for name, value in (("library", "/tmp/planted.npz"), ("library_learn", True)):
+        ok, reason = client.set_param(name, value)
+        assert not ok and "read-only" in reason.lower(), (name, reason)
+    assert client.get_param("library") == "" and client.get_param("library_learn") is False
+    assert not os.path.exists("/tmp/planted.npz")
+    ok, reason = client.set_param("control_points", 21)  # a new NLP: only at configure
+    assert not ok and "configure" in reason, reason
+    for name, value in (
+        ("fallback", "foo"),
+        ("method", "foo"),
+        ("step_bounds", [math.nan, math.nan]),
+        ("prediction_tolerance", [-1.0, 0.0, 0.0]),
+    ):
+        ok, reason = client.set_param(name, value)
+        assert not ok and reason.startswith("INVALID_PARAMETERS"), (name, reason)
+    assert client.get_param("fallback") == "none" and client.get_param("method") == "robust"
+    # A live update is taken, and used by the next call.
+    assert client.set_param("method", "min_effort")[0]
+    res = client.call(*STEADY)
+    assert code_name(res) == "SUCCESS" and res.statistics.method == "min_effort"
+    assert not res.statistics.robust
+    assert client.set_param("method", "robust")[0]
+    res = client.call(*STEADY)
+    assert code_name(res) == "SUCCESS" and res.statistics.robust, res.message
+    assert proc.poll() is None
+
+
+def _stopped_solver_process(planner):
+    """SIGSTOP on the solver process, idle and in the middle of a solve: the
+    node answers TIMEOUT within the budget + 0.2 s (its own bound, on the
+    steady clock), kills the process that does not stop when told, and a new
+    one serves the next calls."""
+    client, proc, log = planner
+    assert code_name(client.call(*STEADY)) == "SUCCESS"
+    for case, request, budget in (("idle", STEADY, 0.14), ("mid-solve", HARD, 3.0)):
+        worker = int(_fresh_diag(client)["worker_pid"])
+        pending = None
+        if case == "idle":
+            os.kill(worker, signal.SIGSTOP)
+        t0 = time.monotonic()
+        pending = client.call_async(*request, time_budget=[budget])
+        if case == "mid-solve":
+            time.sleep(0.5)
+            os.kill(worker, signal.SIGSTOP)
+        res = client.wait(pending, timeout=budget + 30)
+        took = time.monotonic() - t0
+        assert code_name(res) == "TIMEOUT", (case, res.message)
+        assert took < budget + 0.2, (case, took, res.message)
+        # Diagnostics keep coming (steady clock), and the stopped process goes.
+        assert _gone(worker, timeout=10), case
+        assert wait_until(lambda w=str(worker): _fresh_diag(client)["worker_pid"] != w, 10), case
+        assert wait_until(lambda: code_name(client.call(*STEADY)) == "SUCCESS", 120), case
+    assert "did not stop" in log.read_text()
+    assert proc.poll() is None
+
+
+def test_files_and_values_the_node_cannot_use_are_refused(ros, tmp_path):
+    """A damaged library refuses configure with the reason, and under
+    autostart the process exits 2 with one line; a library to learn into in
+    a missing directory is refused alike (nothing created); values that do
+    not fit are refused when set, before any configure."""
+    client = ros[0]
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(os.urandom(4096))
+    log = tmp_path / "junk.log"
+    proc = start_node("planner_node", {"library": str(junk), "autostart": True}, log)
+    assert proc.wait(timeout=90) == 2, log.read_text()[-2000:]
+    text = log.read_text()
+    assert "Traceback" not in text and "configure failed" in text, text[-2000:]
+    assert "cannot read gait library" in text and "autostart: configure failed" in text
+    log = tmp_path / "learn.log"
+    params = {"library": str(tmp_path / "missing" / "lib.npz"), "library_learn": True}
+    proc = start_node("planner_node", {**params, "warm_up": False}, log)
+    try:
+        assert client.change_state.wait_for_service(timeout_sec=30)
+        assert client.state() == "unconfigured"
+        for name, value in (
+            ("disturbances", []),
+            ("disturbances", [math.nan]),
+            ("disturbances", [5.0]),
+            ("nodes", [0, 0, 0]),
+        ):
+            ok, reason = client.set_param(name, value)
+            assert not ok and reason.startswith("INVALID_PARAMETERS"), (name, value, reason)
+        assert client.set_param("control_points", 21)[0]  # unconfigured: the shape may change
+        assert not client.transition("configure")
+        assert client.state() == "unconfigured"
+        assert "is not usable" in log.read_text()
+        assert code_name(client.call(*STEADY)) == "INACTIVE"
+        assert not (tmp_path / "missing").exists()
+    finally:
+        assert stop(proc) == 0, log.read_text()[-2000:]
 
 
 # -- 5 and 8. the planner's own process ---------------------------------------------
@@ -241,7 +356,9 @@ def test_a_killed_recorder_keeps_its_bag_and_the_run_goes_on(tmp_path, sig):
     sim = {"steps": 14, "disturbance_mode": "uniform", "seed": 5}
     res = run_closed_loop(
         tmp_path / "run",
-        {"method": "robust"},
+        # Every step solved at its apex (none prepared a step ahead, which
+        # answers at once): the run lasts long enough for the kill to land in it.
+        {"method": "robust", "prepare_next": False},
         sim,
         domain=domain_for_tests(60 + int(sig)),
         timeout=300,

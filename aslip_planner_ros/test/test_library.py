@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.library import GaitLibrary
+from aslip_planner_ros.core.library import GaitLibrary, LibraryError, check_path
 from aslip_planner_ros.core.simulate import simulate_many
-from aslip_planner_ros.core.solver import plan_step
+from aslip_planner_ros.core.solver import check_library, plan_step
 from aslip_planner_ros.library_build import build_library, grid_points
 
 POINTS = grid_points([1.05, 1.15], [0.9, 1.1])  # 16 start/goal pairs
@@ -125,3 +125,88 @@ def test_libraries_of_another_formulation_are_not_served(library):
     lib = GaitLibrary.load(library)
     lib.config = lib.config.with_(formulation=1)
     assert not lib.serves(PlannerConfig())
+
+
+# -- a library file as untrusted input -------------------------------------------------
+def _damaged(library, tmp_path, name, change):
+    data = _arrays(library)
+    change(data)
+    path = tmp_path / name
+    np.savez(path, **data)
+    return path
+
+
+def test_a_damaged_library_is_refused_with_the_reason(library, tmp_path):
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(np.random.default_rng(0).bytes(4096))
+    with pytest.raises(LibraryError, match="cannot read"):
+        GaitLibrary.load(junk)
+
+    def version_2(d):
+        d["format_version"] = np.int64(2)
+
+    def nan_entry(d):
+        d["robust_x"][0, :] = np.nan  # marked solved, but no solution
+
+    def short_rows(d):
+        d["robust_ok"] = d["robust_ok"][:-1]
+
+    for change, why in (
+        (version_2, "format version 2"),
+        (nan_entry, "non-finite"),
+        (short_rows, "robust_ok"),
+    ):
+        with pytest.raises(LibraryError, match=why):
+            GaitLibrary.load(_damaged(library, tmp_path, f"{change.__name__}.npz", change))
+
+    def narrow(d):  # entries of another NLP width, with the configured config
+        for f in ("x", "lam_x"):
+            d[f"robust_{f}"] = d[f"robust_{f}"][:, :-3]
+
+    lib = GaitLibrary.load(_damaged(library, tmp_path, "narrow.npz", narrow))
+    assert lib.serves(PlannerConfig())
+    with pytest.raises(LibraryError, match="variables"):
+        check_library(PlannerConfig(), lib)
+    check_library(PlannerConfig(), GaitLibrary.load(library))  # the intact one passes
+
+
+def test_library_paths_the_node_may_use(tmp_path):
+    (tmp_path / "lib.npz").write_bytes(b"")
+    check_path(str(tmp_path / "lib.npz"), learn=False)
+    check_path(str(tmp_path / "new.npz"), learn=True)  # a new file to learn into
+    refused = [
+        (tmp_path / "new.npz", False),  # nothing to read
+        (tmp_path / "missing" / "new.npz", True),  # no such directory
+        (tmp_path, True),  # a directory
+        (tmp_path / "lib.npz" / "x.npz", True),  # under a file
+    ]
+    texts = set()
+    for path, learn in refused:
+        with pytest.raises(LibraryError) as err:
+            check_path(str(path), learn)
+        texts.add(str(err.value).replace(repr(str(path)), "PATH"))
+    assert len(texts) == 1  # the refusal says nothing of what lies at the path
+
+
+def test_a_save_follows_no_planted_link_and_overwrites_no_other_file(library, tmp_path):
+    import os
+
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    path = tmp_path / "lib.npz"
+    shutil.copy(library, path)
+    lib = GaitLibrary.load(path)
+    # Links at the temporary names a save used to take (its pid was public).
+    for pid in range(os.getpid() - 5, os.getpid() + 5):
+        (tmp_path / f".lib.npz.{pid}.tmp.npz").symlink_to(victim)
+    lib.save(path)
+    assert victim.read_text() == "keep me"
+    assert len(GaitLibrary.load(path)) == len(lib)
+    # Another file put in its place since it was read is not overwritten.
+    other = tmp_path / "other.npz"
+    other.write_bytes(b"someone else's")
+    os.replace(other, path)
+    with pytest.raises(LibraryError, match="changed since it was read"):
+        lib.save(path)
+    assert path.read_bytes() == b"someone else's"
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp.npz") and not p.is_symlink()]

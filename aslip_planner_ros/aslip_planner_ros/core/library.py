@@ -18,8 +18,11 @@ Lookups normalise each coordinate by the grid's range and search a k-d tree.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import stat
+import tempfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,15 +30,46 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from . import config
 from .config import PlannerConfig
 from .plan import Plan
 
 FORMAT_VERSION = 1
-METHODS = ("robust", "min_effort")
+METHODS = config.METHODS
 
 
 class LibraryError(ValueError):
     pass
+
+
+def check_path(path, learn: bool) -> None:
+    """A library path the node may use: an existing regular file, or (to be
+    created by learning) a new name in an existing directory. One message for
+    every refusal, so that it tells nothing of what lies at the path."""
+    if not path:
+        return
+    p = Path(path)
+    try:
+        st = os.stat(p)
+        usable = stat.S_ISREG(st.st_mode)
+    except FileNotFoundError:
+        usable = learn and p.parent.is_dir() and not os.path.lexists(p)
+    except OSError:
+        usable = False
+    if not usable:
+        raise LibraryError(
+            f"gait library {str(path)!r} is not usable: it must be a readable regular file, "
+            "or with library_learn a new file in an existing directory"
+        )
+
+
+def _identity(path) -> tuple | None:
+    """What says a file is still the one read or written: device, inode, size, mtime."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, stat.S_IFMT(st.st_mode))
 
 
 def _append_row(rows: np.ndarray, row) -> np.ndarray:
@@ -55,6 +89,38 @@ class LibraryEntry:
     lam_g: np.ndarray
     span: float
     index: int = -1  # row in the library
+
+
+def _check_arrays(data: dict) -> None:
+    """ValueError unless the arrays have the layout of the module docstring,
+    with finite values wherever an entry is marked solved."""
+    keys = np.asarray(data["keys"])
+    if keys.ndim != 2 or keys.shape[1] != 4 or not np.isfinite(keys).all():
+        raise ValueError(f"keys must be finite, (N, 4); got shape {keys.shape}")
+    n = len(keys)
+    for m in METHODS:
+        ok = np.asarray(data[f"{m}_ok"])
+        if ok.dtype != bool or ok.shape != (n,):
+            raise ValueError(f"{m}_ok must be ({n},) bool; got {ok.dtype} {ok.shape}")
+        for f in ("x", "lam_x", "lam_g"):
+            a = np.asarray(data[f"{m}_{f}"])
+            if a.ndim != 2 or (ok.any() and a.shape[0] != n):
+                raise ValueError(f"{m}_{f} must have {n} rows; got shape {a.shape}")
+            if ok.any() and not np.isfinite(a[ok]).all():
+                raise ValueError(f"{m}_{f} has non-finite values in solved entries")
+        span = np.asarray(data[f"{m}_span"])
+        if span.shape != (n,) or not np.isfinite(span[ok]).all():
+            raise ValueError(f"{m}_span must be ({n},), finite where solved")
+        off = np.asarray(data[f"{m}_plan_offsets"])
+        blob = np.asarray(data[f"{m}_plan_blob"])
+        if (
+            off.shape != (n + 1,)
+            or off[0] != 0
+            or np.any(np.diff(off) < 0)
+            or off[-1] != blob.size
+            or blob.dtype != np.uint8
+        ):
+            raise ValueError(f"{m}_plan_offsets do not index {m}_plan_blob")
 
 
 def solve_grid_point(config_dict: dict, index: int, key) -> dict:
@@ -134,8 +200,13 @@ def consolidate(folder: Path, n_points: int, config: PlannerConfig, out: Path) -
 class GaitLibrary:
     def __init__(self, data: dict, path: str = ""):
         self.path = path
-        self.config = PlannerConfig.from_dict(json.loads(str(data["config_json"])))
+        try:
+            self.config = PlannerConfig.from_dict(json.loads(str(data["config_json"])))
+            _check_arrays(data)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise LibraryError(f"gait library {path or '(new)'}: {exc}") from None
         self._data = data
+        self._on_disk = _identity(path) if path else None  # the file as read
         self._index()
 
     def _index(self) -> None:
@@ -191,11 +262,27 @@ class GaitLibrary:
         self._index()
 
     def save(self, path) -> Path:
-        """Write the library atomically: a kill during the write leaves the old file."""
+        """Write the library atomically: a kill during the write leaves the old
+        file. The temporary file is created exclusively next to it, under a
+        name nobody can know beforehand (so no link planted there is
+        followed), and replaces path only if path is still the file this
+        library read or last wrote (or, for a new library, still absent):
+        LibraryError, and nothing replaced, if another file took its place."""
         path = Path(path)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
-        np.savez(tmp, **self._data)
-        os.replace(tmp, path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp.npz", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **self._data)
+            if _identity(path) != self._on_disk:
+                raise LibraryError(
+                    f"gait library {path}: the file changed since it was read; not overwritten"
+                )
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            raise
+        self._on_disk = _identity(path)
         return path
 
     @classmethod
@@ -205,9 +292,26 @@ class GaitLibrary:
                 data = {k: f[k] for k in f.files}
         except (OSError, ValueError) as exc:
             raise LibraryError(f"cannot read gait library {path}: {exc}") from None
-        if int(data.get("format_version", -1)) != FORMAT_VERSION:
-            raise LibraryError(f"{path}: unsupported library format")
+        version = data.get("format_version", np.array(-1))
+        if version.shape != () or int(version) != FORMAT_VERSION:
+            raise LibraryError(
+                f"gait library {path}: format version {version.tolist()!r}; "
+                f"this planner reads version {FORMAT_VERSION}"
+            )
         return cls(data, str(path))
+
+    def check_widths(self, method: str, nx: int, ng: int) -> None:
+        """LibraryError unless every solved entry of method is a decision vector
+        (and multipliers) of an NLP with nx variables and ng constraints."""
+        d = self._data
+        if not d[f"{method}_ok"].any():
+            return
+        got = tuple(d[f"{method}_{f}"].shape[1] for f in ("x", "lam_x", "lam_g"))
+        if got != (nx, nx, ng):
+            raise LibraryError(
+                f"gait library {self.path}: {method} entries have {got[0]} variables and "
+                f"{got[2]} constraints; the configured problem has {nx} and {ng}"
+            )
 
     def _normalise(self, pts):
         return (np.asarray(pts, float) - self._lo) / self._scale

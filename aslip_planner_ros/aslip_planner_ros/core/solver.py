@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import gait, ipopt
-from .config import FALLBACKS, PlannerConfig, own_touchdowns, touchdown_twin
+from .config import FALLBACKS, METHODS, PlannerConfig, own_touchdowns, touchdown_twin
 from .ipopt import WARM, WARM_LBFGS, Deadline, RawSolution
 from .plan import Plan
 from .problem import PHASES
@@ -169,6 +169,16 @@ def prepare(config: PlannerConfig, library=None, leg_states=False, warm=False) -
                 ipopt.solver_for(cfg, mode)
 
 
+def check_library(config: PlannerConfig, library) -> None:
+    """LibraryError unless the library's entries, for each method whose NLP
+    it serves, have that NLP's numbers of variables and constraints."""
+    for method in METHODS:
+        cfg = config.with_(method=method)
+        if library.serves(cfg):
+            nlp = ipopt.problem_for(cfg).nlp
+            library.check_widths(method, nlp["x"].numel(), nlp["g"].numel())
+
+
 def plan_step(
     config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none", leg=None
 ) -> Plan:
@@ -264,7 +274,10 @@ def _solve(config, start, goal, library, deadline, leg=None):
     if library is not None and library.serves(config):
         entries = library.nearest(config.method, start, goal, config=config)
         for mode, entry in _warm_attempts(config, entries):
-            raw = solve_warm(config, start, goal, entry, mode, deadline, leg)
+            try:
+                raw = solve_warm(config, start, goal, entry, mode, deadline, leg)
+            except RuntimeError:  # an entry CasADi refuses: the cold path still plans
+                continue
             if raw.stats.success:
                 return finish(config, raw, start, goal), raw
             _raise_if_past(deadline, raw)

@@ -73,14 +73,19 @@ class HeaderError(MessageError):
 
 
 def check_header(name: str, msg: ApexState, stamped: bool) -> None:
-    """The frame must be one of APEX_FRAMES; with stamped, the stamp must be
-    set (it is the plan's time origin: 0 would publish a plan from 1970)."""
+    """The frame must be one of APEX_FRAMES and a stamp normalised (sec >= 0,
+    nanosec < 1e9); with stamped, the stamp must be set (it is the plan's
+    time origin: 0 would publish a plan from 1970)."""
     if msg.header.frame_id not in APEX_FRAMES:
         raise HeaderError(
             "INVALID_FRAME",
             f"{name} is in frame {msg.header.frame_id!r}; the planner takes 'map' or ''",
         )
-    if stamped and stamp_to_ns(msg.header.stamp) == 0:
+    stamp = msg.header.stamp
+    if stamp.sec < 0 or stamp.nanosec >= 1_000_000_000:
+        why = f"{name} has header stamp ({stamp.sec}, {stamp.nanosec}): negative or nanosec >= 1e9"
+        raise HeaderError("INVALID_STAMP", why)
+    if stamped and stamp_to_ns(stamp) == 0:
         why = f"{name} has header stamp 0; stamp it with the apex time"
         raise HeaderError("INVALID_STAMP", why)
 
@@ -129,7 +134,8 @@ def statistics_msg(
         s = plan.solver
         msg.method, msg.fallback = plan.method, plan.fallback or ""
         msg.source = "fallback" if plan.fallback else "planned"
-        msg.robust = plan.method == "robust" and not plan.fallback
+        # Robust only with its disturbance cases (cases[0] is the nominal).
+        msg.robust = plan.method == "robust" and not plan.fallback and len(plan.cases) > 1
         msg.start_leg = plan.start_leg
         msg.warm_start, msg.hessian, msg.solver_status = bool(s.warm_start), s.hessian, s.status
         msg.iterations, msg.solve_time = max(int(s.iterations), 0), float(s.wall_time)

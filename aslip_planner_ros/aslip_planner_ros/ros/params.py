@@ -150,25 +150,53 @@ PLANNER_PARAMETERS = {
             "leg_setpoint and rate), so the plan continues the previous one; else a free leg"
         ),
     ),
+    # Files: set at launch only (read-only parameters), so that no caller on
+    # the domain chooses what the node reads or writes (README, threat model).
     "library": (
         "",
         ParameterDescriptor(
-            description="gait library file for warm starts ('' = cold solves only)"
+            description="gait library file for warm starts ('' = cold solves only); a regular "
+            "file, or with library_learn a new one in an existing directory; set at launch",
+            read_only=True,
         ),
     ),
     "library_learn": (
         False,
         ParameterDescriptor(
             description="add every plan solved cold to the library file (created if missing; "
-            "rewritten atomically)"
+            "rewritten atomically, never over a file that replaced it); set at launch",
+            read_only=True,
         ),
     ),
 }
+
+# What may change while the node is configured (inactive or active): the
+# others shape the NLP, the model or the units, which the solver process
+# built at configure, and change only while unconfigured (cleanup, set,
+# configure). The files never change after launch.
+LIVE_PARAMETERS = frozenset(
+    {
+        "method",
+        "time_budget",
+        "fallback",
+        "prepare_next",
+        "prediction_tolerance",
+        "apex_vz_tolerance",
+        "plan_from_leg_state",
+        "multi_step",
+        "step_bounds",
+    }
+)
 
 
 def declare_planner_parameters(node) -> None:
     for name, (default, descriptor) in PLANNER_PARAMETERS.items():
         node.declare_parameter(name, default, descriptor)
+
+
+def parameter_values(node) -> dict:
+    """The planner's parameters by name (their current values)."""
+    return {name: node.get_parameter(name).value for name in PLANNER_PARAMETERS}
 
 
 @dataclass(frozen=True)
@@ -209,7 +237,12 @@ class PlannerSettings:
 
 def planner_settings(node) -> PlannerSettings:
     """Read the parameters into core settings; ValueError if they do not fit."""
-    g = {name: node.get_parameter(name).value for name in PLANNER_PARAMETERS}
+    return settings_from(parameter_values(node))
+
+
+def settings_from(g: dict) -> PlannerSettings:
+    """Core settings from parameter values by name; ValueError if they do not
+    fit (the check of every parameter update and of configure)."""
     model = ModelParams(stiffness=g["stiffness"], damping=g["damping"], accel_max=g["accel_limit"])
     options = CaseSetOptions(
         offsets=tuple(float(v) for v in g["disturbances"]),
@@ -234,6 +267,10 @@ def planner_settings(node) -> PlannerSettings:
         quasi_newton_warm_iter=int(g["quasi_newton_warm_iter"]),
     )
     config.validate()
+    if not config.disturbances:
+        # A request may ask for a robust plan whatever the method parameter says,
+        # and one without its cases would be the nominal plan alone.
+        raise ValueError("the robust case set is empty: give at least one disturbance")
     if g["fallback"] not in FALLBACKS:
         raise ValueError(f"fallback must be one of {FALLBACKS}, got {g['fallback']!r}")
     if g["library_learn"] and not g["library"]:

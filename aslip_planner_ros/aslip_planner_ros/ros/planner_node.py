@@ -30,25 +30,43 @@ from aslip_planner_interfaces.msg import ApexState, PlanStatistics
 from aslip_planner_interfaces.srv import PlanStep
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.task import Future as RclpyFuture
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core import timing
 from ..core.config import FALLBACKS, METHODS
+from ..core.library import check_path
 from ..core.plan import Plan
 from ..core.prediction import Prediction
 from ..core.requests import PlanningError, check_apex, check_leg
 from ..worker import SolverWorker, WorkerDied
 from . import convert
-from .params import declare_planner_parameters, planner_settings
+from .params import (
+    LIVE_PARAMETERS,
+    PLANNER_PARAMETERS,
+    declare_planner_parameters,
+    parameter_values,
+    planner_settings,
+    settings_from,
+)
 from .qos import DIAGNOSTICS_QOS, LATCHED, SERVICE_QOS, STATE_QOS
-from .spinning import run_node
+from .spinning import StartRefused, run_node
 
 CONFIGURE_TIMEOUT_S = 600.0  # longest warm-up (building every solver) accepted
 PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's preparation
+# The node answers a call with a time budget within budget + ANSWER_MARGIN_S
+# whatever the solver process does: IPOPT stops at its first iteration past the
+# deadline, and the answer then crosses the pipe (bench/answer_bound.py measures
+# the overshoot: up to about 50 ms on an idle 2-core machine).
+ANSWER_MARGIN_S = 0.15
+# A solver process that has not ended a job this long after it was told to
+# stop (hung, or stopped by a signal) is killed and replaced.
+KILL_GRACE_S = 1.0
 
 
 @dataclass
@@ -90,6 +108,8 @@ class PlannerNode(LifecycleNode):
     def __init__(self):
         super().__init__("aslip_planner")
         declare_planner_parameters(self)
+        self._settings = None  # PlannerSettings while configured (live updates applied)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._busy = threading.Lock()
         self._worker: SolverWorker | None = None
         self._active = False
@@ -122,23 +142,27 @@ class PlannerNode(LifecycleNode):
             callback_group=group,
             goal_service_qos_profile=SERVICE_QOS,
         )
+        # Safety timers and diagnostics run on the steady clock: with use_sim_time
+        # a /clock that stops (or never comes) must not stop them.
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         period = 1.0 / self.get_parameter("diagnostics_rate").value
-        self.create_timer(period, self._publish_diagnostics)
+        self.create_timer(period, self._publish_diagnostics, clock=self._steady)
         self.get_logger().info("unconfigured: configure and activate it to serve plans")
 
     # -- lifecycle ----------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
             settings = planner_settings(self)
-        except ValueError as exc:
+            check_path(settings.library, settings.library_learn)
+        except ValueError as exc:  # LibraryError too
             self.get_logger().error(f"configure failed: INVALID_PARAMETERS: {exc}")
             return TransitionCallbackReturn.FAILURE
-        prepare = None
-        if self.get_parameter("warm_up").value:
-            prepare = {"config": settings.config.to_dict(), "library": settings.library}
-            prepare["learn"] = settings.library_learn
-            prepare["leg_states"] = settings.plan_from_leg_state
-            prepare["warm_recent"] = self._job(settings, None, None, None, None)["warm_recent"]
+        # The library is loaded and checked against the NLP here, warm-up or not.
+        prepare = {"config": settings.config.to_dict(), "library": settings.library}
+        prepare["learn"] = settings.library_learn
+        prepare["leg_states"] = settings.plan_from_leg_state
+        prepare["warm_recent"] = self._job(settings, None, None, None, None)["warm_recent"]
+        prepare["build"] = bool(self.get_parameter("warm_up").value)
         t0 = time.perf_counter()
         self._worker = SolverWorker(prepare, on_restart=self.get_logger().warning)
         try:
@@ -151,6 +175,7 @@ class PlannerNode(LifecycleNode):
             self.get_logger().error(f"configure failed: warm-up: {type(exc).__name__}: {exc}")
             self._release()
             return TransitionCallbackReturn.FAILURE
+        self._settings = settings
         self.get_logger().info(f"configured: solvers built in {time.perf_counter() - t0:.1f} s")
         return TransitionCallbackReturn.SUCCESS
 
@@ -190,6 +215,7 @@ class PlannerNode(LifecycleNode):
 
     def _release(self):
         self._active = False
+        self._settings = None
         self._drop_preparation()
         if self._worker is not None:
             self._worker.close()
@@ -199,6 +225,28 @@ class PlannerNode(LifecycleNode):
         self._release()
         self._actions.destroy()
         return super().destroy_node()
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Every update is checked as configure checks it and refused with the
+        reason; while configured, only LIVE_PARAMETERS change (and take effect
+        at the next request)."""
+        changed = {p.name: p.value for p in params if p.name in PLANNER_PARAMETERS}
+        if not changed:
+            return SetParametersResult(successful=True)
+        fixed = sorted(set(changed) - LIVE_PARAMETERS)
+        if self._settings is not None and fixed:
+            return SetParametersResult(
+                successful=False,
+                reason=f"{', '.join(fixed)}: shapes the problem built at configure; set it "
+                "while unconfigured (cleanup, set, configure)",
+            )
+        try:
+            settings = settings_from({**parameter_values(self), **changed})
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=f"INVALID_PARAMETERS: {exc}")
+        if self._settings is not None:
+            self._settings = settings
+        return SetParametersResult(successful=True)
 
     # -- inputs -------------------------------------------------------------------
     def _on_state(self, msg: ApexState):
@@ -212,8 +260,10 @@ class PlannerNode(LifecycleNode):
         prep = self._preparation
         if prep is None or self._busy.locked() or not self._active:
             return
+        settings = self._settings
+        if settings is None:
+            return
         try:
-            settings = planner_settings(self)
             goal = self._goal_from(msg, settings)
         except (ValueError, convert.MessageError, PlanningError):
             return  # a request with this goal is answered INVALID_GOAL
@@ -270,7 +320,7 @@ class PlannerNode(LifecycleNode):
             self.executor.create_task(publish_now)
         # The solve starts a little later: on a machine of few cores, the
         # caller (and any recorder) take the answer in first.
-        timer = self.create_timer(PREPARE_DELAY_S, prepare_now)
+        timer = self.create_timer(PREPARE_DELAY_S, prepare_now, clock=self._steady)
 
     def _on_prepared(self, prep: Preparation, settings, future) -> None:
         """(From the solver's reader thread.) Keep the prepared plan with its
@@ -301,7 +351,8 @@ class PlannerNode(LifecycleNode):
             return None
         if not prep.future.done():
             try:
-                await self._wait_for(prep.future, budget if budget is not None else 1e9)
+                wait = budget if budget is not None else _unbounded_s(settings)
+                await self._wait_for(prep.future, wait)
             except TimeoutError:
                 return None
         if prep.ready is None:
@@ -431,7 +482,7 @@ class PlannerNode(LifecycleNode):
 
     def _request_settings(self, request):
         """The node's settings with the request's method and fallback, if given."""
-        settings = planner_settings(self)
+        settings = self._settings or planner_settings(self)
         if request.method:
             if request.method not in METHODS:
                 raise ValueError(f"method must be one of {METHODS}, got {request.method!r}")
@@ -457,13 +508,21 @@ class PlannerNode(LifecycleNode):
         t0 = time.perf_counter()
         start, goal, leg = request
         job = self._job(settings, start, goal, leg, budget)
-        hard_limit = 6.0 * settings.config.max_wall_time + 30.0
+        # The node's own bound on the answer, on the steady clock from here:
+        # the budget counts in the solver process only once it starts the job.
+        if budget is None:
+            bound = _unbounded_s(settings)
+        else:
+            bound = budget + ANSWER_MARGIN_S
         try:
             future = self._worker.submit("solve", job, on_progress)
-            out = await self._wait_for(future, hard_limit)
+            out = await self._wait_for(future, bound)
         except TimeoutError:
-            self._worker.kill()  # a hung solve; the worker starts a new process
-            return Answer("TIMEOUT", f"TIMEOUT: no answer from the solver in {hard_limit:.0f} s")
+            self._abandon(future)
+            why = f"no answer from the solver process within {bound:.2f} s"
+            if budget is not None:
+                why += f" (budget {budget:.3f} s + {ANSWER_MARGIN_S} s)"
+            return Answer("TIMEOUT", f"TIMEOUT: {why}", stamp)
         except WorkerDied as exc:
             return Answer("INTERNAL", f"INTERNAL: {exc}; a new solver process is starting")
         latency = time.perf_counter() - t0
@@ -534,6 +593,22 @@ class PlannerNode(LifecycleNode):
             "steps_to_goal": stats.steps_to_goal,
         }
 
+    def _abandon(self, future) -> None:
+        """A job whose caller has had its answer: told to stop, and its process
+        killed (and replaced) if it has not ended the job KILL_GRACE_S later."""
+        worker = self._worker
+        worker.cancel(future)
+
+        def reap():
+            self.destroy_timer(timer)
+            if worker.kill_if_pending(future):
+                self.get_logger().warning(
+                    f"the solver process did not stop a job {KILL_GRACE_S:.0f} s after it "
+                    "was told to: killed; a new one is starting"
+                )
+
+        timer = self.create_timer(KILL_GRACE_S, reap, clock=self._steady)
+
     async def _wait_for(self, future, timeout_s: float):
         """Await a worker future without blocking the executor; TimeoutError
         after timeout_s."""
@@ -545,7 +620,7 @@ class PlannerNode(LifecycleNode):
             self.executor.wake()
 
         future.add_done_callback(finish)
-        timer = self.create_timer(timeout_s, finish)
+        timer = self.create_timer(timeout_s, finish, clock=self._steady)
         try:
             await done
         finally:
@@ -573,9 +648,17 @@ class PlannerNode(LifecycleNode):
         self._pub_diag.publish(convert.diagnostics_msg(self.get_clock().now().to_msg(), [status]))
 
 
+def _unbounded_s(settings) -> float:
+    """The node's bound on a call without a budget: IPOPT's wall-time limit
+    per solve, for the several solves a call may run, and the warm-up of a
+    replaced solver process."""
+    return 6.0 * settings.config.max_wall_time + 30.0
+
+
 def _autostart(node: PlannerNode) -> None:
     if node.get_parameter("autostart").value:
-        node.trigger_configure()
+        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise StartRefused("autostart: configure failed (the reason above); exiting")
         node.trigger_activate()
 
 

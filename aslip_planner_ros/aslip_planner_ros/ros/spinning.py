@@ -49,6 +49,12 @@ class BackgroundSpinner:
 
 
 SHUTDOWN_GRACE_S = 3.0  # longest wait for a node to finish what it answers
+EXIT_REFUSED = 2  # a node that cannot start as asked (its parameters or files)
+
+
+class StartRefused(Exception):
+    """Raised by a node's setup: it cannot run as configured. run_node logs
+    the message as one line and exits with EXIT_REFUSED."""
 
 
 def run_node(node_class, args=None, setup=None, body=None) -> int:
@@ -86,6 +92,9 @@ def run_node(node_class, args=None, setup=None, body=None) -> int:
             finally:
                 if not spinner.stop():
                     node.get_logger().warning("executor thread did not stop in time")
+    except StartRefused as exc:
+        node.get_logger().error(str(exc))
+        node.exit_code = EXIT_REFUSED
     except (KeyboardInterrupt, ExternalShutdownException, ShutdownException):
         pass
     finally:
