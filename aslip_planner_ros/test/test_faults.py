@@ -308,6 +308,52 @@ def test_files_and_values_the_node_cannot_use_are_refused(ros, tmp_path):
         assert stop(proc) == 0, log.read_text()[-2000:]
 
 
+def test_bad_parameters_of_the_other_nodes_and_the_cli_are_one_line_exit_2(tmp_path):
+    """Simulator, recorder and `aslip closed-loop` check their parameters and
+    files before any work starts: one line, exit 2, no traceback, nothing
+    left behind (these used to end in tracebacks, exit 1 "FALL", a summary
+    lost after the run, or a recorder at 100 % CPU)."""
+    import subprocess
+    import sys
+
+    from aslip_planner_ros.ros.closed_loop import node_command
+
+    bad = tmp_path / "bad.txt"
+    bad.write_bytes(b"garbage \x00\x01\n1 2 3\n")
+    env = {**os.environ, **loopback_env(domain_for_tests(70), tmp_path)}
+    cases = [
+        ("simulator_node", {"terrain": "profile", "terrain_file": str(bad)}, "expected"),
+        ("simulator_node", {"terrain": "stairs", "terrain_args": [0.07, -4.0, 3.0]}, "tread"),
+        ("simulator_node", {"leg_length": -1.0}, "leg_length"),
+        ("simulator_node", {"publish_rate": 0.0}, "publish_rate"),
+        ("simulator_node", {"disturbance_mode": "foo"}, "foo"),
+        ("simulator_node", {"summary_path": str(tmp_path / "no" / "s.json")}, "summary_path"),
+        ("recorder_node", {"segment_s": -1.0}, "segment_s"),
+        ("recorder_node", {"segment_s": 0.0}, "segment_s"),
+        ("recorder_node", {"bag_path": str(tmp_path / "no" / "bag")}, "no such directory"),
+    ]
+    for name, params, why in cases:
+        res = subprocess.run(
+            node_command(name, params), env=env, capture_output=True, text=True, timeout=60
+        )
+        out = (res.stdout + res.stderr).strip()
+        assert res.returncode == 2, (name, params, out[-2000:])
+        assert "Traceback" not in out and why in out, (name, params, out[-2000:])
+        assert len([line for line in out.splitlines() if "ERROR" in line]) == 1, out
+    assert not (tmp_path / "no").exists()
+    res = subprocess.run(
+        [sys.executable, "-m", "aslip_planner_ros.cli", "closed-loop", "--terrain", "profile"]
+        + ["--terrain-file", str(bad), "--out-dir", str(tmp_path / "loop")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr[-2000:]
+    assert len(res.stderr.strip().splitlines()) == 1 and "bad.txt" in res.stderr, res.stderr
+    assert not (tmp_path / "loop").exists()
+
+
 # -- 5 and 8. the planner's own process ---------------------------------------------
 def test_no_process_outlives_a_killed_planner(ros):
     client = ros[0]

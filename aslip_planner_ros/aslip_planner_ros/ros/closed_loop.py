@@ -135,6 +135,7 @@ def _stop(proc, grace=10.0):
 
 
 def cmd_closed_loop(ns) -> int:
+    from ..core import terrain
     from ..errors import CliError
     from .bag_report import (
         clocked_line,
@@ -145,6 +146,11 @@ def cmd_closed_loop(ns) -> int:
         summary_rows,
     )
 
+    try:  # a bad terrain is the caller's error: one line, before any node starts
+        args = [float(v) for v in ns.terrain_args or []]
+        terrain.make(ns.terrain, args, ns.terrain_file or "", 2.0 * ns.steps + 20.0)
+    except terrain.TerrainError as exc:
+        raise CliError(str(exc)) from None
     budget = ns.time_budget
     if budget is None:  # clocked: the touchdown deadline; waiting: none (the robot waits)
         budget = 0.0 if ns.clock == "clocked" else -1.0

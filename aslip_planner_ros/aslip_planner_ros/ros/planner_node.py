@@ -62,7 +62,8 @@ PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's prepara
 # The node answers a call with a time budget within budget + ANSWER_MARGIN_S
 # whatever the solver process does: IPOPT stops at its first iteration past the
 # deadline, and the answer then crosses the pipe (bench/answer_bound.py measures
-# the overshoot: up to about 50 ms on an idle 2-core machine).
+# the overshoot: up to 50 ms on an idle 2-core machine, 88 ms beside two busy
+# processes).
 ANSWER_MARGIN_S = 0.15
 # A solver process that has not ended a job this long after it was told to
 # stop (hung, or stopped by a signal) is killed and replaced.

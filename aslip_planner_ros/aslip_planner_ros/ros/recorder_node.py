@@ -15,6 +15,7 @@ cleanly, with everything.
 
 from __future__ import annotations
 
+import math
 import threading
 from pathlib import Path
 
@@ -38,7 +39,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from .bag_writer import SegmentedBag
 from .qos import DIAGNOSTICS_QOS, LATCHED, STATE_QOS, STREAM_QOS
-from .spinning import run_node
+from .spinning import StartRefused, run_node
 
 ROS_DISTRO = "jazzy"  # the distribution whose message definitions the bag holds
 INTERFACES = "aslip_planner_interfaces"
@@ -119,15 +120,20 @@ class RecorderNode(Node):
             ParameterDescriptor(description="seconds per bag file: the most a kill can lose"),
         )
         path = Path(self.get_parameter("bag_path").value)
+        segment = self.get_parameter("segment_s").value
+        if not (math.isfinite(segment) and segment >= 0.1):
+            raise StartRefused(f"aslip_recorder: segment_s must be >= 0.1 s, got {segment}")
+        if not path.name or not path.resolve().parent.is_dir():
+            raise StartRefused(f"aslip_recorder: bag_path {str(path)!r}: no such directory")
         self._lock = threading.Lock()
         topics = [(t, type_name(cls), bag_qos(qos)) for t, (cls, qos) in TOPICS.items()]
         try:
             self.bag = SegmentedBag(path, topics, typestore(), ROS_DISTRO)
-        except FileExistsError as exc:
-            raise SystemExit(f"aslip_recorder: {exc}") from None
+        except OSError as exc:  # FileExistsError too: a bag is never overwritten
+            raise StartRefused(f"aslip_recorder: {exc}") from None
         for topic, (cls, qos) in TOPICS.items():
             self.create_subscription(cls, topic, self._writer_for(topic), qos, raw=True)
-        self.create_timer(self.get_parameter("segment_s").value, self._rotate)
+        self.create_timer(segment, self._rotate)
         self.get_logger().info(f"recording {len(TOPICS)} topics into {path}")
 
     def _writer_for(self, topic):

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 from aslip_planner_interfaces.msg import ApexState, StepResult
@@ -35,7 +36,7 @@ from ..core.schedule import GoalSchedule
 from ..core.simulate import simulate
 from . import convert
 from .qos import EVENTS_QOS, SERVICE_QOS, STATE_QOS, STREAM_QOS
-from .spinning import run_node
+from .spinning import StartRefused, run_node
 
 EXIT_OK, EXIT_FALL, EXIT_PLAN = 0, 1, 2
 BUSY_RETRIES = 5  # another caller's solve in progress: ask again, this many times
@@ -116,25 +117,10 @@ def _speed_change(l0: float, g: float) -> list:
 class SimulatorNode(Node):
     def __init__(self):
         super().__init__("aslip_simulator")
-        for name, (default, text) in PARAMETERS.items():
-            if callable(default):
-                default = default(self.p("leg_length"), self.p("gravity"))
-                listed = isinstance(default, list)
-                default = [float(v) for v in default] if listed else float(default)
-            self.declare_parameter(name, default, ParameterDescriptor(description=text))
-        self.units = Units(self.p("leg_length"), self.p("mass"), self.p("gravity"))
-        self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
-        self.units.validate()
-        self.model.validate()
-        if self.p("clock") not in CLOCKS:
-            raise ValueError(f"clock must be one of {CLOCKS}, got {self.p('clock')!r}")
-        rate = self.p("rate_factor")
-        if not (math.isfinite(rate) and 0.01 <= rate <= 100.0):
-            raise ValueError(f"rate_factor must be in [0.01, 100], got {rate}")
-        self.schedule = self._goal_schedule()  # SI
-        self.terrain = self._terrain()
-        for k in range(len(self.p("ground_stiffness"))):
-            self._ground(k)  # a bad ground fails here, not at its step
+        try:
+            self._declare_and_check()
+        except (ValueError, OSError) as exc:  # TerrainError, a bad ground, ... too
+            raise StartRefused(f"aslip_simulator: bad parameters: {exc}") from None
         self.pub_apex = self.create_publisher(ApexState, "apex_state", STATE_QOS)
         self.pub_goal = self.create_publisher(ApexState, "goal", STATE_QOS)
         self.pub_odom = self.create_publisher(Odometry, "sim/odom", STREAM_QOS)
@@ -151,6 +137,40 @@ class SimulatorNode(Node):
         self.results = []
         self.overruns = 0  # clocked: apexes this simulator reached after the robot's time
         self.exit_code = EXIT_PLAN
+
+    def _declare_and_check(self) -> None:
+        """Declare the parameters and check them all before any work starts."""
+        for name, (default, text) in PARAMETERS.items():
+            if callable(default):
+                default = default(self.p("leg_length"), self.p("gravity"))
+                listed = isinstance(default, list)
+                default = [float(v) for v in default] if listed else float(default)
+            self.declare_parameter(name, default, ParameterDescriptor(description=text))
+            if name == "gravity":  # the computed defaults need l0 > 0 and g > 0
+                Units(self.p("leg_length"), self.p("mass"), self.p("gravity")).validate()
+        self.units = Units(self.p("leg_length"), self.p("mass"), self.p("gravity"))
+        self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
+        self.units.validate()
+        self.model.validate()
+        if self.p("clock") not in CLOCKS:
+            raise ValueError(f"clock must be one of {CLOCKS}, got {self.p('clock')!r}")
+        rate = self.p("rate_factor")
+        if not (math.isfinite(rate) and 0.01 <= rate <= 100.0):
+            raise ValueError(f"rate_factor must be in [0.01, 100], got {rate}")
+        self.schedule = self._goal_schedule()  # SI
+        self.terrain = self._terrain()
+        for k in range(len(self.p("ground_stiffness"))):
+            self._ground(k)  # a bad ground fails here, not at its step
+        self.disturbances()  # a bad mode or range too
+        for name in ("publish_rate", "plan_timeout", "service_timeout"):
+            value = self.p(name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value}")
+        if self.p("steps") < 1 or self.p("min_subscribers") < 0:
+            raise ValueError("steps must be >= 1 and min_subscribers >= 0")
+        summary = self.p("summary_path")
+        if summary and not Path(summary).resolve().parent.is_dir():
+            raise ValueError(f"summary_path {summary!r}: its directory does not exist")
 
     def _on_transition(self, msg):
         if msg.goal_state.id == State.PRIMARY_STATE_ACTIVE:

@@ -53,8 +53,9 @@ EXIT_REFUSED = 2  # a node that cannot start as asked (its parameters or files)
 
 
 class StartRefused(Exception):
-    """Raised by a node's setup: it cannot run as configured. run_node logs
-    the message as one line and exits with EXIT_REFUSED."""
+    """Raised by a node's constructor or setup: it cannot run as configured
+    (its parameters or files). run_node logs the message as one line and
+    exits with EXIT_REFUSED, before any work starts."""
 
 
 def run_node(node_class, args=None, setup=None, body=None) -> int:
@@ -92,9 +93,13 @@ def run_node(node_class, args=None, setup=None, body=None) -> int:
             finally:
                 if not spinner.stop():
                     node.get_logger().warning("executor thread did not stop in time")
-    except StartRefused as exc:
-        node.get_logger().error(str(exc))
-        node.exit_code = EXIT_REFUSED
+    except StartRefused as exc:  # in the node's constructor, or in setup
+        if node is None:
+            print(f"[ERROR] {exc}", file=sys.stderr, flush=True)
+            code = EXIT_REFUSED
+        else:
+            node.get_logger().error(str(exc))
+            node.exit_code = EXIT_REFUSED
     except (KeyboardInterrupt, ExternalShutdownException, ShutdownException):
         pass
     finally:
