@@ -65,6 +65,7 @@ class SolverWorker:
         self.process = None
         self.restarts = 0
         self._failed = ""
+        self._heard = time.monotonic()  # when the child last sent anything
         self.prepared: Future = Future()  # the latest child's warm-up: its result dict
         if prepare_kwargs is None:
             self.prepared.set_result({})
@@ -104,6 +105,7 @@ class SolverWorker:
                 return None
             process.start()
             self._req, self.process = req_w, process
+            self._heard = time.monotonic()
         req_r.close()
         rep_w.close()
         if self._prepare is not None:
@@ -159,14 +161,21 @@ class SolverWorker:
             if self.process is not None:
                 self.process.kill()
 
-    def kill_if_pending(self, future: Future) -> bool:
-        """End the child if the job of future is still pending in it (it did not
-        stop when told: a hung or stopped process); True if it was killed."""
+    def kill_if_stuck(self, future: Future, silent_s: float) -> bool:
+        """End the child if the job of future is still pending in it and the
+        child is stopped (SIGSTOP, a debugger), or has sent nothing (no
+        progress, no answer) for silent_s: it will not end the job. A child
+        that is merely slow is left alone: one warming up, or building an
+        NLP, answers the job (CANCELED) when it gets to it, and killing it
+        would only start the warm-up again. True if it was killed."""
         with self._lock:
             pending = any(job.future is future for job in self._jobs.values())
-            if pending and self.process is not None:
-                self.process.kill()
-        return pending
+            process = self.process
+            silent = time.monotonic() - self._heard > silent_s
+            stuck = pending and process is not None and (silent or _stopped(process.pid))
+            if stuck:
+                process.kill()
+        return stuck
 
     def _read(self, conn) -> None:
         while True:
@@ -174,6 +183,7 @@ class SolverWorker:
                 what, job_id, payload = conn.recv()
             except (EOFError, OSError):
                 return
+            self._heard = time.monotonic()  # the child is alive and working
             with self._lock:
                 job = self._jobs.get(job_id)
                 if what == "done":
@@ -216,6 +226,16 @@ class SolverWorker:
             process.kill()
             process.join(timeout_s)
         self._thread.join(timeout_s)
+
+
+def _stopped(pid: int) -> bool:
+    """Whether the process is stopped (Linux: state T or t in /proc/PID/stat)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            state = f.read().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state in ("T", "t")
 
 
 # -- child side ---------------------------------------------------------------

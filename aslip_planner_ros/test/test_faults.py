@@ -244,8 +244,9 @@ def _parameter_updates_are_checked(planner):
 def _stopped_solver_process(planner):
     """SIGSTOP on the solver process, idle and in the middle of a solve: the
     node answers TIMEOUT within the budget + 0.2 s (its own bound, on the
-    steady clock), kills the process that does not stop when told, and a new
-    one serves the next calls."""
+    steady clock), kills the stopped process, and a new one serves the next
+    calls. Budgeted calls during the new one's warm-up are answered in time
+    too, and do not get it killed (it is slow, not stopped)."""
     client, proc, log = planner
     assert code_name(client.call(*STEADY)) == "SUCCESS"
     for case, request, budget in (("idle", STEADY, 0.14), ("mid-solve", HARD, 3.0)):
@@ -265,8 +266,16 @@ def _stopped_solver_process(planner):
         # Diagnostics keep coming (steady clock), and the stopped process goes.
         assert _gone(worker, timeout=10), case
         assert wait_until(lambda w=str(worker): _fresh_diag(client)["worker_pid"] != w, 10), case
+        if case == "idle":  # the new process is warming up: calls on its budget
+            fresh = int(_fresh_diag(client)["worker_pid"])
+            for _ in range(3):
+                t0 = time.monotonic()
+                res = client.call(*STEADY, time_budget=[0.14])
+                assert time.monotonic() - t0 < 0.34 and code_name(res) in ("TIMEOUT", "SUCCESS")
+            time.sleep(1.5)  # past the kill grace: the warming-up process lives on
+            assert int(_fresh_diag(client)["worker_pid"]) == fresh
         assert wait_until(lambda: code_name(client.call(*STEADY)) == "SUCCESS", 120), case
-    assert "did not stop" in log.read_text()
+    assert "is stopped or silent with an abandoned job" in log.read_text()
     assert proc.poll() is None
 
 

@@ -65,8 +65,10 @@ PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's prepara
 # the overshoot: up to 50 ms on an idle 2-core machine, 88 ms beside two busy
 # processes).
 ANSWER_MARGIN_S = 0.15
-# A solver process that has not ended a job this long after it was told to
-# stop (hung, or stopped by a signal) is killed and replaced.
+# A solver process that is stopped (by a signal) this long after a job of it
+# was abandoned, or silent (no progress, no answer) for as long as a call
+# without a budget may take, is killed and replaced; one that is merely slow
+# is left to end the job.
 KILL_GRACE_S = 1.0
 
 
@@ -519,7 +521,7 @@ class PlannerNode(LifecycleNode):
             future = self._worker.submit("solve", job, on_progress)
             out = await self._wait_for(future, bound)
         except TimeoutError:
-            self._abandon(future)
+            self._abandon(future, settings, hung=budget is None)
             why = f"no answer from the solver process within {bound:.2f} s"
             if budget is not None:
                 why += f" (budget {budget:.3f} s + {ANSWER_MARGIN_S} s)"
@@ -594,18 +596,25 @@ class PlannerNode(LifecycleNode):
             "steps_to_goal": stats.steps_to_goal,
         }
 
-    def _abandon(self, future) -> None:
-        """A job whose caller has had its answer: told to stop, and its process
-        killed (and replaced) if it has not ended the job KILL_GRACE_S later."""
+    def _abandon(self, future, settings, hung: bool) -> None:
+        """A job whose caller has had its answer: told to stop; its process is
+        killed (and replaced) now when hung (no answer within the bound of a
+        call without a budget), or KILL_GRACE_S later if it is stuck then
+        with the job still pending (SolverWorker.kill_if_stuck). A process
+        that is merely slow (a warm-up, an NLP being built) is not killed:
+        that would only start it again."""
         worker = self._worker
         worker.cancel(future)
+        if hung:
+            worker.kill()
+            return
 
         def reap():
             self.destroy_timer(timer)
-            if worker.kill_if_pending(future):
+            if worker.kill_if_stuck(future, _unbounded_s(settings)):
                 self.get_logger().warning(
-                    f"the solver process did not stop a job {KILL_GRACE_S:.0f} s after it "
-                    "was told to: killed; a new one is starting"
+                    "the solver process is stopped or silent with an abandoned job: killed; "
+                    "a new one is starting"
                 )
 
         timer = self.create_timer(KILL_GRACE_S, reap, clock=self._steady)
