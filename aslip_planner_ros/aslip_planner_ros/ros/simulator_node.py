@@ -292,7 +292,12 @@ class SimulatorNode(Node):
             x0 += res.trace["x"][-1]
             wall_apex += u.to_si(res.t_apex, "time") / rate
             if time.perf_counter() > wall_apex:
-                self.overruns += 1  # this simulator was slower than the robot's time
+                # This simulator's own work took longer than the robot's step
+                # (on a machine it shares with the planner): the world waits
+                # for it, so that the planner is not charged for the
+                # simulator's time; counted, and in the summary.
+                self.overruns += 1
+                wall_apex = time.perf_counter()
         return EXIT_OK
 
     def _request(self, apex, goal, t_ns, leg):
