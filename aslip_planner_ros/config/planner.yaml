@@ -1,7 +1,7 @@
 # Defaults of the planner node (aslip_planner). Topics are SI; the model
 # parameters (stiffness, damping, accel_limit, disturbances) are nondimensional.
 # While configured only method, time_budget, fallback, prepare_next,
-# prediction_tolerance, apex_vz_tolerance, plan_from_leg_state, multi_step and
+# prepare_ahead, prediction_tolerance, apex_vz_tolerance, plan_from_leg_state, multi_step and
 # step_bounds can be changed (params.LIVE_PARAMETERS); the rest while unconfigured.
 aslip_planner:
   ros__parameters:
@@ -29,6 +29,7 @@ aslip_planner:
     solve_time_limit: 10.0      # [s] per IPOPT solve
     time_budget: 0.0            # [s] per plan call; 0 = the touchdown deadline (none without a leg state); < 0 = no limit
     prepare_next: true          # plan the next step in the background from the apex the plan predicts
+    prepare_ahead: 2            # steps kept prepared (each solved from the one before's predicted apex)
     prediction_tolerance: [0.005, 0.001, 1.0e-6]  # request - prediction: height [m], speed [m/s], leg [m, m/s]
     fallback: none              # none | min_effort | library: answered (flagged) when the robust plan is late
     apex_vz_tolerance: 0.05     # [m/s]

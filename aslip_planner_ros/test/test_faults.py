@@ -112,6 +112,33 @@ class TestOnePlanner:
     def test_a_stopped_solver_process_is_answered_in_time_and_replaced(self, planner):
         _stopped_solver_process(planner)
 
+    def test_a_second_planner_of_the_same_name_refuses_to_start(self, planner):
+        _second_planner_of_the_same_name(planner)
+
+
+def _second_planner_of_the_same_name(planner):
+    """Two nodes of one name would both take every call (a caller got the
+    other one's minimum-effort plans 8 times of 8) and publish on the same
+    topics: the second refuses to configure, saying why, and exits 2; the
+    first serves on. (A planner killed a moment ago stays in the graph, but
+    publishes no diagnostics: test_the_simulator_asks_again_when_the_planner_restarts
+    restarts one under its own name within that time.)"""
+    client, proc, log = planner
+    second = log.parent / "second.log"
+    params = {"autostart": True, "method": "min_effort", "warm_up": False}
+    other = start_node("planner_node", params, second)
+    try:
+        assert other.wait(timeout=60) == 2, second.read_text()
+    finally:
+        stop(other)
+    text = second.read_text()
+    assert f"another node named /aslip_planner is running (pid {proc.pid})" in text, text
+    assert "Traceback" not in text, text
+    for _ in range(4):
+        res = client.call(*STEADY)
+        assert code_name(res) == "SUCCESS" and res.statistics.method == "robust", res.message
+    assert proc.poll() is None
+
 
 # -- 1. the solver process ---------------------------------------------------------
 def _killed_solver_process_is_replaced(planner):
@@ -455,6 +482,11 @@ def _recorded(bag, topic) -> int:
 
 # -- 6. a planner that restarts under a running simulator --------------------------------
 def test_the_simulator_asks_again_when_the_planner_restarts(ros, tmp_path):
+    """A planner killed and started again under a running simulator (clock
+    waiting): the call that died with it is asked again on its activation.
+    Then a planner stopped (SIGSTOP) for 2.5 s during a call: the simulator
+    asks again after reask_after (an answer lost on the way would wait no
+    longer), takes the first answer that comes, and the run goes on."""
     client = ros[0]
     proc, log = _planner(ros, "first")
     results = []
@@ -464,7 +496,8 @@ def test_the_simulator_asks_again_when_the_planner_restarts(ros, tmp_path):
 
     client.node.create_subscription(StepResult, "sim/step_result", results.append, STATE_QOS)
     summary = tmp_path / "steps.json"
-    sim_params = {"steps": 6, "summary_path": str(summary), "plan_timeout": 120.0}
+    sim_params = {"steps": 9, "summary_path": str(summary), "plan_timeout": 120.0}
+    sim_params["reask_after"] = 1.0
     sim = start_node("simulator_node", sim_params, tmp_path / "sim.log")
     t0 = time.monotonic()
     try:
@@ -472,6 +505,10 @@ def test_the_simulator_asks_again_when_the_planner_restarts(ros, tmp_path):
         proc.send_signal(signal.SIGKILL)  # between or during step 2's call
         proc.wait(timeout=10)
         proc, log = _planner(ros, "second")  # the same node, started again (~10 s warm-up)
+        assert wait_until(lambda: len(results) >= 5, timeout=60), (tmp_path / "sim.log").read_text()
+        proc.send_signal(signal.SIGSTOP)
+        time.sleep(2.5)
+        proc.send_signal(signal.SIGCONT)
         assert sim.wait(timeout=120) == 0, (tmp_path / "sim.log").read_text()[-3000:]
     finally:
         stop(sim)
@@ -479,8 +516,9 @@ def test_the_simulator_asks_again_when_the_planner_restarts(ros, tmp_path):
     took = time.monotonic() - t0
     sim_log = (tmp_path / "sim.log").read_text()
     assert "asking again" in sim_log or "waiting for it to become active" in sim_log, sim_log
+    assert "no answer after 1.0 s: asking again" in sim_log, sim_log
     steps = json.loads(summary.read_text())["steps"]
-    assert len(steps) == 6 and all(s["success"] for s in steps)
+    assert len(steps) == 9 and all(s["success"] for s in steps)
     assert took < 60.0, took  # re-asked on activation, not after plan_timeout (120 s)
 
 

@@ -260,7 +260,7 @@ def test_diagnostics_flow_with_solver_statistics(active):
     time.sleep(1.2)
     assert len(client.diagnostics) >= n + 2  # 2 Hz
     status, values = _diagnostics(client)
-    assert status.name == "aslip_planner: solver"
+    assert status.name == "/aslip_planner: solver"
     assert {"active", "busy", "plans_ok", "plans_failed", "status", "latency"} <= values.keys()
     assert values["active"] == "True"
 

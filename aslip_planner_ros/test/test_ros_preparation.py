@@ -107,3 +107,40 @@ def test_the_next_step_is_prepared_and_answered_at_once(planner):
     assert code_name(fourth) == "SUCCESS" and fourth.statistics.source == "prepared", fourth.message
     assert fourth.statistics.step_goal_speed == pytest.approx(1.2 * V, abs=1e-6)
     assert proc.poll() is None
+
+
+def _prepared_steps(client) -> int:
+    n = len(client.diagnostics)
+    assert wait_until(lambda: len(client.diagnostics) > n, timeout=5)
+    values = {kv.key: kv.value for kv in client.diagnostics[-1].status[0].values}
+    return int(values["prepared_steps"])
+
+
+def test_two_steps_are_kept_prepared(planner):
+    """prepare_ahead (default 2): the step after the next one is solved from
+    the apex the next one predicts, as soon as that is solved, so two steps
+    are ready and both answer at once when their requests come one right
+    after the other. Set to 1 (a live parameter), only the next step is kept."""
+    client, proc, log = planner
+    goal = PlannerClient.apex(1.1, 1.0 * V)
+    first = client.call(_apex(1.1, 1.0 * V, 9_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
+    assert code_name(first) == "SUCCESS", first.message
+    assert wait_until(lambda: _prepared_steps(client) == 2, timeout=10), log.read_text()[-2000:]
+
+    def next_call(res, sec):
+        s = res.statistics
+        start = _apex(s.step_goal_height, s.step_goal_speed, sec * 10**9, _held_leg(res))
+        res = client.call(start, goal)
+        assert code_name(res) == "SUCCESS" and res.statistics.source == "prepared", res.message
+        return res
+
+    res = next_call(next_call(first, 10), 11)  # the second with no time to solve before it
+    assert client.set_param("prepare_ahead", 1)[0]
+    try:
+        time.sleep(1.0)  # the next step is solved (the one after it no longer)
+        res = next_call(res, 12)
+        time.sleep(2.0)
+        assert _prepared_steps(client) == 1
+    finally:
+        assert client.set_param("prepare_ahead", 2)[0]
+    assert proc.poll() is None

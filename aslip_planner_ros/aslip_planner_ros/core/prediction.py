@@ -11,11 +11,18 @@ compared with the prediction: within Tolerance, the prepared plan answers it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 # Nondimensional (l0, sqrt(g l0)): the goal a prepared plan was made for must
 # be the request's to within this (a goal that changed invalidates it).
 GOAL_MATCH = 1e-9
+# A step prepared two ahead starts where the plan before it ends, not where
+# the robot will be: an open-loop step passes most of a start-speed error on,
+# so kept unchecked such errors add up step after step until a request misses
+# its prediction. It is kept only while the plan before it, run from the apex
+# it answered, predicts its start within this fraction of the tolerance;
+# otherwise it is prepared again from there (which steers the error out).
+KEEP_FRACTION = 0.25
 
 
 @dataclass(frozen=True)
@@ -26,6 +33,9 @@ class Tolerance:
     speed: float = 3.2e-4  # [sqrt(g l0)]
     leg: float = 1e-6  # set point [l0]
     leg_rate: float = 3e-7  # its rate [sqrt(g l0)]
+
+    def scaled(self, factor: float) -> Tolerance:
+        return Tolerance(*(factor * getattr(self, f.name) for f in fields(self)))
 
 
 @dataclass(frozen=True)

@@ -113,6 +113,17 @@ PLANNER_PARAMETERS = {
             "the prediction (prediction_tolerance) is answered with it at once"
         ),
     ),
+    "prepare_ahead": (
+        2,
+        _int(
+            1,
+            3,
+            "with prepare_next: how many steps are kept prepared; each one after the first "
+            "is solved from the apex the one before it predicts, as soon as that one is "
+            "solved, so a slow solve (a new pair of apexes, a busy machine) has about this "
+            "many steps' time",
+        ),
+    ),
     "prediction_tolerance": (
         [0.005, 0.001, 1e-6],
         ParameterDescriptor(
@@ -180,6 +191,7 @@ LIVE_PARAMETERS = frozenset(
         "time_budget",
         "fallback",
         "prepare_next",
+        "prepare_ahead",
         "prediction_tolerance",
         "apex_vz_tolerance",
         "plan_from_leg_state",
@@ -211,6 +223,7 @@ class PlannerSettings:
     plan_from_leg_state: bool = True
     step_bounds: tuple | None = (0.15, 0.6)  # None: every goal is asked of one step
     prepare_next: bool = True
+    prepare_ahead: int = 2  # steps kept prepared
     prediction_tolerance: Tolerance = Tolerance()  # nondimensional
 
     def budget_s(
@@ -304,5 +317,6 @@ def settings_from(g: dict) -> PlannerSettings:
         bool(g["plan_from_leg_state"]),
         (bounds.height, bounds.speed) if g["multi_step"] else None,
         bool(g["prepare_next"]),
+        int(g["prepare_ahead"]),
         tolerance,
     )

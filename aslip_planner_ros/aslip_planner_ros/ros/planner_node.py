@@ -21,6 +21,7 @@ messages and requests 0.3-3 s late.
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from dataclasses import dataclass, field, replace
@@ -36,13 +37,14 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.task import Future as RclpyFuture
+from rclpy.wait_for_message import wait_for_message
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core import timing
 from ..core.config import FALLBACKS, METHODS
 from ..core.library import check_path
 from ..core.plan import Plan
-from ..core.prediction import Prediction
+from ..core.prediction import KEEP_FRACTION, Prediction
 from ..core.requests import PlanningError, check_apex, check_leg
 from ..worker import SolverWorker, WorkerDied
 from . import convert
@@ -70,6 +72,15 @@ ANSWER_MARGIN_S = 0.15
 # without a budget may take, is killed and replaced; one that is merely slow
 # is left to end the job.
 KILL_GRACE_S = 1.0
+# Configure and activate listen this long for the diagnostics of another live
+# node of this node's name (three periods at the default diagnostics_rate)
+# when the graph holds one: a node killed a moment ago stays in the graph as
+# long as its DDS participant's lease (a restart must not be refused for it),
+# but it publishes nothing.
+DUPLICATE_LISTEN_S = 1.5
+# ... after the node has been up this long: the graph holds the other
+# participants only once discovery has found them.
+DISCOVERY_S = 1.0
 
 
 @dataclass
@@ -94,7 +105,8 @@ class Answer:
 
 @dataclass
 class Preparation:
-    """A step planned ahead in the solver process (parameter prepare_next)."""
+    """A step planned ahead in the solver process (parameters prepare_next,
+    prepare_ahead)."""
 
     prediction: Prediction
     key: tuple  # the settings the plan depends on (prepared_key)
@@ -110,6 +122,7 @@ def prepared_key(settings) -> tuple:
 class PlannerNode(LifecycleNode):
     def __init__(self):
         super().__init__("aslip_planner")
+        self._started = time.monotonic()
         declare_planner_parameters(self)
         self._settings = None  # PlannerSettings while configured (live updates applied)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -121,7 +134,13 @@ class PlannerNode(LifecycleNode):
         self._state: ApexState | None = None  # latest apex_state
         self._goal: ApexState | None = None
         self._goal_seq = 0  # goal messages received so far
-        self._preparation: Preparation | None = None
+        # Steps planned ahead, the next request's first: each one after the
+        # first starts from the apex the one before it predicts.
+        self._preparations: list[Preparation] = []
+        # A prepared step kept for its request while it is prepared again
+        # from a better prediction (see _prepare_soon).
+        self._standby: Preparation | None = None
+        self._answers = 0  # plans answered so far (a preparation is for the latest)
         self._counts = {"ok": 0, "failed": 0}
         self._last = {}
         # Reentrant, so a request arriving while another awaits its solve is
@@ -149,11 +168,14 @@ class PlannerNode(LifecycleNode):
         # a /clock that stops (or never comes) must not stop them.
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         period = 1.0 / self.get_parameter("diagnostics_rate").value
+        self._diagnostics_name = f"{self.get_fully_qualified_name()}: solver"
         self.create_timer(period, self._publish_diagnostics, clock=self._steady)
         self.get_logger().info("unconfigured: configure and activate it to serve plans")
 
     # -- lifecycle ----------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self._refused_as_duplicate("configure"):
+            return TransitionCallbackReturn.FAILURE
         try:
             settings = planner_settings(self)
             check_path(settings.library, settings.library_learn)
@@ -183,6 +205,8 @@ class PlannerNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if self._refused_as_duplicate("activate"):
+            return TransitionCallbackReturn.FAILURE
         self._active = True
         self.get_logger().info("active: serving 'plan' and 'plan_step'")
         return super().on_activate(state)
@@ -204,6 +228,30 @@ class PlannerNode(LifecycleNode):
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._release()
         return TransitionCallbackReturn.SUCCESS
+
+    def _refused_as_duplicate(self, transition: str) -> bool:
+        """Whether another live node has this node's name and namespace (both
+        would take every request and publish on the same topics); logs why."""
+        time.sleep(max(0.0, self._started + DISCOVERY_S - time.monotonic()))
+        me = (self.get_name(), self.get_namespace())
+        if self.get_node_names_and_namespaces().count(me) < 2:
+            return False
+        deadline = time.monotonic() + DUPLICATE_LISTEN_S
+        while (left := deadline - time.monotonic()) > 0:
+            heard = {"qos_profile": DIAGNOSTICS_QOS, "time_to_wait": left}
+            ok, msg = wait_for_message(DiagnosticArray, self, "/diagnostics", **heard)
+            if not ok:
+                break
+            for status in msg.status:
+                pid = {kv.key: kv.value for kv in status.values}.get("node_pid")
+                if status.name == self._diagnostics_name and pid not in (None, str(os.getpid())):
+                    self.get_logger().error(
+                        f"{transition} refused: another node named "
+                        f"{self.get_fully_qualified_name()} is running (pid {pid}); start this "
+                        "one under another name or namespace (-r __node:=NAME, -r __ns:=/NS)"
+                    )
+                    return True
+        return False
 
     def begin_shutdown(self):
         """Stop taking requests and stop the solve in progress (its caller is
@@ -260,9 +308,9 @@ class PlannerNode(LifecycleNode):
         prepared again (after the answer, when a request is being served)."""
         self._goal = msg
         self._goal_seq += 1
-        prep = self._preparation
-        if prep is None or self._busy.locked() or not self._active:
+        if not self._preparations or self._busy.locked() or not self._active:
             return
+        prep = self._preparations[0]
         settings = self._settings
         if settings is None:
             return
@@ -282,8 +330,11 @@ class PlannerNode(LifecycleNode):
     # -- steps prepared a step ahead ----------------------------------------------
     def _prepare(self, settings, prediction: Prediction | None) -> None:
         """Start solving the step prediction describes in the solver process
-        (replacing any step being prepared)."""
+        (replacing the steps being prepared)."""
         self._drop_preparation()
+        self._submit_preparation(settings, prediction)
+
+    def _submit_preparation(self, settings, prediction: Prediction | None) -> None:
         if prediction is None or not settings.prepare_next or not settings.plan_from_leg_state:
             return
         if self._worker is None or not self._active or self._shutting_down:
@@ -295,29 +346,67 @@ class PlannerNode(LifecycleNode):
             return
         prep = Preparation(prediction, prepared_key(settings), future)
         future.add_done_callback(lambda f: self._on_prepared(prep, settings, f))
-        self._preparation = prep
+        self._preparations.append(prep)
+
+    def _extend(self, settings) -> None:
+        """Prepare the step after the last one prepared, once that one is
+        solved, up to prepare_ahead steps: a slow solve (a new pair of apexes,
+        a busy machine) then has more than one step's time. Not while a request
+        is served: its solve would wait behind this one."""
+        chain = self._preparations
+        if not chain or len(chain) >= settings.prepare_ahead or self._busy.locked():
+            return
+        last = chain[-1]
+        if last.ready is None or last.key != prepared_key(settings):
+            return
+        prediction = Prediction.of(last.ready[0], last.prediction.goal)
+        if prediction is not None:
+            self._submit_preparation(settings, prediction)
 
     def _prepare_soon(self, settings, answered, goal_seq: int, publish=()) -> None:
         """Publish the messages publish on the latched topics and _prepare the
         step after answered = (plan, the apex it answered, its goal), once the
         answer in hand has been sent (an executor task runs after the callback
         that created it): the caller waits for neither. The step is prepared
-        towards the latest goal message if one came after goal_seq."""
-        self._drop_preparation()
+        towards the latest goal message if one came after goal_seq; a step
+        already prepared for it (prepare_ahead) is kept when it starts where
+        the plan, run from the apex it answered, predicts it."""
 
         async def publish_now():
             self._pub_setpoint.publish(publish[0])
             self._pub_touchdown.publish(publish[1])
 
+        self._answers += 1
+        answer_no = self._answers
+
         def prepare_now():
             self.destroy_timer(timer)
-            if self._preparation is not None or self._busy.locked():
-                return
+            if self._busy.locked() or self._answers != answer_no:
+                return  # a request is served, or another plan was answered since
             plan, apex, goal = answered
             if not (settings.prepare_next and settings.plan_from_leg_state):
                 return
             goal = self._next_goal(goal, goal_seq, settings)
-            self._prepare(settings, Prediction.of(plan, goal, apex))
+            prediction = Prediction.of(plan, goal, apex)
+            chain = self._preparations
+            if prediction is not None and chain and chain[0].key == prepared_key(settings):
+                ahead = chain[0]
+                tol = settings.prediction_tolerance
+                if ahead.prediction.holds(prediction.start, prediction.leg, goal, tol):
+                    # Usable; kept while still being solved (it is further on
+                    # than a new solve would be) or close (KEEP_FRACTION).
+                    close = tol.scaled(KEEP_FRACTION)
+                    if not ahead.future.done() or ahead.prediction.holds(
+                        prediction.start, prediction.leg, goal, close
+                    ):
+                        self._extend(settings)
+                        return
+                    # Solved but drifting: prepared again from the better
+                    # prediction, this one kept on stand-by for the request.
+                    self._prepare(settings, prediction)
+                    self._standby = ahead if ahead.ready is not None else None
+                    return
+            self._prepare(settings, prediction)
 
         if publish:
             self.executor.create_task(publish_now)
@@ -337,11 +426,21 @@ class PlannerNode(LifecycleNode):
         setpoint = convert.setpoint_message(plan, settings.units, 0)
         touchdown = convert.touchdown_message(plan, settings.units, 0)
         prep.ready = (plan, setpoint, touchdown)
+        executor = self.executor
+        if executor is not None and settings.prepare_ahead > 1:
+
+            async def extend():  # on the executor's thread, as every change of the chain
+                if prep in self._preparations and self._settings is not None:
+                    self._extend(self._settings)
+
+            executor.create_task(extend)
 
     def _drop_preparation(self) -> None:
-        prep, self._preparation = self._preparation, None
-        if prep is not None and not prep.future.done() and self._worker is not None:
-            self._worker.cancel(prep.future)
+        self._standby = None
+        chain, self._preparations = self._preparations, []
+        for prep in chain:
+            if not prep.future.done() and self._worker is not None:
+                self._worker.cancel(prep.future)
 
     async def _answer_prepared(self, prep: Preparation, settings, request, stamp, budget, seq):
         """The prepared plan as the answer to request (start, goal, leg) when its
@@ -361,7 +460,12 @@ class PlannerNode(LifecycleNode):
         if prep.ready is None:
             return None
         errors = prep.prediction.errors(start, leg)
-        self._preparation = None  # used once
+        # Used once; the other preparation for this step, if any, is obsolete.
+        if prep is self._standby:
+            self._drop_preparation()
+        else:
+            self._preparations.remove(prep)
+            self._standby = None
         plan, setpoint, touchdown = prep.ready
         setpoint.header.stamp = touchdown.header.stamp = stamp
         latency = time.perf_counter() - t0
@@ -466,7 +570,12 @@ class PlannerNode(LifecycleNode):
         stamp = start_msg.header.stamp
         seq = self._goal_seq
         request = (start, goal, leg)
-        prep, source, errors = self._preparation, "planned", None
+        prep = self._preparations[0] if self._preparations else None
+        standby, tol = self._standby, settings.prediction_tolerance
+        if standby is not None and (prep is None or not prep.future.done()):
+            if standby.prediction.holds(start, leg, goal, tol):
+                prep = standby  # solved, where the better one is not yet
+        source, errors = "planned", None
         if prep is not None:
             if prep.key == prepared_key(settings):
                 t0 = time.perf_counter()
@@ -647,6 +756,8 @@ class PlannerNode(LifecycleNode):
             "busy": busy,
             "plans_ok": self._counts["ok"],
             "plans_failed": self._counts["failed"],
+            "node_pid": os.getpid(),
+            "prepared_steps": sum(p.ready is not None for p in self._preparations),
             "worker_pid": self._worker.process.pid if self._worker else 0,
             "worker_restarts": self._worker.restarts if self._worker else 0,
             **self._last,
@@ -654,7 +765,7 @@ class PlannerNode(LifecycleNode):
         degraded = self._counts["failed"] or self._last.get("fallback", "none") != "none"
         level = DiagnosticStatus.WARN if degraded else DiagnosticStatus.OK
         text = "solving" if busy else ("idle" if self._active else "inactive")
-        status = convert.status("aslip_planner: solver", level, text, values)
+        status = convert.status(self._diagnostics_name, level, text, values)
         self._pub_diag.publish(convert.diagnostics_msg(self.get_clock().now().to_msg(), [status]))
 
 
@@ -669,7 +780,8 @@ def _autostart(node: PlannerNode) -> None:
     if node.get_parameter("autostart").value:
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             raise StartRefused("autostart: configure failed (the reason above); exiting")
-        node.trigger_activate()
+        if node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+            raise StartRefused("autostart: activate failed (the reason above); exiting")
 
 
 def main(args=None):

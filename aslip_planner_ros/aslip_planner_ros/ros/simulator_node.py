@@ -102,6 +102,12 @@ PARAMETERS = {
     "stiffness": (20.0, "true leg stiffness, nondimensional"),
     "damping": (0.89, "true leg damping, nondimensional"),
     "plan_timeout": (60.0, "longest wait for a plan answer [s]"),
+    "reask_after": (
+        5.0,
+        "clock waiting: ask again when a call has had no answer this long [s] (an answer lost "
+        "on the way; the first answer to any of the calls is taken); keep it above the planner's "
+        "time budget + 0.15 s, or a slow solve is only asked again and answered BUSY",
+    ),
     "service_timeout": (60.0, "longest wait for the plan service to appear [s]"),
     "summary_path": ("", "if set, write the step results there as JSON"),
     "min_subscribers": (0, "wait for this many apex_state subscribers (e.g. a recorder)"),
@@ -162,7 +168,7 @@ class SimulatorNode(Node):
         for k in range(len(self.p("ground_stiffness"))):
             self._ground(k)  # a bad ground fails here, not at its step
         self.disturbances()  # a bad mode or range too
-        for name in ("publish_rate", "plan_timeout", "service_timeout"):
+        for name in ("publish_rate", "plan_timeout", "service_timeout", "reask_after"):
             value = self.p(name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value}")
@@ -484,35 +490,66 @@ class SimulatorNode(Node):
 
     def _call(self, request):
         """Call until there is an answer that is not BUSY or INACTIVE, or
-        plan_timeout passes (then None). A planner that becomes active while
-        the call is pending (it restarted: the call died with the old one) is
-        asked again at once; BUSY is asked again after a pause; INACTIVE
-        waits for the planner's next activation."""
+        plan_timeout passes (then None). A call with no answer after
+        reask_after is asked again, the earlier ones kept: the first answer
+        of any is taken (a BUSY one only when no earlier call is pending).
+        A planner that becomes active while the call is pending (it
+        restarted: the call died with the old one) is asked again at once;
+        BUSY is asked again after a pause; INACTIVE waits for the planner's
+        next activation."""
         deadline = time.monotonic() + self.p("plan_timeout")
-        busy = 0
-        while time.monotonic() < deadline:
-            seen = self._activations
-            future = self.client.call_async(request)
-            while not future.done():
-                if time.monotonic() > deadline or self._activations != seen:
-                    break
-                time.sleep(0.02)
-            if not future.done():
-                self.client.remove_pending_request(future)
-                if self._activations != seen:
-                    self.get_logger().warning("planner (re)activated during the call: asking again")
-                continue
-            answer = future.result()
-            if answer.error_code == PlanStep.Response.BUSY and busy < BUSY_RETRIES:
-                busy += 1
-                time.sleep(0.1 * busy)
-            elif answer.error_code == PlanStep.Response.INACTIVE:
-                self.get_logger().warning(f"{answer.message}; waiting for it to become active")
-                while self._activations == seen and time.monotonic() < deadline:
-                    time.sleep(0.05)
-            else:
-                return answer
-        return None
+        reask = self.p("reask_after")
+        busy, pending = 0, []
+        try:
+            while time.monotonic() < deadline:
+                seen = self._activations
+                pending.append(self.client.call_async(request))
+                asked = time.monotonic()
+                answer = self._first_answer(pending, seen, asked, deadline)
+                if answer is None:
+                    if self._activations != seen:
+                        self._forget(pending)
+                        why = "planner (re)activated during the call: asking again"
+                        self.get_logger().warning(why)
+                    elif time.monotonic() < deadline:
+                        why = (
+                            f"no answer after {reask:.1f} s: asking again (the first answer counts)"
+                        )
+                        self.get_logger().warning(why)
+                    continue
+                self._forget(pending)
+                if answer.error_code == PlanStep.Response.BUSY and busy < BUSY_RETRIES:
+                    busy += 1
+                    time.sleep(0.1 * busy)
+                elif answer.error_code == PlanStep.Response.INACTIVE:
+                    self.get_logger().warning(f"{answer.message}; waiting for it to become active")
+                    while self._activations == seen and time.monotonic() < deadline:
+                        time.sleep(0.05)
+                else:
+                    return answer
+            return None
+        finally:
+            self._forget(pending)
+
+    def _first_answer(self, pending: list, seen: int, asked: float, deadline: float):
+        """The first answer among the pending calls (removed from the list),
+        or None when the deadline or reask_after (from asked) passes, or the
+        planner is activated again (activations no longer seen), first."""
+        while True:
+            for future in [f for f in pending if f.done()]:
+                pending.remove(future)
+                answer = future.result()
+                if answer.error_code != PlanStep.Response.BUSY or not pending:
+                    return answer  # a BUSY while an earlier call is solved is its own
+            now = time.monotonic()
+            if self._activations != seen or now >= deadline or now - asked >= self.p("reask_after"):
+                return None
+            time.sleep(0.02)
+
+    def _forget(self, pending: list) -> None:
+        for future in pending:
+            self.client.remove_pending_request(future)
+        pending.clear()
 
     # -- outputs ------------------------------------------------------------------
     def _publish_trace(self, res, t_ns, x0):
