@@ -69,9 +69,9 @@ setup(
     entry_points={
         "console_scripts": [
             "aslip = aslip_planner_ros.cli:main",
-            "planner_node = aslip_planner_ros.ros.planner_node:main",
-            "simulator_node = aslip_planner_ros.ros.simulator_node:main",
-            "recorder_node = aslip_planner_ros.ros.recorder_node:main",
+            "planner_node = aslip_planner_ros.node.planner_node:main",
+            "simulator_node = aslip_planner_ros.node.simulator_node:main",
+            "recorder_node = aslip_planner_ros.node.recorder_node:main",
         ],
     },
 )

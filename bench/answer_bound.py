@@ -6,9 +6,9 @@ what that margin has to cover when the process works normally: IPOPT stops at
 its first iteration past the deadline (a robust iteration can take tens of
 ms), then the read-out (or the fallback) and the trip through the pipe.
 
-Requests: --requests pairs of the wide envelope (`core.samples.wide_pairs`,
+Requests: --requests pairs of the wide envelope (`world.samples.wide_pairs`,
 seed 7), each solved cold from a given leg state in one solver process
-(worker.SolverWorker, warmed up as the node's), for each budget and fallback.
+(node.worker.SolverWorker, warmed up as the node's), for each budget and fallback.
 Prints per budget and fallback: answers by code, and the overshoot (answer
 time - budget) median / 95th percentile / max [ms]. A negative overshoot is a
 plan (or fallback) ready before the budget ran out.
@@ -24,8 +24,8 @@ import time
 import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.samples import wide_pairs
-from aslip_planner_ros.worker import SolverWorker
+from aslip_planner_ros.node.worker import SolverWorker
+from aslip_planner_ros.world.samples import wide_pairs
 
 LEG = (0.9, 0.0)
 

@@ -1,7 +1,7 @@
 """Clocked closed loop: the robot's time runs on while the planner works.
 
 Planner, simulator (clock: clocked) and recorder as three processes over
-loopback DDS, on the soak's ground and goals (aslip_planner_ros.ros.soak:
+loopback DDS, on the soak's ground and goals (aslip_planner_ros.studies.soak:
 mixed terrain of 7 cm stairs and 2 % ramps, bumps uniform in +-1 cm, goal
 speed cycling 0.6 -> 1.4 -> 0.6 -> 1.0 sqrt(g l0) every 25 steps), per mode:
 
@@ -30,9 +30,9 @@ import json
 import time
 from pathlib import Path
 
-from aslip_planner_ros.ros.bag_report import clocked_summary
-from aslip_planner_ros.ros.closed_loop import run_closed_loop
-from aslip_planner_ros.ros.soak import build_soak_library, sim_params
+from aslip_planner_ros.studies.soak import build_soak_library, sim_params
+from aslip_planner_ros.tools.bag_report import clocked_summary
+from aslip_planner_ros.tools.closed_loop import run_closed_loop
 
 MODES = {  # name: (prepare_next, use the library)
     "cold": (False, False),

@@ -28,9 +28,9 @@ import numpy as np
 from aslip_planner_ros.core.cases import case_set
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.model import Ground
-from aslip_planner_ros.core.samples import wide_pairs
 from aslip_planner_ros.core.simulate import simulate
 from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.world.samples import wide_pairs
 
 OFFSETS = (-0.1, -0.05, 0.0, 0.05, 0.1)
 STIFFNESSES = (math.inf, 1000.0, 200.0, 100.0, 40.0)  # the leg's is 20

@@ -1,7 +1,7 @@
 """Closed loop on mixed ground (steps, ramps and soft patches): the
 height-robust planner (the paper's cases) against the combined case set.
 
-Three processes over loopback DDS per planner (ros/mixed_ground.py): terrain
+Three processes over loopback DDS per planner (studies/mixed_ground.py): terrain
 "mixed" (4 cm steps, 4 m treads, 3 % ramps), bumps +-1 cm, true ground
 stiffness cycled per step (rigid, 200, rigid, 40, rigid, rigid, 100 m g/l0;
 the leg's is 20), damping the leg's. Prints falls, planning failures and the
@@ -17,7 +17,7 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from aslip_planner_ros.ros import mixed_ground
+from aslip_planner_ros.node import mixed_ground
 
 
 def main():

@@ -1,7 +1,7 @@
 """Re-planning latency: warm starts from a gait library against cold solves.
 
 Requests: --requests start/goal pairs of the wide envelope
-(`core.samples.wide_pairs`, seed 1, every one-step change drawn uniformly up to
+(`world.samples.wide_pairs`, seed 1, every one-step change drawn uniformly up to
 +-0.6 in speed and +-0.15 in height), so almost never on a grid point; pairs
 outside the library's range are skipped (the count is printed). Each request is planned
 warm (library) and cold, in alternation, in the same run; the time is the
@@ -20,9 +20,9 @@ import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.library import GaitLibrary
-from aslip_planner_ros.core.samples import wide_pairs
 from aslip_planner_ros.core.simulate import simulate_many
 from aslip_planner_ros.core.solver import PlanningError, plan_step, prepare
+from aslip_planner_ros.world.samples import wide_pairs
 
 
 def timed(cfg, start, goal, lib):

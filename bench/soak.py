@@ -1,7 +1,7 @@
 """1,000-step closed loop: goal schedule, mixed terrain, gait library, bag.
 
 Planner, simulator and recorder run as separate processes over loopback DDS
-(aslip_planner_ros.ros.soak says what the run is). Prints falls, planning
+(aslip_planner_ros.studies.soak says what the run is). Prints falls, planning
 failures, the largest apex errors, plan latency (median / p95 / max, as the
 simulator saw each call) and the memory (RSS, with child processes) of the
 planner and the simulator after the first 10 steps and at the end.
@@ -18,8 +18,8 @@ import json
 import time
 from pathlib import Path
 
-from aslip_planner_ros.ros.bag_report import plot_bag, read_bag, summary_rows
-from aslip_planner_ros.ros.soak import build_soak_library, run_soak
+from aslip_planner_ros.studies.soak import build_soak_library, run_soak
+from aslip_planner_ros.tools.bag_report import plot_bag, read_bag, summary_rows
 
 
 def main():

@@ -1,6 +1,6 @@
 """Solve-time benchmark: cold plans over the wide sample, and the cost of more cases.
 
-Table 1 (default): the wide sample of `aslip_planner_ros.core.samples`
+Table 1 (default): the wide sample of `aslip_planner_ros.world.samples`
 (--pairs pairs, seed 0: apex heights 1.0-1.3 l0, speeds 0.5-1.5 sqrt(g l0),
 one-step changes up to +-0.6 in speed and +-0.15 in height, a third of them at
 the largest change). Each pair is planned cold --repeats times per method (a
@@ -28,9 +28,9 @@ import numpy as np
 
 from aslip_planner_ros.core import ipopt
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.samples import wide_pairs
 from aslip_planner_ros.core.simulate import simulate_many
 from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.world.samples import wide_pairs
 
 
 def timed(cfg, start, goal):

@@ -26,8 +26,8 @@ from pathlib import Path
 import psutil
 
 from aslip_planner_ros.core.model import Units
-from aslip_planner_ros.ros.closed_loop import free_domain, node_command
-from aslip_planner_ros.ros.localhost_dds import apply_loopback_env, loopback_env
+from aslip_planner_ros.tools.closed_loop import free_domain, node_command
+from aslip_planner_ros.tools.localhost_dds import apply_loopback_env, loopback_env
 
 SHAPES = (19, 20, 21, 22)
 
@@ -52,8 +52,8 @@ def main():
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
-    from aslip_planner_ros.ros import convert
-    from aslip_planner_ros.ros.lifecycle_client import LifecycleClient
+    from aslip_planner_ros.node import convert
+    from aslip_planner_ros.node.lifecycle_client import LifecycleClient
 
     log = open(folder / "planner.log", "w")
     params = {"warm_up": False, "prepare_next": False, "time_budget": -1.0}
@@ -65,7 +65,7 @@ def main():
     )
     from rclpy.executors import SingleThreadedExecutor
 
-    from aslip_planner_ros.ros.spinning import BackgroundSpinner
+    from aslip_planner_ros.node.spinning import BackgroundSpinner
 
     rclpy.init()
     node = rclpy.create_node("aslip_memory_bench")

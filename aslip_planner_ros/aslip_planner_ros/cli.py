@@ -74,41 +74,12 @@ def _config_args(p: argparse.ArgumentParser) -> None:
 
 
 def _config(ns):
-    from .core.cases import CaseSetOptions, case_set
-    from .core.config import PlannerConfig
-    from .core.gait import GaitLimits
-    from .core.model import ModelParams
+    from .core.config import config_from
 
-    options = CaseSetOptions(
-        offsets=tuple(ns.disturbances),
-        ground_stiffness_ratios=tuple(ns.ground_stiffness_ratios),
-        ground_damping_ratio=ns.ground_damping_ratio,
-        speed_errors=tuple(ns.speed_errors),
-    )
     try:
-        disturbances = case_set(ns.case_set, ModelParams(), options)
+        return config_from(vars(ns))
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    limits = GaitLimits(
-        max_leg_force=ns.max_leg_force,
-        min_leg_length=ns.min_leg_length,
-        max_compression=ns.max_compression,
-        apex_leg_length=ns.apex_leg_length,
-    )
-    cfg = PlannerConfig(
-        method=ns.method,
-        disturbances=disturbances,
-        linking=ns.linking,
-        nodes=tuple(ns.nodes),
-        collocation=ns.collocation,
-        control_points=ns.control_points,
-        limits=limits,
-    )
-    try:
-        cfg.validate()
-    except ValueError as exc:
-        raise CliError(str(exc)) from None
-    return cfg
 
 
 def _plan(cfg, start, goal, leg=None):
@@ -338,7 +309,7 @@ def _ros_command(module: str, name: str):
         import importlib
 
         try:
-            mod = importlib.import_module(f".ros.{module}", __package__)
+            mod = importlib.import_module(f".tools.{module}", __package__)
         except ImportError as exc:
             raise CliError(f"this command needs the ROS extra (rclpy, rosbags): {exc}") from None
         return getattr(mod, name)(ns)
@@ -449,7 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--domain", type=int, help="ROS_DOMAIN_ID of the run (default: one picked per run)"
     )
-    from .core.terrain import KINDS
+    from .world.terrain import KINDS
 
     p.add_argument("--terrain", choices=KINDS, default="flat", help="ground profile (SI)")
     p.add_argument(
@@ -488,7 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="PNG (default: next to the bag)")
     p.set_defaults(func=_ros_command("bag_report", "cmd_bag_report"))
 
-    from . import experiment, library_build
+    from .studies import experiment, library_build
 
     experiment.add_commands(sub)
     library_build.add_commands(sub)

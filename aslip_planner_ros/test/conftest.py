@@ -1,11 +1,10 @@
 """Shared fixtures: plans are solved once per test session (they take ~0.1-1 s)."""
 
-import os
+from aslip_planner_ros.core.threads import one_thread_per_solver
 
 # Single-threaded linear algebra, as in the planner node's solver worker, so a
 # plan solved here and one solved by a node are the same to the last bit.
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+one_thread_per_solver()
 
 import pytest  # noqa: E402
 

@@ -6,8 +6,8 @@ import os
 import subprocess
 import time
 
-from aslip_planner_ros.ros.closed_loop import node_command
-from aslip_planner_ros.ros.localhost_dds import apply_loopback_env
+from aslip_planner_ros.tools.closed_loop import node_command
+from aslip_planner_ros.tools.localhost_dds import apply_loopback_env
 
 
 def domain_for_tests(salt: int = 0) -> int:

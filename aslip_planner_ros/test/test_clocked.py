@@ -16,10 +16,10 @@ from aslip_planner_ros.core.model import ModelParams
 from aslip_planner_ros.core.plan import SetpointProfile
 from aslip_planner_ros.core.prediction import Prediction, Tolerance
 from aslip_planner_ros.core.recent import RecentSolutions
-from aslip_planner_ros.core.samples import wide_pairs
 from aslip_planner_ros.core.simulate import default_offsets, simulate
 from aslip_planner_ros.core.solver import plan_step, plan_step_raw
 from aslip_planner_ros.core.timing import earliest_touchdown
+from aslip_planner_ros.world.samples import wide_pairs
 
 P = ModelParams()
 # A pair of the wide sample drawn with a seed the defaults were not tuned on.

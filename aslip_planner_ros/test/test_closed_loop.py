@@ -10,21 +10,18 @@ import sys
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core alone
+
 pytest.importorskip("rclpy")
 pytest.importorskip("rosbags")
 
 from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
 from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.solver import plan_step  # noqa: E402
-from aslip_planner_ros.ros import convert  # noqa: E402
-from aslip_planner_ros.ros.bag_report import (  # noqa: E402
-    in_rest,
-    read_bag,
-    setpoint_jumps,
-    step_rows,
-)
-from aslip_planner_ros.ros.closed_loop import run_closed_loop  # noqa: E402
-from aslip_planner_ros.ros.recorder_node import TOPICS  # noqa: E402
+from aslip_planner_ros.node import convert  # noqa: E402
+from aslip_planner_ros.node.recorder_node import TOPICS  # noqa: E402
+from aslip_planner_ros.tools.bag_report import in_rest, read_bag, setpoint_jumps, step_rows  # noqa: E402
+from aslip_planner_ros.tools.closed_loop import run_closed_loop  # noqa: E402
 
 from .ros_harness import domain_for_tests  # noqa: E402
 
@@ -136,7 +133,7 @@ def test_soak_of_150_steps_changes_speed_on_mixed_terrain_without_a_fall(tmp_pat
     # The 1,000-step soak (bench/soak.py) cut to 150 steps: goal speeds 0.6 ->
     # 1.4 -> 0.6 -> 1.0 -> 0.6 -> 1.4 sqrt(g l0) (25 steps each) over stairs
     # and ramps with bumps, warm-started from a small gait library, recorded.
-    from aslip_planner_ros.ros.soak import SEGMENT, build_soak_library, run_soak
+    from aslip_planner_ros.studies.soak import SEGMENT, build_soak_library, run_soak
 
     lib = build_soak_library(tmp_path / "lib.npz", heights=(1.1,), speeds=(0.6, 1.0, 1.4))
     fig = run_soak(tmp_path / "soak", 150, lib, domain=domain_for_tests(20))
@@ -234,10 +231,10 @@ def test_the_set_point_is_continuous_across_replans(loops):
 
 
 def test_combined_cases_on_mixed_ground_with_soft_patches(tmp_path):
-    """Steps, ramps and soft patches (ros/mixed_ground.py): the planner with the
+    """Steps, ramps and soft patches (studies/mixed_ground.py): the planner with the
     combined case set does not fall and misses its apexes on soft ground by
     less than the height-only planner (bench/mixed_ground.py: 200 steps)."""
-    from aslip_planner_ros.ros import mixed_ground
+    from aslip_planner_ros.studies import mixed_ground
 
     steps = 14  # two cycles of the soft-patch pattern
     got = {}

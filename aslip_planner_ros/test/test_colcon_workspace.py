@@ -19,6 +19,8 @@ import pytest
 
 from .ros_harness import domain_for_tests
 
+pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core alone
+
 pytest.importorskip("colcon_core")
 pytest.importorskip("rclpy")
 
@@ -98,7 +100,7 @@ def test_installed_types_import_from_the_workspace(workspace):
 
 def test_installed_planner_node_starts_and_exits_cleanly(workspace, tmp_path):
     ws, env, _ = workspace
-    from aslip_planner_ros.ros.localhost_dds import loopback_env
+    from aslip_planner_ros.tools.localhost_dds import loopback_env
 
     env = {**env, **loopback_env(domain_for_tests(40), tmp_path)}
     exe = ws / "install" / "aslip_planner_ros" / "lib" / "aslip_planner_ros" / "planner_node"

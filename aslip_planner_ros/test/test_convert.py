@@ -5,12 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core alone
+
 pytest.importorskip("trajectory_msgs")
 
 from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.plan import Plan, SetpointProfile, TouchdownSchedule  # noqa: E402
 from aslip_planner_ros.core.simulate import simulate  # noqa: E402
-from aslip_planner_ros.ros import convert  # noqa: E402
+from aslip_planner_ros.node import convert  # noqa: E402
 
 UNITS = Units(leg_length=0.9, mass=30.0, gravity=9.81)
 
@@ -63,7 +65,7 @@ def test_config_file_gives_every_parameter_its_declared_default():
 
     import yaml
 
-    from aslip_planner_ros.ros.params import PLANNER_PARAMETERS
+    from aslip_planner_ros.node.params import PLANNER_PARAMETERS
 
     path = Path(__file__).parents[1] / "config" / "planner.yaml"
     params = yaml.safe_load(path.read_text())["aslip_planner"]["ros__parameters"]

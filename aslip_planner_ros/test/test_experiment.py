@@ -12,8 +12,8 @@ import time
 import numpy as np
 import pytest
 
-from aslip_planner_ros.experiment import TIMING_FIELDS, read_records
-from aslip_planner_ros.report import build_report, error_ratios, method_stats
+from aslip_planner_ros.studies.experiment import TIMING_FIELDS, read_records
+from aslip_planner_ros.studies.report import build_report, error_ratios, method_stats
 
 CLI = [sys.executable, "-m", "aslip_planner_ros.cli"]
 
@@ -110,7 +110,7 @@ def test_disturbance_study_records_and_report(tmp_path):
     """--disturbances height+impedance on one pair: the three methods, each
     plan simulated over ground height x stiffness, and the report's table
     and maps from those records."""
-    from aslip_planner_ros import disturbance_study as study
+    from aslip_planner_ros.studies import disturbance_study as study
 
     out = tmp_path / "study.jsonl"
     args = ["experiment", "--quick", "--disturbances", "height+impedance", "--limit", "3"]

@@ -14,12 +14,14 @@ import time
 
 import pytest
 
+pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core alone
+
 rclpy = pytest.importorskip("rclpy")
 psutil = pytest.importorskip("psutil")
 
-from aslip_planner_ros.ros.bag_report import read_bag  # noqa: E402
-from aslip_planner_ros.ros.closed_loop import bag_state, run_closed_loop  # noqa: E402
-from aslip_planner_ros.ros.localhost_dds import loopback_env, max_domain  # noqa: E402
+from aslip_planner_ros.tools.bag_report import read_bag  # noqa: E402
+from aslip_planner_ros.tools.closed_loop import bag_state, run_closed_loop  # noqa: E402
+from aslip_planner_ros.tools.localhost_dds import loopback_env, max_domain  # noqa: E402
 
 from .ros_harness import (  # noqa: E402
     PlannerClient,
@@ -167,7 +169,7 @@ def _burst_of_thirty_calls_is_answered(planner):
     is answered (BUSY, or the plan) within a bounded time, none dropped."""
     from aslip_planner_interfaces.srv import PlanStep
 
-    from aslip_planner_ros.ros.qos import SERVICE_QOS
+    from aslip_planner_ros.node.qos import SERVICE_QOS
 
     client, proc, _ = planner
     # Callers that can see a burst of answers size their queues: a client's
@@ -352,7 +354,7 @@ def test_bad_parameters_of_the_other_nodes_and_the_cli_are_one_line_exit_2(tmp_p
     import subprocess
     import sys
 
-    from aslip_planner_ros.ros.closed_loop import node_command
+    from aslip_planner_ros.tools.closed_loop import node_command
 
     bad = tmp_path / "bad.txt"
     bad.write_bytes(b"garbage \x00\x01\n1 2 3\n")
@@ -492,7 +494,7 @@ def test_the_simulator_asks_again_when_the_planner_restarts(ros, tmp_path):
     results = []
     from aslip_planner_interfaces.msg import StepResult
 
-    from aslip_planner_ros.ros.qos import STATE_QOS
+    from aslip_planner_ros.node.qos import STATE_QOS
 
     client.node.create_subscription(StepResult, "sim/step_result", results.append, STATE_QOS)
     summary = tmp_path / "steps.json"

@@ -11,7 +11,7 @@ from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.library import GaitLibrary, LibraryError, check_path
 from aslip_planner_ros.core.simulate import simulate_many
 from aslip_planner_ros.core.solver import check_library, plan_step
-from aslip_planner_ros.library_build import build_library, grid_points
+from aslip_planner_ros.studies.library_build import build_library, grid_points
 
 POINTS = grid_points([1.05, 1.15], [0.9, 1.1])  # 16 start/goal pairs
 OFF_GRID = [((1.08, 0.97), (1.12, 1.04)), ((1.13, 1.06), (1.07, 0.93))]

@@ -9,6 +9,8 @@ import signal
 
 import pytest
 
+pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core alone
+
 rclpy = pytest.importorskip("rclpy")
 
 from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402

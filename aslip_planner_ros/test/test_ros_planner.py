@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core alone
+
 rclpy = pytest.importorskip("rclpy")
 
 from aslip_planner_interfaces.action import PlanStep as PlanStepAction  # noqa: E402
@@ -25,7 +27,7 @@ from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
 from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.requests import ErrorCode  # noqa: E402
 from aslip_planner_ros.core.solver import plan_step  # noqa: E402
-from aslip_planner_ros.ros import convert  # noqa: E402
+from aslip_planner_ros.node import convert  # noqa: E402
 
 from .ros_harness import (  # noqa: E402
     PlannerClient,
@@ -91,8 +93,8 @@ def _diagnostics(client):
 def test_error_code_constants_are_the_core_codes():
     for cls in (PlanStep.Response, PlanStepAction.Result):
         names = error_codes(cls)
-        assert sorted(names.values()) == sorted(["SUCCESS", *ErrorCode.ALL])
-        assert len(names) == len(ErrorCode.ALL) + 1  # distinct values
+        assert sorted(names.values()) == sorted(ErrorCode.ALL)
+        assert len(names) == len(ErrorCode.ALL)  # distinct values
     assert error_codes(PlanStep.Response) == error_codes(PlanStepAction.Result)
 
 

@@ -10,6 +10,8 @@ import time
 
 import pytest
 
+pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core alone
+
 pytest.importorskip("rclpy")
 
 import rclpy  # noqa: E402

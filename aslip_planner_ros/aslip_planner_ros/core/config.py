@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
-from .cases import HEIGHT_OFFSETS, NOMINAL, CaseSpec, coerce, dedupe
+from .cases import HEIGHT_OFFSETS, NOMINAL, CaseSetOptions, CaseSpec, case_set, coerce, dedupe
 from .gait import GaitLimits
 from .model import ModelParams
 from .setpoint import LINKING_METHODS
@@ -219,3 +219,66 @@ def touchdown_twin(cases, i: int) -> int:
     """The first case with case i's drop (CaseSpec.drop): both touch down at
     one time, so a schedule of the angle by time gives both one angle."""
     return next(j for j in range(i + 1) if abs(cases[j].drop - cases[i].drop) < 1e-12)
+
+
+# The options a user sets by name (the node's parameters, the command line's
+# flags), nondimensional; config_from builds the one PlannerConfig from them.
+OPTIONS = (
+    "method",
+    "disturbances",  # ground-height offsets of the robust cases [l0]
+    "case_set",
+    "ground_stiffness_ratios",
+    "ground_damping_ratio",
+    "speed_errors",
+    "linking",
+    "nodes",
+    "collocation",
+    "control_points",
+    "stiffness",
+    "damping",
+    "accel_limit",
+    "max_leg_force",
+    "min_leg_length",
+    "max_compression",
+    "apex_leg_length",
+    "solve_time_limit",
+    "quasi_newton_warm_iter",
+)
+
+
+LIMIT_OPTIONS = ("max_leg_force", "min_leg_length", "max_compression", "apex_leg_length")
+
+
+def config_from(options: dict) -> PlannerConfig:
+    """The PlannerConfig of named options (OPTIONS; others are ignored, absent
+    ones take the core's defaults), checked: ValueError if it does not fit.
+    The command line and the planner node both build their config here."""
+    o = {k: v for k, v in options.items() if k in OPTIONS}
+    base, cases, limits = PlannerConfig(), CaseSetOptions(), GaitLimits()
+    model = ModelParams(
+        stiffness=float(o.get("stiffness", base.model.stiffness)),
+        damping=float(o.get("damping", base.model.damping)),
+        accel_max=float(o.get("accel_limit", base.model.accel_max)),
+    )
+    case_options = CaseSetOptions(
+        offsets=tuple(float(v) for v in o.get("disturbances", cases.offsets)),
+        ground_stiffness_ratios=tuple(
+            float(v) for v in o.get("ground_stiffness_ratios", cases.ground_stiffness_ratios)
+        ),
+        ground_damping_ratio=float(o.get("ground_damping_ratio", cases.ground_damping_ratio)),
+        speed_errors=tuple(float(v) for v in o.get("speed_errors", cases.speed_errors)),
+    )
+    config = PlannerConfig(
+        method=str(o.get("method", base.method)),
+        disturbances=case_set(str(o.get("case_set", "height")), model, case_options),
+        linking=str(o.get("linking", base.linking)),
+        nodes=tuple(int(v) for v in o.get("nodes", base.nodes)),
+        collocation=str(o.get("collocation", base.collocation)),
+        control_points=int(o.get("control_points", base.control_points)),
+        model=model,
+        limits=GaitLimits(**{n: float(o.get(n, getattr(limits, n))) for n in LIMIT_OPTIONS}),
+        max_wall_time=float(o.get("solve_time_limit", base.max_wall_time)),
+        quasi_newton_warm_iter=int(o.get("quasi_newton_warm_iter", base.quasi_newton_warm_iter)),
+    )
+    config.validate()
+    return config

@@ -63,12 +63,11 @@ def stance_force(p: mdl.ModelParams, body, setpoint, ground=None, deflection=Non
     """(leg force, leg length) at stance samples (body 4 x N relative to the
     undeflected contact point, set point 2 x N); on compliant ground
     (model.Ground) with the contact point's deflection (1 x N)."""
-    x, y, vx, vy = body
-    if ground is None or ground.rigid:
-        return mdl.leg_force(p, x, y, vx, vy, setpoint[0], setpoint[1]), np.hypot(x, y)
-    d = np.asarray(deflection).ravel()
-    force = mdl.compliant_stance(p, ground, x, y, vx, vy, d, setpoint[0], setpoint[1])[3]
-    return force, np.hypot(x, y + d)
+    state = list(body)
+    if ground is not None and not ground.rigid:
+        state.append(np.asarray(deflection).ravel())
+    _, force, length = mdl.stance(p, ground, state, setpoint[0], setpoint[1])
+    return force, length
 
 
 def stance_figures(p: mdl.ModelParams, body, setpoint, ground=None, deflection=None) -> dict:

@@ -19,6 +19,10 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+# The leg state (set point [l0], rate [sqrt(g l0)]) an NLP whose start leg is
+# free is given (it does not use it), and the set point the seeds start from.
+FREE_LEG = (0.95, 0.0)
+
 
 @dataclass(frozen=True)
 class ModelParams:
@@ -104,7 +108,8 @@ class Ground:
 
     @property
     def rigid(self) -> bool:
-        return math.isinf(self.stiffness)
+        # A symbolic stiffness (the NLP's case parameter) is compliant ground.
+        return isinstance(self.stiffness, (int, float)) and math.isinf(self.stiffness)
 
     def validate(self) -> None:
         ok = self.stiffness > 0 and self.damping >= 0 and math.isfinite(self.damping)
@@ -125,6 +130,21 @@ def compliant_stance(p: ModelParams, ground: Ground, x, y, vx, vy, d, r0, dr0):
     dd = (f0 * c - ground.stiffness * d) / (ground.damping + p.damping * c * c)
     f = f0 - p.damping * c * dd
     return x * f / (MASS * r), yf * f / (MASS * r) - GRAVITY, dd, f
+
+
+def stance(p: ModelParams, ground: Ground | None, state, r0, dr0):
+    """The stance model, for every caller (the NLP, the gait figures, the
+    simulation), on numbers, arrays or CasADi expressions alike: state
+    (x, y, vx, vy) on rigid ground (ground None or rigid), (x, y, vx, vy, d)
+    on compliant ground, to (the state's derivative as a tuple, leg force,
+    leg length)."""
+    x, y, vx, vy = state[0], state[1], state[2], state[3]
+    if ground is None or ground.rigid:
+        ax, ay = stance_accel(p, x, y, vx, vy, r0, dr0)
+        return (vx, vy, ax, ay), leg_force(p, x, y, vx, vy, r0, dr0), leg_length(x, y)
+    d = state[4]
+    ax, ay, dd, force = compliant_stance(p, ground, x, y, vx, vy, d, r0, dr0)
+    return (vx, vy, ax, ay, dd), force, leg_length(x, y + d)
 
 
 def touchdown_guard(y, r0, rp, cos_theta):

@@ -159,7 +159,7 @@ class Problem:
         """A decision vector of this NLP, all zero."""
         return np.zeros(self.builder.size)
 
-    def params(self, start, goal, span=1.0, leg=(0.95, 0.0), cases=None) -> np.ndarray:
+    def params(self, start, goal, span=1.0, leg=mdl.FREE_LEG, cases=None) -> np.ndarray:
         """The parameter vector; cases (CaseSpecs, nominal first) default to
         the config's. Their layout (compliant or not, touchdown twins) must be
         the one the problem was built for."""
@@ -334,14 +334,8 @@ def _stance_rhs(p, ground, state, sp):
 
 def _stance_eval(p, ground, state, sp):
     """(state derivative, leg force, leg length) in stance; ground None = rigid."""
-    x, y, vx, vy = (state[i] for i in range(4))
-    if ground is None:
-        ax, ay = mdl.stance_accel(p, x, y, vx, vy, sp[0], sp[1])
-        force = mdl.leg_force(p, x, y, vx, vy, sp[0], sp[1])
-        return ca.vertcat(vx, vy, ax, ay), force, mdl.leg_length(x, y)
-    d = state[4]
-    ax, ay, dd, force = mdl.compliant_stance(p, ground, x, y, vx, vy, d, sp[0], sp[1])
-    return ca.vertcat(vx, vy, ax, ay, dd), force, mdl.leg_length(x, y + d)
+    derivative, force, length = mdl.stance(p, ground, state, sp[0], sp[1])
+    return ca.vertcat(*derivative), force, length
 
 
 def _dynamics(b: NlpBuilder, config: PlannerConfig, case: Case, profile) -> None:

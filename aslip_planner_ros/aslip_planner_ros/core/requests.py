@@ -10,6 +10,7 @@ from dataclasses import dataclass
 class ErrorCode:
     """The one set of answer codes of the core, the planner node and the simulator."""
 
+    SUCCESS = "SUCCESS"  # a plan (also a flagged fallback one)
     NO_STATE = "NO_STATE"  # node: no apex_state received yet
     NO_GOAL = "NO_GOAL"  # node: no goal received yet
     INVALID_STATE = "INVALID_STATE"  # start apex malformed or outside RequestLimits
@@ -26,6 +27,7 @@ class ErrorCode:
     INVALID_FRAME = "INVALID_FRAME"  # node: an apex in a frame other than the documented one
 
     ALL = (
+        SUCCESS,
         NO_STATE,
         NO_GOAL,
         INVALID_STATE,

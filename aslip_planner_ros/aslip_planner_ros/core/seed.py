@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 from . import model as mdl
 
-SEED_R0 = 0.95
+SEED_R0 = mdl.FREE_LEG[0]
 
 
 def _passive_stance(p, theta, y_td, vx, vy, r0):

@@ -105,11 +105,7 @@ class _Run:
 
     def stance_rhs(self, t, s):
         r0, dr0 = self.setpoint(t)
-        if self.ground.rigid:
-            ax, ay = mdl.stance_accel(self.p, s[0], s[1], s[2], s[3], r0, dr0)
-            return [s[2], s[3], ax, ay]
-        ax, ay, dd, _ = mdl.compliant_stance(self.p, self.ground, *s, r0, dr0)
-        return [s[2], s[3], ax, ay, dd]
+        return list(mdl.stance(self.p, self.ground, s, r0, dr0)[0])
 
     def force(self, t, s):
         return self.leg(t, s)[0]
@@ -117,12 +113,7 @@ class _Run:
     def leg(self, t, s):
         """(leg force, leg length) in stance at time(s) t, state(s) s."""
         r0, dr0, _ = self.plan.setpoint.evaluate(t)
-        x, y, vx, vy = s[0], s[1], s[2], s[3]
-        if self.ground.rigid:
-            return mdl.leg_force(self.p, x, y, vx, vy, r0, dr0), mdl.leg_length(x, y)
-        d = s[4]
-        f = mdl.compliant_stance(self.p, self.ground, x, y, vx, vy, d, r0, dr0)[3]
-        return f, mdl.leg_length(x, y + d)
+        return mdl.stance(self.p, self.ground, s, r0, dr0)[1:]
 
     def log(self, sol, phase, foot_x=0.0, stance=False):
         t = sol.t

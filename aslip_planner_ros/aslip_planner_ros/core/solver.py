@@ -12,6 +12,7 @@ import numpy as np
 from . import gait, ipopt
 from .config import FALLBACKS, METHODS, PlannerConfig, own_touchdowns, touchdown_twin
 from .ipopt import WARM, WARM_LBFGS, Deadline, RawSolution
+from .model import FREE_LEG
 from .plan import Plan
 from .problem import PHASES
 from .readout import extract_plan, nominal_accel
@@ -40,7 +41,7 @@ FALLBACK_RESERVE_S = 0.1
 FALLBACK_MIN_S = 0.5
 
 
-DEFAULT_LEG = (0.95, 0.0)  # the leg parameters of a free-leg NLP (not used by it)
+DEFAULT_LEG = FREE_LEG
 
 
 def make_params(config, start, goal, span=1.0, leg=DEFAULT_LEG) -> np.ndarray:
@@ -66,16 +67,10 @@ def robust_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     nominal = solve_min_effort(config, start, goal, leg=leg, deadline=deadline)
     if not nominal.stats.success:
         # Without the nominal step there is no seed, and usually no robust plan.
-        st = nominal.stats
-        if st.status == "User_Requested_Stop":
-            raise PlanningError(
-                ErrorCode.TIMEOUT, "the time budget ran out while seeding the robust solve", st
-            )
-        raise PlanningError(
-            failure_code(st.status),
-            f"the nominal step alone did not converge: {st.status} after {st.iterations} "
-            f"iterations (max constraint violation {st.constraint_violation:.2e})",
-            st,
+        raise solve_failure(
+            nominal.stats,
+            "while seeding the robust solve",
+            "the nominal step alone did not converge",
         )
     problem = ipopt.problem_for(config)
     x0 = problem.zeros()
@@ -346,16 +341,21 @@ def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None, leg=
 
 def finish(config, raw: RawSolution, start, goal) -> Plan:
     if not raw.stats.success:
-        st = raw.stats
-        where = (
-            f"after {st.iterations} iterations (max constraint violation "
-            f"{st.constraint_violation:.2e})"
-        )
-        if st.status == "User_Requested_Stop":
-            raise PlanningError(
-                ErrorCode.TIMEOUT, f"the time budget ran out: IPOPT stopped {where}", st
-            )
-        raise PlanningError(
-            failure_code(st.status), f"solver did not converge: {st.status} {where}", st
-        )
+        raise solve_failure(raw.stats, "", "solver did not converge")
     return extract_plan(config, raw, start, goal)
+
+
+def solve_failure(st, during: str, what: str) -> PlanningError:
+    """The PlanningError of an IPOPT run that did not succeed (stats st): TIMEOUT
+    when the deadline stopped it (during: where, e.g. "while seeding"), else the
+    status's code, with what went wrong (what) and how far it got."""
+    where = (
+        f"after {st.iterations} iterations (max constraint violation {st.constraint_violation:.2e})"
+    )
+    if st.status == "User_Requested_Stop":
+        if during:
+            return PlanningError(ErrorCode.TIMEOUT, f"the time budget ran out {during}", st)
+        return PlanningError(
+            ErrorCode.TIMEOUT, f"the time budget ran out: IPOPT stopped {where}", st
+        )
+    return PlanningError(failure_code(st.status), f"{what}: {st.status} {where}", st)

@@ -28,6 +28,9 @@ import time
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 
+from ..core.requests import ErrorCode
+from ..core.threads import one_thread_per_solver
+
 PROGRESS_PERIOD_S = 0.05  # at most one progress message per this interval
 RESPAWN_WAIT_S = 5.0  # longest wait of a job for the replacement of a dead child
 
@@ -95,10 +98,7 @@ class SolverWorker:
         ctx = multiprocessing.get_context("spawn")  # never fork a process running DDS
         req_r, req_w = ctx.Pipe(duplex=False)
         rep_r, rep_w = ctx.Pipe(duplex=False)
-        # One solver thread: steadier latency, and the same plan for the same
-        # request whatever the machine's load (threaded sums reorder roundings).
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-            os.environ.setdefault(var, "1")
+        one_thread_per_solver()
         process = ctx.Process(target=_serve, args=(req_r, rep_w), daemon=True)
         with self._lock:
             if self._closing:
@@ -265,7 +265,9 @@ def _serve(req, rep) -> None:
         _, job_id, kind, kwargs = jobs.get()
         if job_id in canceled:  # its caller has had its answer
             canceled.difference_update([i for i in canceled if i <= job_id])  # (ids ascend)
-            rep.send(("done", job_id, {"code": "CANCELED", "reason": "canceled", "stats": {}}))
+            rep.send(
+                ("done", job_id, {"code": ErrorCode.CANCELED, "reason": "canceled", "stats": {}})
+            )
             continue
         current[0] = job_id
         cancel.clear()
@@ -273,15 +275,19 @@ def _serve(req, rep) -> None:
         try:
             result = _run(kind, kwargs, monitor)
         except Exception as exc:  # reported, the child keeps serving
-            result = {"code": "INTERNAL", "reason": f"{type(exc).__name__}: {exc}", "stats": {}}
+            result = {
+                "code": ErrorCode.INTERNAL,
+                "reason": f"{type(exc).__name__}: {exc}",
+                "stats": {},
+            }
         if cancel.is_set() and "plan" not in result:
-            result = {"code": "CANCELED", "reason": "canceled by the caller", "stats": {}}
+            result = {"code": ErrorCode.CANCELED, "reason": "canceled by the caller", "stats": {}}
         current[0] = None
         rep.send(("done", job_id, result))
 
 
 def _run(kind: str, kwargs: dict, monitor) -> dict:
-    from .core.ipopt import monitored
+    from ..core.ipopt import monitored
 
     with monitored(monitor):
         if kind == "prepare":
@@ -351,11 +357,11 @@ def solve(
     rewrites (atomically), after the answer."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from .core.config import PlannerConfig
-    from .core.library import LibraryError
-    from .core.recent import RecentSolutions
-    from .core.sequence import StepBounds, plan_towards
-    from .core.solver import PlanningError, plan_step_raw
+    from ..core.config import PlannerConfig
+    from ..core.library import LibraryError
+    from ..core.recent import RecentSolutions
+    from ..core.sequence import StepBounds, plan_towards
+    from ..core.solver import PlanningError, plan_step_raw
 
     global _SAVES, _RECENT
     cfg = PlannerConfig.from_dict(config)
@@ -372,7 +378,7 @@ def solve(
             bounds = StepBounds(*step_bounds)
             plan, raw = plan_towards(cfg, start, goal, warm, budget_s, fallback, leg, bounds)
     except LibraryError as exc:
-        return {"code": "INVALID_PARAMETERS", "reason": str(exc), "stats": {}}
+        return {"code": ErrorCode.INVALID_PARAMETERS, "reason": str(exc), "stats": {}}
     except PlanningError as exc:
         stats = exc.stats.__dict__ if exc.stats else {}
         out = {"code": exc.code, "reason": str(exc), "stats": stats}
@@ -401,15 +407,15 @@ def prepare(
     start leg state; with warm_recent, the warm-start solvers). The dict holds
     a warning when the library cannot serve the config, an error code and
     reason when it is no library this planner can use."""
-    from .core.config import PlannerConfig
-    from .core.library import LibraryError
-    from .core.solver import prepare as build_all
+    from ..core.config import PlannerConfig
+    from ..core.library import LibraryError
+    from ..core.solver import prepare as build_all
 
     cfg = PlannerConfig.from_dict(config)
     try:
         lib = _library(library, cfg, learn)
     except LibraryError as exc:  # refused at configure, with the reason
-        return {"code": "INVALID_PARAMETERS", "reason": str(exc)}
+        return {"code": ErrorCode.INVALID_PARAMETERS, "reason": str(exc)}
     if build:
         build_all(cfg, lib, leg_states, warm_recent)
     if lib is not None and not lib.serves(cfg):
@@ -424,8 +430,8 @@ def _library(path: str, config, learn: bool):
     """The library at path (loaded once per process and checked against the
     config's NLP); with learn, a new empty one for config where the file does
     not exist yet. LibraryError when it cannot serve as one."""
-    from .core.library import GaitLibrary, check_path
-    from .core.solver import check_library
+    from ..core.library import GaitLibrary, check_path
+    from ..core.solver import check_library
 
     if path and path not in _LIBRARIES:
         check_path(path, learn)
@@ -441,7 +447,7 @@ def _library(path: str, config, learn: bool):
 def _save(lib, path: str) -> None:
     """A library file rewrite, in the save thread: a refusal is reported on
     the solver process's stderr (the node's log), the entries stay in memory."""
-    from .core.library import LibraryError
+    from ..core.library import LibraryError
 
     try:
         lib.save(path)

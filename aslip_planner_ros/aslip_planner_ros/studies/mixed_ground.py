@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .closed_loop import run_closed_loop
+from ..core.model import ModelParams
+from ..tools.closed_loop import run_closed_loop
 
 # Soft patches among rigid ground: 10x, 2x and 5x the leg's stiffness.
 SOFT_CYCLE = (0.0, 200.0, 0.0, 40.0, 0.0, 0.0, 100.0)
-GROUND_DAMPING = 0.89  # the leg's
+GROUND_DAMPING = ModelParams.damping  # the leg's
 
 
 def sim_params(steps: int, seed: int = 0) -> dict:

@@ -201,10 +201,10 @@ def write_figures(records, folder, example=((1.1, 1.0), (1.1, 1.0))) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .core.config import PlannerConfig
-    from .core.plotting import plot_plan, plot_simulation
-    from .core.simulate import simulate_many
-    from .core.solver import plan_step
+    from ..core.config import PlannerConfig
+    from ..core.plotting import plot_plan, plot_simulation
+    from ..core.simulate import simulate_many
+    from ..core.solver import plan_step
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,7 @@ because rosbag2 itself is not installable from PyPI.
 
 Messages are taken serialized (raw CDR) and written as they arrive, stamped
 with their receive time. Each topic is stored with the QoS its publishers
-offer (ros/qos.py, so a replay keeps the latched trajectories latched) and
+offer (node/qos.py, so a replay keeps the latched trajectories latched) and
 with the full definition of its type, this package's own types included, so
 the bag opens in MCAP tooling and `rosbags` without this package installed.
 metadata.yaml names the ROS distribution (jazzy). The bag is written in
@@ -37,7 +37,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from .bag_writer import SegmentedBag
+from ..tools.bag_writer import SegmentedBag
 from .qos import DIAGNOSTICS_QOS, LATCHED, STATE_QOS, STREAM_QOS
 from .spinning import StartRefused, run_node
 

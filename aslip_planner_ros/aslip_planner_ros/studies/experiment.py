@@ -7,13 +7,15 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import math
 import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
+
+from ..core.threads import one_thread_per_solver
+from .progress import show_progress
 
 # Grid (the paper does not give its values): apex heights 5-25 % above the
 # leg length and speeds around a jog, as a running robot would use them.
@@ -42,9 +44,9 @@ def run_task(pair_id, start, goal, method, offsets, disturbances="height") -> di
     """Plan one pair one way and simulate it; never raises (the record says).
     disturbances other than "height": the disturbance study's methods and
     simulation grid (disturbance_study)."""
+    from ..core.simulate import simulate_many
+    from ..core.solver import PlanningError, plan_step
     from . import disturbance_study as study
-    from .core.simulate import simulate_many
-    from .core.solver import PlanningError, plan_step
 
     rec = {"pair": pair_id, "method": method, "start": list(start), "goal": list(goal)}
     config = study.config_for(method, disturbances)
@@ -79,7 +81,7 @@ _PREPARED: set = set()
 
 def _prepare_once(config) -> None:
     """Build this worker process's NLPs and solvers for config (solver.prepare)."""
-    from .core.solver import prepare
+    from ..core.solver import prepare
 
     if config.solver_key() not in _PREPARED:
         prepare(config)
@@ -100,25 +102,11 @@ def read_records(path) -> list:
     return out
 
 
-def _progress(done, total, started, skipped):
-    elapsed = time.monotonic() - started
-    rate = (done - skipped) / elapsed if elapsed > 0 and done > skipped else 0.0
-    eta = (total - done) / rate if rate > 0 else math.nan
-    pct = 100.0 * done / total if total else 100.0
-    eta_s = "?" if math.isnan(eta) else f"{eta / 60:.1f} min"
-    print(
-        f"\r[{done}/{total}] {pct:5.1f}%  elapsed {elapsed / 60:.1f} min  left ~{eta_s}   ",
-        end="",
-        file=sys.stderr,
-        flush=True,
-    )
-
-
 def run_experiment(
     grid: Grid, out, workers=None, resume=False, offsets=None, limit=None, disturbances="height"
 ):
+    from ..core.simulate import default_offsets
     from . import disturbance_study as study
-    from .core.simulate import default_offsets
 
     methods = METHODS if disturbances == "height" else study.METHODS
 
@@ -136,9 +124,7 @@ def run_experiment(
         tasks = tasks[:limit]
     total = len(tasks) + len(done)
     workers = workers or os.cpu_count() or 1
-    # One solver thread per worker process: the pool already fills the cores.
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+    one_thread_per_solver()
     started = time.monotonic()
     count = len(done)
     with open(out, "a") as fh, ProcessPoolExecutor(max_workers=workers) as pool:
@@ -147,7 +133,7 @@ def run_experiment(
             fh.write(json.dumps(fut.result()) + "\n")
             fh.flush()
             count += 1
-            _progress(count, total, started, len(done))
+            show_progress(count, total, time.monotonic() - started, count - len(done))
     print(file=sys.stderr)
     return time.monotonic() - started
 
@@ -157,7 +143,7 @@ def _floats(text):
 
 
 def cmd_experiment(ns) -> int:
-    from .errors import CliError
+    from ..errors import CliError
 
     if ns.quick:
         grid = Grid(QUICK_HEIGHTS, QUICK_SPEEDS, QUICK_HEIGHTS, QUICK_SPEEDS)
@@ -181,8 +167,8 @@ def cmd_experiment(ns) -> int:
 
 
 def cmd_report(ns) -> int:
+    from ..errors import CliError
     from . import disturbance_study as study
-    from .errors import CliError
     from .report import build_report, write_figures
 
     records = read_records(ns.results)
@@ -208,7 +194,7 @@ def cmd_report(ns) -> int:
 
 
 def add_commands(sub) -> None:
-    from .core.cases import CASE_SETS
+    from ..core.cases import CASE_SETS
 
     p = sub.add_parser("experiment", help="the paper's study over a grid of start/goal apexes")
     p.add_argument("--out", default="results.jsonl")

@@ -23,6 +23,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..core.model import Units
 from ..core.plan import Plan, SetpointProfile, TouchdownSchedule
+from ..core.requests import ErrorCode
 
 SETPOINT_JOINT = "leg_setpoint"
 TOUCHDOWN_JOINT = "leg_touchdown_angle"
@@ -78,16 +79,16 @@ def check_header(name: str, msg: ApexState, stamped: bool) -> None:
     time origin: 0 would publish a plan from 1970)."""
     if msg.header.frame_id not in APEX_FRAMES:
         raise HeaderError(
-            "INVALID_FRAME",
+            ErrorCode.INVALID_FRAME,
             f"{name} is in frame {msg.header.frame_id!r}; the planner takes 'map' or ''",
         )
     stamp = msg.header.stamp
     if stamp.sec < 0 or stamp.nanosec >= 1_000_000_000:
         why = f"{name} has header stamp ({stamp.sec}, {stamp.nanosec}): negative or nanosec >= 1e9"
-        raise HeaderError("INVALID_STAMP", why)
+        raise HeaderError(ErrorCode.INVALID_STAMP, why)
     if stamped and stamp_to_ns(stamp) == 0:
         why = f"{name} has header stamp 0; stamp it with the apex time"
-        raise HeaderError("INVALID_STAMP", why)
+        raise HeaderError(ErrorCode.INVALID_STAMP, why)
 
 
 def apex_from_msg(msg: ApexState, units: Units, vz_tolerance: float) -> tuple:

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import terrain
 from ..core.model import Units
-from .closed_loop import run_closed_loop
+from ..tools.closed_loop import run_closed_loop
+from ..world import terrain
 
 SPEED_CYCLE = (0.6, 1.4, 0.6, 1.0)  # goal speeds [sqrt(g l0)]
 SEGMENT = 25  # steps per goal
@@ -79,7 +79,7 @@ def schedule(steps: int, units: Units) -> list:
 def write_terrain(path: Path, steps: int) -> Path:
     profile = terrain.mixed(3.5 * steps + 20.0, RISE, TREAD, SLOPE)
     rows = "\n".join(f"{x:.6f} {h:.6f}" for x, h in zip(profile.x, profile.height))
-    path.write_text("# x [m] height [m]: core.terrain.mixed\n" + rows + "\n")
+    path.write_text("# x [m] height [m]: world.terrain.mixed\n" + rows + "\n")
     return path
 
 
@@ -87,7 +87,7 @@ def build_soak_library(
     path: Path, heights=LIBRARY_HEIGHTS, speeds=LIBRARY_SPEEDS, workers: int = 2
 ) -> Path:
     from ..core.config import PlannerConfig
-    from ..library_build import build_library, grid_points
+    from .library_build import build_library, grid_points
 
     if path.exists():
         return path

@@ -2,7 +2,7 @@
 `change_state` and `get_state` services (what `ros2 lifecycle set` does, for
 machines without the ros2 command line).
 
-    python -m aslip_planner_ros.ros.lifecycle_client aslip_planner configure activate
+    python -m aslip_planner_ros.node.lifecycle_client aslip_planner configure activate
 
 Exit status 0 when every transition succeeded, 1 otherwise (the reason on stderr).
 """

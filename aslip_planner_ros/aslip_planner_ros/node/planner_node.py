@@ -11,7 +11,7 @@ Requests: the `plan` service (PlanStep) and the `plan_step` action (the same
 goal and result, IPOPT progress as feedback, cancelable). A request names its
 start and goal, or takes the latest `apex_state` and `goal` messages. One plan
 is solved at a time; a request that arrives during a solve is answered BUSY at
-once. Solves run in a child process (worker.SolverWorker), so the node keeps
+once. Solves run in a child process (node.worker.SolverWorker), so the node keeps
 answering while IPOPT works.
 
 The node spins a single-threaded executor and the handlers are coroutines that
@@ -45,8 +45,7 @@ from ..core.config import FALLBACKS, METHODS
 from ..core.library import check_path
 from ..core.plan import Plan
 from ..core.prediction import KEEP_FRACTION, Prediction
-from ..core.requests import PlanningError, check_apex, check_leg
-from ..worker import SolverWorker, WorkerDied
+from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
 from . import convert
 from .params import (
     LIVE_PARAMETERS,
@@ -58,6 +57,7 @@ from .params import (
 )
 from .qos import DIAGNOSTICS_QOS, LATCHED, SERVICE_QOS, STATE_QOS
 from .spinning import StartRefused, run_node
+from .worker import SolverWorker, WorkerDied
 
 CONFIGURE_TIMEOUT_S = 600.0  # longest warm-up (building every solver) accepted
 PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's preparation
@@ -476,7 +476,7 @@ class PlannerNode(LifecycleNode):
         answered = (plan, start, prep.prediction.goal)
         self._prepare_soon(settings, answered, seq, (setpoint, touchdown))
         message = f"SUCCESS: prepared {plan.method} plan (solved a step ahead)"
-        return Answer("SUCCESS", message, stamp, setpoint, touchdown, stats)
+        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats)
 
     # -- requests -----------------------------------------------------------------
     async def _on_plan(self, request, response):
@@ -495,7 +495,7 @@ class PlannerNode(LifecycleNode):
         answer = await self._serve(goal_handle.request, feedback, goal_handle)
         if goal_handle.is_cancel_requested:
             goal_handle.canceled()
-        elif answer.code == "SUCCESS":
+        elif answer.code == ErrorCode.SUCCESS:
             goal_handle.succeed()
         else:
             goal_handle.abort()
@@ -504,24 +504,24 @@ class PlannerNode(LifecycleNode):
     async def _serve(self, request, on_progress=None, goal_handle=None) -> Answer:
         """Answer one request; never raises (the node outlives any failure)."""
         if self._shutting_down:
-            return self._count(Answer("INACTIVE", "INACTIVE: the planner is shutting down"))
+            return self._count(Answer(ErrorCode.INACTIVE, "INACTIVE: the planner is shutting down"))
         if not self._active or self._worker is None:
-            return self._count(Answer("INACTIVE", "INACTIVE: the planner is not active"))
+            return self._count(Answer(ErrorCode.INACTIVE, "INACTIVE: the planner is not active"))
         if not self._busy.acquire(blocking=False):
-            return self._count(Answer("BUSY", "BUSY: a plan is being solved"))
+            return self._count(Answer(ErrorCode.BUSY, "BUSY: a plan is being solved"))
         self._running_goal = goal_handle
         try:
             answer = await self._plan(request, on_progress)
         except Exception as exc:
-            answer = Answer("INTERNAL", f"INTERNAL: {type(exc).__name__}: {exc}")
+            answer = Answer(ErrorCode.INTERNAL, f"INTERNAL: {type(exc).__name__}: {exc}")
         finally:
             self._running_goal = None
             self._busy.release()
         return self._count(answer)
 
     def _count(self, answer: Answer) -> Answer:
-        self._counts["ok" if answer.code == "SUCCESS" else "failed"] += 1
-        if answer.code != "SUCCESS":
+        self._counts["ok" if answer.code == ErrorCode.SUCCESS else "failed"] += 1
+        if answer.code != ErrorCode.SUCCESS:
             self.get_logger().warning(answer.message)
 
         async def publish():  # once the answer has gone out
@@ -535,7 +535,7 @@ class PlannerNode(LifecycleNode):
         try:
             settings = self._request_settings(request)
         except ValueError as exc:
-            return Answer("INVALID_PARAMETERS", f"INVALID_PARAMETERS: {exc}")
+            return Answer(ErrorCode.INVALID_PARAMETERS, f"INVALID_PARAMETERS: {exc}")
         start_msg = request.start[0] if request.start else self._state
         goal_msg = request.goal[0] if request.goal else self._goal
         if start_msg is None:
@@ -551,22 +551,22 @@ class PlannerNode(LifecycleNode):
         try:
             start = check_apex("start", convert.apex_from_msg(start_msg, units, tol), units=units)
         except (convert.MessageError, PlanningError) as exc:
-            return Answer("INVALID_STATE", f"INVALID_STATE: {exc}")
+            return Answer(ErrorCode.INVALID_STATE, f"INVALID_STATE: {exc}")
         try:
             goal = check_apex("goal", convert.apex_from_msg(goal_msg, units, tol), units=units)
         except (convert.MessageError, PlanningError) as exc:
-            return Answer("INVALID_GOAL", f"INVALID_GOAL: {exc}")
+            return Answer(ErrorCode.INVALID_GOAL, f"INVALID_GOAL: {exc}")
         leg = convert.leg_from_msg(start_msg, units) if settings.plan_from_leg_state else None
         if leg is not None:
             try:
                 leg = check_leg(leg, settings.config.model)
             except PlanningError as exc:
-                return Answer("INVALID_STATE", f"INVALID_STATE: {exc}")
+                return Answer(ErrorCode.INVALID_STATE, f"INVALID_STATE: {exc}")
         budget = request.time_budget[0] if request.time_budget else None
         try:
             budget = settings.budget_s(start[0], budget, leg)
         except ValueError as exc:
-            return Answer("INVALID_PARAMETERS", f"INVALID_PARAMETERS: {exc}")
+            return Answer(ErrorCode.INVALID_PARAMETERS, f"INVALID_PARAMETERS: {exc}")
         stamp = start_msg.header.stamp
         seq = self._goal_seq
         request = (start, goal, leg)
@@ -607,7 +607,7 @@ class PlannerNode(LifecycleNode):
 
     @staticmethod
     def _job(settings, start, goal, leg, budget) -> dict:
-        """A solve job for the solver process (worker.solve's arguments)."""
+        """A solve job for the solver process (node.worker.solve's arguments)."""
         job = {"config": settings.config.to_dict(), "start": start, "goal": goal, "leg": leg}
         job.update(library=settings.library, budget_s=budget, fallback=settings.fallback)
         job.update(learn=settings.library_learn, step_bounds=settings.step_bounds)
@@ -634,11 +634,11 @@ class PlannerNode(LifecycleNode):
             why = f"no answer from the solver process within {bound:.2f} s"
             if budget is not None:
                 why += f" (budget {budget:.3f} s + {ANSWER_MARGIN_S} s)"
-            return Answer("TIMEOUT", f"TIMEOUT: {why}", stamp)
+            return Answer(ErrorCode.TIMEOUT, f"TIMEOUT: {why}", stamp)
         except WorkerDied as exc:
-            return Answer("INTERNAL", f"INTERNAL: {exc}; a new solver process is starting")
+            return Answer(ErrorCode.INTERNAL, f"INTERNAL: {exc}; a new solver process is starting")
         latency = time.perf_counter() - t0
-        if out.get("code") == "CANCELED" and self._shutting_down:
+        if out.get("code") == ErrorCode.CANCELED and self._shutting_down:
             out = {**out, "reason": "the planner is shutting down"}
         if "plan" not in out:
             self._last = {"status": out["stats"].get("status", ""), "latency": latency}
@@ -683,7 +683,7 @@ class PlannerNode(LifecycleNode):
             why = f"{out['code']}: {out['reason']}"
             self.get_logger().warning(f"{why}; published a {plan.fallback} fallback plan")
             message = f"SUCCESS: {plan.fallback} fallback plan (not robust); {why}"
-        return Answer("SUCCESS", message, stamp, setpoint, touchdown, stats)
+        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats)
 
     def _note(self, stats: PlanStatistics, latency: float) -> None:
         """The answered plan's figures for the diagnostics."""

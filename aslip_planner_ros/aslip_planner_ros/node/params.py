@@ -9,9 +9,8 @@ from dataclasses import dataclass
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from ..core import timing
-from ..core.cases import CaseSetOptions, case_set
-from ..core.config import DEFAULT_OFFSETS, FALLBACKS, PlannerConfig
-from ..core.gait import GaitLimits
+from ..core.cases import CaseSetOptions
+from ..core.config import DEFAULT_OFFSETS, FALLBACKS, PlannerConfig, config_from
 from ..core.model import ModelParams, Units
 from ..core.prediction import Tolerance
 from ..core.sequence import StepBounds
@@ -67,8 +66,14 @@ PLANNER_PARAMETERS = {
     "leg_length": (1.0, _float(0.05, 10.0, "l0: maximum set-point length [m]")),
     "mass": (1.0, _float(0.01, 1000.0, "body mass [kg]")),
     "gravity": (9.81, _float(0.1, 100.0, "gravitational acceleration [m/s^2]")),
-    "stiffness": (20.0, _float(1.0, 200.0, "leg stiffness, nondimensional [m g / l0]")),
-    "damping": (0.89, _float(0.001, 20.0, "leg damping, nondimensional [m sqrt(g / l0)]")),
+    "stiffness": (
+        ModelParams.stiffness,
+        _float(1.0, 200.0, "leg stiffness, nondimensional [m g / l0]"),
+    ),
+    "damping": (
+        ModelParams.damping,
+        _float(0.001, 20.0, "leg damping, nondimensional [m sqrt(g / l0)]"),
+    ),
     "accel_limit": (5.0, _float(0.1, 50.0, "|r0''| limit, nondimensional [g]")),
     "max_leg_force": (0.0, _float(0.0, 100.0, "gait limit: peak leg force [m g]; 0 = none")),
     "min_leg_length": (0.0, _float(0.0, 1.0, "gait limit: shortest leg in stance [l0]; 0 = none")),
@@ -256,30 +261,7 @@ def planner_settings(node) -> PlannerSettings:
 def settings_from(g: dict) -> PlannerSettings:
     """Core settings from parameter values by name; ValueError if they do not
     fit (the check of every parameter update and of configure)."""
-    model = ModelParams(stiffness=g["stiffness"], damping=g["damping"], accel_max=g["accel_limit"])
-    options = CaseSetOptions(
-        offsets=tuple(float(v) for v in g["disturbances"]),
-        ground_stiffness_ratios=tuple(float(v) for v in g["ground_stiffness_ratios"]),
-        ground_damping_ratio=float(g["ground_damping_ratio"]),
-        speed_errors=tuple(float(v) for v in g["speed_errors"]),
-    )
-    config = PlannerConfig(
-        method=g["method"],
-        disturbances=case_set(str(g["case_set"]), model, options),
-        linking=g["linking"],
-        nodes=tuple(int(v) for v in g["nodes"]),
-        control_points=int(g["control_points"]),
-        model=model,
-        limits=GaitLimits(
-            max_leg_force=float(g["max_leg_force"]),
-            min_leg_length=float(g["min_leg_length"]),
-            max_compression=float(g["max_compression"]),
-            apex_leg_length=float(g["apex_leg_length"]),
-        ),
-        max_wall_time=float(g["solve_time_limit"]),
-        quasi_newton_warm_iter=int(g["quasi_newton_warm_iter"]),
-    )
-    config.validate()
+    config = config_from(g)
     if not config.disturbances:
         # A request may ask for a robust plan whatever the method parameter says,
         # and one without its cases would be the nominal plan alone.

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .localhost_dds import loopback_env
 
-MODULE = "aslip_planner_ros.ros"
+MODULE = "aslip_planner_ros.node"
 # A busy process (ends by itself after an hour, should its runner die first).
 HOG = "import time\nend = time.time() + 3600\nwhile time.time() < end: pass"
 
@@ -135,8 +135,8 @@ def _stop(proc, grace=10.0):
 
 
 def cmd_closed_loop(ns) -> int:
-    from ..core import terrain
     from ..errors import CliError
+    from ..world import terrain
     from .bag_report import (
         clocked_line,
         clocked_summary,

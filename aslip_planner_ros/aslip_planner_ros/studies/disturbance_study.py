@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.model import ModelParams
+
 METHODS = ("min_effort", "robust", "combined")
 LABELS = {"min_effort": "min-effort", "robust": "height-robust", "combined": "combined robust"}
 # Simulated grid: offsets include the optimised ones (0, +-0.05, +-0.1) and
@@ -26,8 +28,8 @@ GROUND_DAMPING_RATIO = 1.0
 
 
 def config_for(method: str, case_set_name: str):
-    from .core.cases import case_set
-    from .core.config import PlannerConfig
+    from ..core.cases import case_set
+    from ..core.config import PlannerConfig
 
     if method == "min_effort":
         return PlannerConfig(method="min_effort")
@@ -44,10 +46,12 @@ def sim_grid(case_set_name: str) -> list:
 
 
 def simulate_grid(plan, case_set_name: str) -> list:
-    from .core.model import Ground
-    from .core.simulate import simulate
+    from ..core.model import Ground
+    from ..core.simulate import simulate
 
-    damping = GROUND_DAMPING_RATIO * plan.config.get("model", {}).get("damping", 0.89)
+    damping = GROUND_DAMPING_RATIO * plan.config.get("model", {}).get(
+        "damping", ModelParams.damping
+    )
     out = []
     for d, k, v in sim_grid(case_set_name):
         ground = Ground() if math.isinf(k) else Ground(k, damping)

@@ -23,10 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .core.cases import CASE_SETS, case_set
-from .core.config import PlannerConfig
-from .core.library import GaitLibrary, consolidate, save_shard, solve_grid_point
-from .core.samples import WIDE
+from ..core.cases import CASE_SETS, case_set
+from ..core.config import PlannerConfig
+from ..core.library import GaitLibrary, consolidate, save_shard, solve_grid_point
+from ..core.threads import one_thread_per_solver
+from ..world.samples import WIDE
+from .progress import show_progress
 
 
 def grid_points(heights, speeds, max_dheight=math.inf, max_dspeed=math.inf) -> list:
@@ -50,8 +52,7 @@ def axis(lo_hi, n) -> list:
 def executor(scheduler: str | None, workers: int | None):
     """(submit, as_completed) of a local process pool or a Dask cluster."""
     if not scheduler:
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-            os.environ.setdefault(var, "1")
+        one_thread_per_solver()
         with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
             yield pool.submit, local_completed
         return
@@ -80,23 +81,13 @@ def build_library(out, points, config: PlannerConfig, scheduler=None, workers=No
         futures = [submit(solve_grid_point, cfg, i, key) for i, key in todo]
         for n, fut in enumerate(completed(futures), 1):
             save_shard(fut.result(), parts)
-            _progress(done + n, len(points), n, time.monotonic() - t0)
+            show_progress(done + n, len(points), time.monotonic() - t0, n)
     print(file=sys.stderr)
     return consolidate(parts, len(points), config, out)
 
 
-def _progress(count, total, fresh, elapsed):
-    eta = (total - count) * elapsed / fresh if fresh else math.nan
-    print(
-        f"\r[{count}/{total}] elapsed {elapsed / 60:.1f} min, left ~{eta / 60:.1f} min   ",
-        end="",
-        file=sys.stderr,
-        flush=True,
-    )
-
-
 def cmd_library_build(ns) -> int:
-    from .errors import CliError
+    from ..errors import CliError
 
     if ns.points_per_axis < 2:
         raise CliError("--points-per-axis must be at least 2")
@@ -121,8 +112,8 @@ def cmd_library_build(ns) -> int:
 
 
 def cmd_library_info(ns) -> int:
-    from .core.library import LibraryError
-    from .errors import CliError
+    from ..core.library import LibraryError
+    from ..errors import CliError
 
     try:
         lib = GaitLibrary.load(ns.library)

@@ -28,12 +28,12 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..core import terrain
 from ..core.handover import handed_over
 from ..core.handover import jump as handover_jump
 from ..core.model import Ground, ModelParams, Units
-from ..core.schedule import GoalSchedule
 from ..core.simulate import simulate
+from ..world import terrain
+from ..world.schedule import GoalSchedule
 from . import convert
 from .qos import EVENTS_QOS, SERVICE_QOS, STATE_QOS, STREAM_QOS
 from .spinning import StartRefused, run_node
@@ -53,7 +53,7 @@ PARAMETERS = {
     "disturbance_mode": ("uniform", "per-step bumps on top of the terrain: none | list | uniform"),
     "disturbance_list": ([0.0], "ground offsets per step for mode 'list', cycled [m]"),
     "disturbance_range": ([-0.1, 0.1], "bounds of mode 'uniform' [m]"),
-    "terrain": ("flat", "ground profile (core.terrain): flat | stairs | ramp | profile | mixed"),
+    "terrain": ("flat", "ground profile (world.terrain): flat | stairs | ramp | profile | mixed"),
     "terrain_args": (
         [0.0],
         "stairs: rise [m], tread [m], count; ramp: slope, run [m]; mixed: rise [m], tread [m], "
@@ -99,8 +99,8 @@ PARAMETERS = {
         "spring-damper in series with the leg, core.model.Ground); 0 = rigid",
     ),
     "ground_damping": (0.0, "true ground damping, nondimensional [m sqrt(g / l0)]"),
-    "stiffness": (20.0, "true leg stiffness, nondimensional"),
-    "damping": (0.89, "true leg damping, nondimensional"),
+    "stiffness": (ModelParams.stiffness, "true leg stiffness, nondimensional"),
+    "damping": (ModelParams.damping, "true leg damping, nondimensional"),
     "plan_timeout": (60.0, "longest wait for a plan answer [s]"),
     "reask_after": (
         5.0,

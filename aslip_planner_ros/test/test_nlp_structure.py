@@ -1,0 +1,112 @@
+"""The NLP itself (core.problem), without solving it: variable and constraint
+counts per case layout, rigid cases built the same whatever else is in the
+problem, the decision-vector layout and its round trip, the parameter layout.
+A constraint added or lost by mistake shows here, not only end to end."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aslip_planner_ros.core.cases import CaseSpec
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.problem import CASE_PARAMS, N_FIXED_PARAMS, PHASES, build_problem
+
+NODES = (6, 10, 6)  # small, so each build takes a fraction of a second
+SOFT = CaseSpec(offset=0.0, ground_stiffness=2.0, ground_damping=0.5)
+
+
+def _robust(*cases, **kw) -> PlannerConfig:
+    return PlannerConfig(method="robust", disturbances=tuple(cases), nodes=NODES, **kw)
+
+
+def _sizes(problem) -> tuple:
+    """(variables, constraint rows) of a built NLP, checked against its bounds."""
+    nx, ng = problem.nlp["x"].numel(), problem.nlp["g"].numel()
+    assert nx == problem.builder.size == len(problem.bounds["lbx"]) == len(problem.bounds["ubx"])
+    assert ng == len(problem.bounds["lbg"]) == len(problem.bounds["ubg"])
+    return nx, ng
+
+
+def _case_vars(problem, c: int) -> dict:
+    return {k: v[1] for k, v in problem.builder.index.items() if k.startswith(f"c{c}_")}
+
+
+def test_variable_counts_follow_the_layout():
+    """Per case: a leg angle; per phase the body (4 x n), the set point
+    (2 x n) and a duration; minimum effort adds the acceleration at each node,
+    robust Hermite-Simpson a set point at each stance interval's midpoint, a
+    compliant case the ground's deflection at each stance node, a case that
+    touches down with an earlier one (equal drop: the soft case at offset 0
+    and the nominal) a slack on its goal apex; robust adds
+    the shared profile (control points, start set point and rate)."""
+    n = sum(NODES)
+    per_phase = 6 * n + len(PHASES)
+    min_effort = build_problem(PlannerConfig(method="min_effort", nodes=NODES))
+    assert _sizes(min_effort)[0] == 1 + per_phase + n
+    rigid = 1 + per_phase + 2 * (NODES[1] - 1)
+    shared = PlannerConfig().control_points + 2
+    robust = build_problem(_robust(0.1, -0.1))
+    assert _sizes(robust)[0] == shared + 3 * rigid
+    soft = build_problem(_robust(0.1, SOFT))
+    assert _sizes(soft)[0] == shared + 3 * rigid + NODES[1] + 1
+    assert soft.builder.index["c2_goal_slack"][1] == (1, 1)
+    assert "c2_stance_deflection" in soft.builder.index
+    assert not any("deflection" in k for k in robust.builder.index)
+    assert "ctrl_accel" in robust.builder.index
+    assert not any(k.endswith("_accel") and k[1].isdigit() for k in robust.builder.index)
+
+
+def test_each_rigid_case_adds_the_same_block():
+    """Adding a rigid case adds the same variables and constraint rows each
+    time; a soft case adds more of both; the rigid cases' blocks do not change
+    when a soft case joins them."""
+    offsets = (0.1, -0.1, 0.05, -0.05)
+    sizes = [_sizes(build_problem(_robust(*offsets[:k]))) for k in range(1, 5)]
+    steps = {(b[0] - a[0], b[1] - a[1]) for a, b in zip(sizes, sizes[1:])}
+    assert len(steps) == 1, sizes
+    (dx, dg) = steps.pop()
+    assert dx > 0 and dg > 0
+    rigid_only, with_soft = (
+        build_problem(_robust(0.1, -0.1)),
+        build_problem(_robust(0.1, -0.1, SOFT)),
+    )
+    nx, ng = _sizes(rigid_only)
+    sx, sg = _sizes(with_soft)
+    assert sx - nx == dx + NODES[1] + 1 and sg - ng > dg
+    for c in range(3):
+        assert _case_vars(with_soft, c) == _case_vars(rigid_only, c)
+
+
+def test_the_decision_vector_is_tiled_and_a_case_round_trips():
+    problem = build_problem(_robust(0.1, SOFT))
+    spans = sorted((sl.start, sl.stop) for sl, _ in problem.builder.index.values())
+    assert spans[0][0] == 0 and spans[-1][1] == problem.builder.size
+    assert all(a[1] == b[0] for a, b in zip(spans, spans[1:]))  # no gap, no overlap
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=problem.builder.size)
+    for c in range(problem.n_cases):
+        case = problem.read_case(x, c)
+        y = problem.fill_case(np.zeros_like(x), c, case)
+        again = problem.read_case(y, c)
+        assert again["theta"] == case["theta"]
+        for name in PHASES:
+            for key in ("body", "setpoint", "duration", "deflection"):
+                np.testing.assert_array_equal(again[name][key], case[name][key])
+
+
+def test_the_parameter_layout():
+    """Start, goal, span and the given leg state, then CASE_PARAMS per
+    disturbance case (rigid ground as stiffness 0); cases of another layout
+    are refused."""
+    cfg = _robust(0.1, SOFT)
+    problem = build_problem(cfg)
+    p = problem.params((1.1, 1.0), (1.2, 1.1), span=2.0, leg=(0.9, 0.1))
+    assert problem.nlp["p"].numel() == len(p) == N_FIXED_PARAMS + len(CASE_PARAMS) * 2
+    assert list(p[:N_FIXED_PARAMS]) == [1.1, 1.0, 1.2, 1.1, 2.0, 0.9, 0.1]
+    rigid, soft = p[N_FIXED_PARAMS:].reshape(2, len(CASE_PARAMS))
+    assert dict(zip(CASE_PARAMS, rigid))["offset"] == 0.1
+    assert dict(zip(CASE_PARAMS, rigid))["ground_stiffness"] == 0.0
+    assert dict(zip(CASE_PARAMS, soft))["ground_stiffness"] == 2.0
+    with pytest.raises(ValueError, match="layout"):
+        problem.params((1.1, 1.0), (1.2, 1.1), cases=_robust(0.1, -0.1).cases)
