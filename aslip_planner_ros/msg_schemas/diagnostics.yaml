@@ -4,7 +4,7 @@ type: diagnostic_msgs/msg/DiagnosticArray
 node: aslip_planner
 direction: publishes
 qos: {reliability: reliable, durability: volatile, depth: 10}
-meaning: "Solver statistics, at diagnostics_rate (also while inactive) and after every plan call. Status name 'aslip_planner: solver'; level WARN once any call failed, or while the last plan is a fallback."
+meaning: "Solver statistics, at diagnostics_rate (also while inactive) and after every plan call. Status name 'NODE: solver', NODE the node's fully qualified name ('/aslip_planner: solver'); level WARN once any call failed, or while the last plan is a fallback."
 fields:
   status[].values active: {meaning: the node is in the lifecycle state active, units: "-"}
   status[].values busy: {meaning: a solve is running, units: "-"}
@@ -18,5 +18,7 @@ fields:
   status[].values budget: {meaning: time budget of the last call (-1 = none), units: s}
   status[].values fallback: {meaning: "none, or the kind of fallback plan the last call published", units: "-"}
   status[].values robust: {meaning: whether the last plan is a robust plan, units: "-"}
+  status[].values node_pid: {meaning: process id of the node (another node of its name is refused by it), units: "-"}
+  status[].values prepared_steps: {meaning: steps solved ahead and ready (prepare_next; at most prepare_ahead), units: "-"}
   status[].values worker_pid: {meaning: process id of the solver process (0 when unconfigured), units: "-"}
   status[].values worker_restarts: {meaning: solver processes started after one ended, units: "-"}

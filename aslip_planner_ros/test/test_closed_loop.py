@@ -157,9 +157,8 @@ def test_the_simulated_ground_can_be_compliant(tmp_path):
     # apex there by far more than on rigid ground.
     sim = {"steps": 2, "disturbance_mode": "none", "ground_stiffness": [0.0, 40.0]}
     sim["ground_damping"] = 1.0
-    res = run_closed_loop(
-        tmp_path / "run", {"method": "robust"}, sim, domain=domain_for_tests(40), timeout=300
-    )
+    planner = {"method": "robust", "prepare_next": False}  # no warm-start solvers to build
+    res = run_closed_loop(tmp_path / "run", planner, sim, domain=domain_for_tests(40), timeout=300)
     assert res.exit_code in (0, 1), _logs(res)
     rigid, soft = res.steps
     assert rigid["ground_stiffness"] is None and soft["ground_stiffness"] == 40.0
@@ -171,9 +170,8 @@ def test_a_planning_failure_is_reported_and_keeps_the_steps_before_it(tmp_path):
     # A goal the planner must refuse: the run stops with exit 2, and the
     # summary names the step, its ground offset and the planner's error code.
     sim = {**SIM, "steps": 3, "goal_height": 5.0}
-    res = run_closed_loop(
-        tmp_path / "run", {"method": "min_effort"}, sim, domain=domain_for_tests(30), timeout=300
-    )
+    planner = {"method": "min_effort", "prepare_next": False, "warm_up": False}  # nothing solves
+    res = run_closed_loop(tmp_path / "run", planner, sim, domain=domain_for_tests(30), timeout=300)
     assert res.exit_code == 2, _logs(res)
     (rec,) = res.steps
     assert rec["step"] == 0 and rec["success"] is False and rec["reason"] == "planning_failed"

@@ -540,7 +540,8 @@ def test_closed_loop_on_a_high_domain_of_the_callers_choice(tmp_path):
     # 228: ports above Linux's ephemeral range, so nothing else holds them.
     out = subprocess.run(
         [sys.executable, "-m", "aslip_planner_ros.cli", "closed-loop", "--steps", "2",
-         "--method", "min_effort", "--domain", "228", "--out-dir", str(tmp_path / "run")],
+         "--method", "min_effort", "--no-prepare", "--domain", "228",
+         "--out-dir", str(tmp_path / "run")],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
