@@ -234,15 +234,17 @@ def test_combined_cases_on_mixed_ground_with_soft_patches(tmp_path):
     less than the height-only planner (bench/mixed_ground.py: 200 steps)."""
     from aslip_planner_ros.studies import mixed_ground
 
-    steps = 14  # two cycles of the soft-patch pattern
+    steps = 7  # one cycle of the soft-patch pattern: each soft ground once
     got = {}
     for k, case_set in enumerate(("height", "height+impedance")):
-        res = mixed_ground.run(tmp_path / case_set, case_set, steps, domain_for_tests(50 + k))
+        # Waiting mode: the solvers are built as the steps need them.
+        domain = domain_for_tests(50 + k)
+        res = mixed_ground.run(tmp_path / case_set, case_set, steps, domain, warm_up=False)
         assert res.exit_code in (0, 1), _logs(res)
         got[case_set] = mixed_ground.summary(res.steps)
     height, combined = got["height"], got["height+impedance"]
     assert combined["steps"] == steps and combined["falls"] == 0, combined
-    assert combined["planning_failures"] == 0 and combined["soft_steps"] == 6
+    assert combined["planning_failures"] == 0 and combined["soft_steps"] == 3
     assert height["falls"] > 0 or combined["soft_median"] < height["soft_median"], got
     assert combined["rigid_max"] < 1e-2, combined
 

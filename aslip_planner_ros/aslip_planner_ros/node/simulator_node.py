@@ -103,10 +103,10 @@ PARAMETERS = {
     "damping": (ModelParams.damping, "true leg damping, nondimensional"),
     "plan_timeout": (60.0, "longest wait for a plan answer [s]"),
     "reask_after": (
-        5.0,
+        30.0,
         "clock waiting: ask again when a call has had no answer this long [s] (an answer lost "
-        "on the way; the first answer to any of the calls is taken); keep it above the planner's "
-        "time budget + 0.15 s, or a slow solve is only asked again and answered BUSY",
+        "on the way; the first answer to any of the calls is taken); above the longest solve "
+        "the planner may run (a slow solve is only asked again and answered BUSY)",
     ),
     "service_timeout": (60.0, "longest wait for the plan service to appear [s]"),
     "summary_path": ("", "if set, write the step results there as JSON"),
