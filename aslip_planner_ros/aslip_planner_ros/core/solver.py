@@ -41,10 +41,7 @@ FALLBACK_RESERVE_S = 0.1
 FALLBACK_MIN_S = 0.5
 
 
-DEFAULT_LEG = FREE_LEG
-
-
-def make_params(config, start, goal, span=1.0, leg=DEFAULT_LEG) -> np.ndarray:
+def make_params(config, start, goal, span=1.0, leg=FREE_LEG) -> np.ndarray:
     return ipopt.problem_for(config).params(start, goal, span=span, leg=leg)
 
 
@@ -56,7 +53,7 @@ def solve_min_effort(config, start, goal, leg=None, x0=None, deadline=None) -> R
     if x0 is None:
         seed = passive_seed(cfg.model, start, goal, cfg.nodes)
         x0 = problem.fill_case(problem.zeros(), 0, seed)
-    params = problem.params(start, goal, leg=leg or DEFAULT_LEG)
+    params = problem.params(start, goal, leg=leg or FREE_LEG)
     return ipopt.solve(cfg, params, x0, deadline=deadline)
 
 
@@ -95,7 +92,7 @@ def robust_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     problem.pack(x0, "ctrl_accel", np.interp(knots, *nominal_accel(nom_case))[:, None])
     problem.pack(x0, "ctrl_r0_0", nominal_leg[0])
     problem.pack(x0, "ctrl_dr0_0", nominal_leg[1])
-    return x0, problem.params(start, goal, span=span, leg=leg or DEFAULT_LEG)
+    return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
 
 
 def _soft_ground_seed(config: PlannerConfig, spec, case: dict) -> dict:
@@ -133,7 +130,7 @@ def staged_seed(config: PlannerConfig, start, goal, deadline=None, leg=None):
     for name in ("ctrl_accel", "ctrl_r0_0", "ctrl_dr0_0"):
         problem.pack(x0, name, raw.problem.unpack(raw.x, name))
     span = raw.problem.param(raw.params, "span")
-    return x0, problem.params(start, goal, span=span, leg=leg or DEFAULT_LEG)
+    return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
 
 
 def solve_robust_cold(config: PlannerConfig, start, goal, deadline=None, leg=None) -> RawSolution:
@@ -153,7 +150,7 @@ def prepare(config: PlannerConfig, library=None, leg_states=False, warm=False) -
     modes' when the library serves config or warm is set (warm starts from
     recent solutions, recent.RecentSolutions); with leg_states, the same again
     for requests that give the start leg state (their constraints differ)."""
-    for leg in (None, DEFAULT_LEG) if leg_states else (None,):
+    for leg in (None, FREE_LEG) if leg_states else (None,):
         try:
             plan_step(config, (1.1, 1.0), (1.1, 1.0), leg=leg)
         except PlanningError:
@@ -331,7 +328,7 @@ def _warm_attempts(config: PlannerConfig, entries: list) -> list:
 def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None, leg=None):
     """Re-solve from a stored solution: its x, multipliers and control span
     (a RawSolution); with leg, from that leg state (config.fixed_start_leg)."""
-    params = make_params(config, start, goal, span=entry.span, leg=leg or DEFAULT_LEG)
+    params = make_params(config, start, goal, span=entry.span, leg=leg or FREE_LEG)
     lam = (entry.lam_x, entry.lam_g)
     raw = ipopt.solve(config, params, entry.x, lam=lam, mode=mode, deadline=deadline)
     raw.stats.warm_start = True
