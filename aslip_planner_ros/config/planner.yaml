@@ -1,18 +1,19 @@
 # Defaults of the planner node (aslip_planner). Topics are SI; the model
-# parameters (stiffness, damping, accel_limit, disturbances) are nondimensional.
+# parameters (stiffness, damping, accel_limit, ground_offsets) are nondimensional.
 # While configured only method, time_budget, fallback, prepare_next,
 # prepare_ahead, prediction_tolerance, apex_vz_tolerance, plan_from_leg_state, multi_step and
 # step_bounds can be changed (params.LIVE_PARAMETERS); the rest while unconfigured.
 aslip_planner:
   ros__parameters:
     method: robust              # robust | min_effort
-    disturbances: [0.10, 0.05, -0.05, -0.10]   # ground-height errors of the robust cases [l0]
+    ground_offsets: [0.10, 0.05, -0.05, -0.10]  # ground-height offsets of the robust cases [l0]
     case_set: height            # height | height+impedance (and soft ground) | all (and start-speed errors)
     ground_stiffness_ratios: [2.0, 10.0]  # soft-ground cases: ground / leg stiffness
     ground_damping_ratio: 1.0   # soft-ground cases: ground / leg damping
     speed_errors: [0.02, -0.02] # start-speed error cases [sqrt(g l0)]
     linking: linear             # linear | cubic
     nodes: [12, 24, 12]         # descending flight, stance, ascending flight
+    collocation: hermite_simpson  # stance dynamics: hermite_simpson | trapezoidal
     control_points: 20
     leg_length: 1.0             # l0 [m]
     mass: 1.0                   # [kg]

@@ -47,8 +47,8 @@ def generate_launch_description():
             {
                 "steps": steps,
                 "seed": seed,
-                "disturbance_mode": "uniform",
-                "disturbance_range": [-0.1, 0.1],
+                "bump_mode": "uniform",
+                "bump_range": [-0.1, 0.1],
                 "min_subscribers": 2,
                 "terrain": terrain,
                 "goal_mode": goal_mode,

@@ -20,12 +20,12 @@ from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.solver import plan_step  # noqa: E402
 from aslip_planner_ros.node import convert  # noqa: E402
 from aslip_planner_ros.node.recorder_node import TOPICS  # noqa: E402
-from aslip_planner_ros.tools.bag_report import in_rest, read_bag, setpoint_jumps, step_rows  # noqa: E402
+from aslip_planner_ros.tools.bag_report import read_bag, setpoint_jumps, step_rows  # noqa: E402
 from aslip_planner_ros.tools.closed_loop import run_closed_loop  # noqa: E402
 
 from .ros_harness import domain_for_tests  # noqa: E402
 
-SIM = {"steps": 20, "disturbance_mode": "uniform", "disturbance_range": [-0.1, 0.1], "seed": 3}
+SIM = {"steps": 20, "bump_mode": "uniform", "bump_range": [-0.1, 0.1], "seed": 3}
 UNITS = Units()
 V = math.sqrt(9.81)
 
@@ -51,16 +51,16 @@ def _logs(res, chars=1500) -> str:
 
 
 def _nondim_errors(steps):
-    h = [abs(s["apex_height_error_m"]) / UNITS.leg_length for s in steps if s["success"]]
-    v = [abs(s["apex_speed_error_mps"]) / UNITS.speed for s in steps if s["success"]]
+    h = [abs(s.apex_height_error_m) / UNITS.leg_length for s in steps if s.success]
+    v = [abs(s.apex_speed_error_mps) / UNITS.speed for s in steps if s.success]
     return np.array(h), np.array(v)
 
 
 def test_robust_loop_runs_twenty_disturbed_steps_without_a_fall(loops):
     res = loops["robust"]
     assert res.exit_code == 0, _logs(res)
-    assert len(res.steps) == 20 and all(s["success"] for s in res.steps)
-    offsets = [s["offset_m"] for s in res.steps]
+    assert len(res.steps) == 20 and all(s.success for s in res.steps)
+    offsets = [s.offset_m for s in res.steps]
     assert max(offsets) > 0.05 and min(offsets) < -0.05  # the ground really moved
     h, v = _nondim_errors(res.steps)
     assert h.max() < 1e-3 and v.max() < 1e-3
@@ -71,7 +71,7 @@ def test_min_effort_loop_on_the_same_ground_is_worse(loops):
     assert me.steps, "the minimum-effort run reported nothing"
     assert me.exit_code in (0, 1), _logs(me)  # all steps run, or a fall; never a planning error
     n = len(me.steps)
-    assert [s["offset_m"] for s in me.steps] == [s["offset_m"] for s in rob.steps][:n]
+    assert [s.offset_m for s in me.steps] == [s.offset_m for s in rob.steps][:n]
     fell = me.exit_code == 1
     h_me, _ = _nondim_errors(me.steps)
     h_rob, _ = _nondim_errors(rob.steps)
@@ -139,13 +139,13 @@ def test_soak_of_150_steps_changes_speed_on_mixed_terrain_without_a_fall(tmp_pat
     fig = run_soak(tmp_path / "soak", 150, lib, domain=domain_for_tests(20))
     assert fig.steps == 150 and fig.falls == 0 and fig.planning_failures == 0, fig.lines()
     assert fig.height_error_max < 1e-3 and fig.speed_error_max < 1e-3, fig.lines()
-    speed = [r["apex_speed_mps"] / V for r in fig.records]
+    speed = [r.apex_speed_mps / V for r in fig.records]
     # 0.6 -> 1.4 and back: each change is beyond one step, so the planner split it.
     assert speed[2 * SEGMENT - 1] == pytest.approx(1.4, abs=1e-3)
     assert speed[3 * SEGMENT - 1] == pytest.approx(0.6, abs=1e-3)
     assert fig.split_steps >= 3
-    grounds = [r["ground_m"] for r in fig.records]
-    assert max(grounds) > 0.2 and max(abs(r["offset_m"]) for r in fig.records) > 0.05
+    grounds = [r.ground_m for r in fig.records]
+    assert max(grounds) > 0.2 and max(abs(r.offset_m) for r in fig.records) > 0.05
     rows = step_rows(read_bag(tmp_path / "soak" / "run" / "bag"))
     assert len(rows) == 150 and all(r["success"] for r in rows)
     assert all(math.isfinite(v) for pair in fig.memory_mb.values() for v in pair)
@@ -155,15 +155,15 @@ def test_the_simulated_ground_can_be_compliant(tmp_path):
     # The true ground of step 0 is rigid, of step 1 a spring-damper twice as
     # stiff as the leg (cycled): the plan, made for rigid ground, misses its
     # apex there by far more than on rigid ground.
-    sim = {"steps": 2, "disturbance_mode": "none", "ground_stiffness": [0.0, 40.0]}
+    sim = {"steps": 2, "bump_mode": "none", "ground_stiffness": [0.0, 40.0]}
     sim["ground_damping"] = 1.0
     planner = {"method": "robust", "prepare_next": False}  # no warm-start solvers to build
     res = run_closed_loop(tmp_path / "run", planner, sim, domain=domain_for_tests(40), timeout=300)
     assert res.exit_code in (0, 1), _logs(res)
     rigid, soft = res.steps
-    assert rigid["ground_stiffness"] is None and soft["ground_stiffness"] == 40.0
-    assert abs(rigid["apex_height_error_m"]) < 1e-3
-    assert not soft["success"] or abs(soft["apex_height_error_m"]) > 1e-2
+    assert rigid.ground_stiffness is None and soft.ground_stiffness == 40.0
+    assert abs(rigid.apex_height_error_m) < 1e-3
+    assert not soft.success or abs(soft.apex_height_error_m) > 1e-2
 
 
 def test_a_planning_failure_is_reported_and_keeps_the_steps_before_it(tmp_path):
@@ -174,9 +174,9 @@ def test_a_planning_failure_is_reported_and_keeps_the_steps_before_it(tmp_path):
     res = run_closed_loop(tmp_path / "run", planner, sim, domain=domain_for_tests(30), timeout=300)
     assert res.exit_code == 2, _logs(res)
     (rec,) = res.steps
-    assert rec["step"] == 0 and rec["success"] is False and rec["reason"] == "planning_failed"
-    assert rec["planning_error"].startswith("INVALID_GOAL")
-    assert -0.1 <= rec["offset_m"] <= 0.1
+    assert rec.step == 0 and rec.success is False and rec.reason == "planning_failed"
+    assert rec.planning_error.startswith("INVALID_GOAL")
+    assert -0.1 <= rec.offset_m <= 0.1
     rows = step_rows(read_bag(res.bag))
     assert [r["reason"] for r in rows] == ["planning_failed"]
 
@@ -257,8 +257,8 @@ def test_clocked_loop_with_preparation_is_never_late(tmp_path):
     sim = {
         "clock": "clocked",
         "steps": 100,
-        "disturbance_mode": "uniform",
-        "disturbance_range": [-0.05, 0.05],
+        "bump_mode": "uniform",
+        "bump_range": [-0.05, 0.05],
         "seed": 5,
         "goal_mode": "schedule",
         "goal_schedule": [40.0, 1.1, 0.8 * V, 30.0, 1.1, 1.2 * V, 30.0, 1.1, 1.0 * V],
@@ -269,18 +269,18 @@ def test_clocked_loop_with_preparation_is_never_late(tmp_path):
     )
     assert res.exit_code == 0, _logs(res)
     steps = res.steps
-    assert len(steps) == 100 and all(s["success"] for s in steps)
-    late = [s["step"] for s in steps if s.get("late")]
+    assert len(steps) == 100 and all(s.success for s in steps)
+    late = [s.step for s in steps if s.late]
     assert not late, (late, _logs(res))
-    prepared = [s for s in steps if s.get("source") == "prepared"]
-    assert len(prepared) >= 60, [s.get("source") for s in steps]
+    prepared = [s for s in steps if s.source == "prepared"]
+    assert len(prepared) >= 60, [s.source for s in steps]
     # A prepared answer starts from the leg state the actuator holds at the
     # apex, at rest: in force before its set point moves, it takes over with
     # no jump. Most come in that time (the rest is 0.1-0.15 sqrt(l0/g)).
-    after_rest = [s for s in prepared if not in_rest(s)]
+    after_rest = [s for s in prepared if not s.in_rest()]
     assert len(after_rest) <= len(prepared) // 10, after_rest
     for s in steps[1:]:
-        if abs(s["setpoint_jump_m"]) > 1e-6:  # a jump comes with its flag
-            assert s["source"] in ("replanned", "planned", "fallback") or not in_rest(s), s
+        if abs(s.setpoint_jump_m) > 1e-6:  # a jump comes with its flag
+            assert s.source in ("replanned", "planned", "fallback") or not s.in_rest(), s
     h, v = _nondim_errors(steps)
     assert h.max() < 1e-3 and v.max() < 1e-3

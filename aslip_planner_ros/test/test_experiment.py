@@ -16,6 +16,7 @@ from aslip_planner_ros.studies.experiment import TIMING_FIELDS, read_records
 from aslip_planner_ros.studies.report import build_report, error_ratios, method_stats
 
 CLI = [sys.executable, "-m", "aslip_planner_ros.cli"]
+pytestmark = pytest.mark.study
 
 
 def _run(args, **kw):
@@ -107,24 +108,24 @@ def test_bad_grid_is_a_clear_error(tmp_path):
 
 
 def test_disturbance_study_records_and_report(tmp_path):
-    """--disturbances height+impedance on one pair: the three methods, each
+    """--case-set height+impedance on one pair: the three methods, each
     plan simulated over ground height x stiffness, and the report's table
     and maps from those records."""
     from aslip_planner_ros.studies import disturbance_study as study
 
     out = tmp_path / "study.jsonl"
-    args = ["experiment", "--quick", "--disturbances", "height+impedance", "--limit", "3"]
+    args = ["experiment", "--quick", "--case-set", "height+impedance", "--limit", "3"]
     res = _run([*args, "--out", str(out)])
     assert res.returncode == 0, res.stderr[-2000:]
     records = read_records(out)
-    assert sorted(r["method"] for r in records) == sorted(study.METHODS)
+    assert sorted(r["method"] for r in records) == sorted(study.COMPARED)
     assert all(r["solved"] and r["case_set"] == "height+impedance" for r in records)
     grid = study.sim_grid("height+impedance")
     for r in records:
         assert len(r["sims"]) == len(grid) and r["effort"] >= 0 and r["peak_leg_force"] > 0
         seen = {(s["offset"], s["ground_stiffness"]) for s in r["sims"]}
         assert len(seen) == len(grid)
-    stats = {m: study.method_stats(records, m, "height+impedance") for m in study.METHODS}
+    stats = {m: study.method_stats(records, m, "height+impedance") for m in study.COMPARED}
     # What the combined cases buy, and that the height cases still hold.
     assert stats["combined"]["err_median_soft"] < stats["robust"]["err_median_soft"]
     assert stats["combined"]["err_max_rigid"] < 1e-2 and stats["robust"]["err_max_rigid"] < 1e-2

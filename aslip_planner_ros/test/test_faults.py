@@ -329,9 +329,9 @@ def test_files_and_values_the_node_cannot_use_are_refused(ros, tmp_path):
         assert client.change_state.wait_for_service(timeout_sec=30)
         assert client.state() == "unconfigured"
         for name, value in (
-            ("disturbances", []),
-            ("disturbances", [math.nan]),
-            ("disturbances", [5.0]),
+            ("ground_offsets", []),
+            ("ground_offsets", [math.nan]),
+            ("ground_offsets", [5.0]),
             ("nodes", [0, 0, 0]),
         ):
             ok, reason = client.set_param(name, value)
@@ -364,7 +364,7 @@ def test_bad_parameters_of_the_other_nodes_and_the_cli_are_one_line_exit_2(tmp_p
         ("simulator_node", {"terrain": "stairs", "terrain_args": [0.07, -4.0, 3.0]}, "tread"),
         ("simulator_node", {"leg_length": -1.0}, "leg_length"),
         ("simulator_node", {"publish_rate": 0.0}, "publish_rate"),
-        ("simulator_node", {"disturbance_mode": "foo"}, "foo"),
+        ("simulator_node", {"bump_mode": "foo"}, "foo"),
         ("simulator_node", {"summary_path": str(tmp_path / "no" / "s.json")}, "summary_path"),
         ("recorder_node", {"segment_s": -1.0}, "segment_s"),
         ("recorder_node", {"segment_s": 0.0}, "segment_s"),
@@ -437,7 +437,7 @@ def test_a_killed_recorder_keeps_its_bag_and_the_run_goes_on(tmp_path, sig):
         killed["wall_ns"] = time.time_ns()
         procs["recorder_node"].send_signal(sig)
 
-    sim = {"steps": 14, "disturbance_mode": "uniform", "seed": 5}
+    sim = {"steps": 14, "bump_mode": "uniform", "seed": 5}
     res = run_closed_loop(
         tmp_path / "run",
         # Every step solved at its apex (none prepared a step ahead, which

@@ -94,6 +94,7 @@ def test_interrupted_build_resumes_to_the_same_library(library, tmp_path):
     assert_same_library(library, copy)
 
 
+@pytest.mark.study
 def test_dask_cluster_builds_the_same_library(library, tmp_path):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(

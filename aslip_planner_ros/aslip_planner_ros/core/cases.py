@@ -1,9 +1,15 @@
-"""Disturbance cases of the robust plan, as data.
+"""Disturbance cases of the robust plan, as data: the disturbance seam.
 
 A case is one copy of the step that the shared input must carry from the start
-apex to the goal apex. Its spec says how its world differs from the estimate;
-a new kind of disturbance is a new field here plus its use in problem.py
-(the NLP) and simulate.py (the test).
+apex to the goal apex. Its spec (CaseSpec) says how its world differs from the
+estimate. Everything the NLP, the seeds and the structure keys need to know of
+a case kind is answered here: its NLP parameters (CaseSpec.NLP_PARAMS and
+nlp_values), where it starts in its own frame (start_in_frame, for numbers
+and for the NLP's symbols alike), its ground (ground, compliant) and whether
+it shares a touchdown with an earlier case (touchdown_twin). A new kind of
+disturbance is a new field here, its entries in those, and its use in
+simulate.simulate_case (the test); the NLP, the seeds and the study read it
+through them.
 
 Units as in model.py (leg units). Nominal = CaseSpec(): rigid ground where
 expected and an exact apex estimate; the robust problem's case 0.
@@ -39,6 +45,26 @@ class CaseSpec:
     height_error: float = 0.0
     speed_error: float = 0.0
 
+    # The case's numbers as NLP parameters (problem.build_problem), in this
+    # order; a rigid case's ground entries are 0 and unused.
+    NLP_PARAMS = ("offset", "height_error", "speed_error", "ground_stiffness", "ground_damping")
+
+    def nlp_values(self) -> list:
+        """The values of NLP_PARAMS (a rigid ground's stiffness as 0)."""
+        k = 0.0 if math.isinf(self.ground_stiffness) else self.ground_stiffness
+        return [self.offset, self.height_error, self.speed_error, k, self.ground_damping]
+
+    @staticmethod
+    def start_in_frame(values, h0, v0) -> tuple:
+        """(height, speed) of the start apex in the frame of the case whose
+        NLP_PARAMS values maps (numbers or the NLP's symbols): above its own
+        ground, with its apex error."""
+        return h0 - values["offset"] + values["height_error"], v0 + values["speed_error"]
+
+    def start(self, start) -> tuple:
+        """The true start apex of this case in its own frame (start_in_frame)."""
+        return self.start_in_frame(self.__dict__, float(start[0]), float(start[1]))
+
     @property
     def ground(self) -> Ground:
         return Ground(self.ground_stiffness, self.ground_damping)
@@ -52,7 +78,7 @@ class CaseSpec:
         """Start apex height above this case's ground minus the estimate's.
         Flight to touchdown depends on it alone (the set point is shared), so
         cases of equal drop touch down at one time with one leg angle."""
-        return self.height_error - self.offset
+        return self.start((0.0, 0.0))[0]
 
     def validate(self) -> None:
         for name in ("offset", "height_error", "speed_error"):
@@ -60,6 +86,15 @@ class CaseSpec:
             if not (math.isfinite(v) and abs(v) < 0.5):
                 raise ValueError(f"case {name} {v!r} must be finite with |value| < 0.5")
         self.ground.validate()
+
+    def close_to(self, other: CaseSpec, atol: float = 1e-9) -> bool:
+        """Whether every field of the two cases agrees within atol (a rigid
+        ground only with a rigid one)."""
+        for name in self.__dataclass_fields__:
+            a, b = getattr(self, name), getattr(other, name)
+            if not (a == b or abs(a - b) <= atol):
+                return False
+        return True
 
     def label(self) -> str:
         parts = [f"offset {self.offset:+.3f}"]
@@ -143,3 +178,21 @@ def case_set(name: str, model: ModelParams, options: CaseSetOptions = CaseSetOpt
     for spec in out:
         spec.validate()
     return out
+
+
+def case_layout(cases) -> tuple:
+    """What of the cases (CaseSpecs, nominal first) shapes the NLP: per case
+    (compliant ground?, index of the first case of equal drop)."""
+    return tuple((c.compliant, touchdown_twin(cases, i)) for i, c in enumerate(cases))
+
+
+def own_touchdowns(cases) -> list:
+    """Indices of the cases that touch down at a time of their own (each of
+    the others shares an earlier case's touchdown: touchdown_twin)."""
+    return [i for i in range(len(cases)) if touchdown_twin(cases, i) == i]
+
+
+def touchdown_twin(cases, i: int) -> int:
+    """The first case with case i's drop (CaseSpec.drop): both touch down at
+    one time, so a schedule of the angle by time gives both one angle."""
+    return next(j for j in range(i + 1) if abs(cases[j].drop - cases[i].drop) < 1e-12)

@@ -5,12 +5,19 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
-from .cases import HEIGHT_OFFSETS, NOMINAL, CaseSetOptions, CaseSpec, case_set, coerce, dedupe
+from .cases import (
+    HEIGHT_OFFSETS,
+    CaseSpec,
+    case_layout,
+    coerce,
+    own_touchdowns,
+)
 from .gait import GaitLimits
+from .methods import METHOD_NAMES, PlanMethod, method_of
 from .model import ModelParams
 from .setpoint import LINKING_METHODS
 
-METHODS = ("robust", "min_effort")
+METHODS = METHOD_NAMES  # the plan methods' names (methods.METHODS)
 COLLOCATION_SCHEMES = ("trapezoidal", "hermite_simpson")
 DEFAULT_OFFSETS = HEIGHT_OFFSETS
 DEFAULT_DISTURBANCES = tuple(CaseSpec(offset=d) for d in DEFAULT_OFFSETS)
@@ -76,7 +83,7 @@ class PlannerConfig:
         Hessian, are near zero at a solution: evaluating it buys little there.
     """
 
-    method: str = field(default="robust", metadata=_NLP)
+    method: str = field(default=METHOD_NAMES[0], metadata=_NLP)
     disturbances: tuple = DEFAULT_DISTURBANCES
     linking: str = field(default="linear", metadata=_NLP)
     nodes: tuple = field(default=(12, 24, 12), metadata=_NLP)
@@ -107,8 +114,7 @@ class PlannerConfig:
     def validate(self) -> None:
         self.model.validate()
         self.limits.validate(self.model)
-        if self.method not in METHODS:
-            raise ValueError(f"unknown method {self.method!r}; use one of {METHODS}")
+        method_of(self.method)  # ValueError for an unknown one
         if self.linking not in LINKING_METHODS:
             raise ValueError(f"unknown linking {self.linking!r}; use one of {LINKING_METHODS}")
         if self.collocation not in COLLOCATION_SCHEMES:
@@ -139,11 +145,15 @@ class PlannerConfig:
             raise ValueError("max_wall_time must be positive")
 
     @property
+    def plan_method(self) -> PlanMethod:
+        """The method object of this config's method (methods.METHODS)."""
+        return method_of(self.method)
+
+    @property
     def cases(self) -> tuple:
-        """CaseSpecs of all cases, nominal first (only it for min_effort)."""
-        if self.method == "min_effort":
-            return (NOMINAL,)
-        return (NOMINAL, *dedupe(self.disturbances))
+        """CaseSpecs of all cases the method plans for, nominal first (the
+        nominal one alone for min_effort)."""
+        return self.plan_method.cases(self)
 
     @property
     def shares_touchdowns(self) -> bool:
@@ -165,8 +175,8 @@ class PlannerConfig:
         the nearest entry of a 49-point library that attempt converged on 0 of
         20 wide requests (height+impedance), costing 0.4 s before the exact-Hessian
         solve that every one of them needed."""
-        robust = self.method == "robust"
-        return robust and self.quasi_newton_warm_iter > 0 and not self.shares_touchdowns
+        quick = self.plan_method.quick_warm
+        return quick and self.quasi_newton_warm_iter > 0 and not self.shares_touchdowns
 
     def with_(self, **changes) -> PlannerConfig:
         return replace(self, **changes)
@@ -202,83 +212,3 @@ class PlannerConfig:
 
 def _values(config: PlannerConfig, role: str) -> tuple:
     return tuple(getattr(config, f.name) for f in fields(config) if f.metadata.get("key") == role)
-
-
-def case_layout(cases) -> tuple:
-    """Per case (compliant ground?, index of the first case of equal drop)."""
-    return tuple((c.compliant, touchdown_twin(cases, i)) for i, c in enumerate(cases))
-
-
-def own_touchdowns(cases) -> list:
-    """Indices of the cases that touch down at a time of their own (each of
-    the others shares an earlier case's touchdown: touchdown_twin)."""
-    return [i for i in range(len(cases)) if touchdown_twin(cases, i) == i]
-
-
-def touchdown_twin(cases, i: int) -> int:
-    """The first case with case i's drop (CaseSpec.drop): both touch down at
-    one time, so a schedule of the angle by time gives both one angle."""
-    return next(j for j in range(i + 1) if abs(cases[j].drop - cases[i].drop) < 1e-12)
-
-
-# The options a user sets by name (the node's parameters, the command line's
-# flags), nondimensional; config_from builds the one PlannerConfig from them.
-OPTIONS = (
-    "method",
-    "disturbances",  # ground-height offsets of the robust cases [l0]
-    "case_set",
-    "ground_stiffness_ratios",
-    "ground_damping_ratio",
-    "speed_errors",
-    "linking",
-    "nodes",
-    "collocation",
-    "control_points",
-    "stiffness",
-    "damping",
-    "accel_limit",
-    "max_leg_force",
-    "min_leg_length",
-    "max_compression",
-    "apex_leg_length",
-    "solve_time_limit",
-    "quasi_newton_warm_iter",
-)
-
-
-LIMIT_OPTIONS = ("max_leg_force", "min_leg_length", "max_compression", "apex_leg_length")
-
-
-def config_from(options: dict) -> PlannerConfig:
-    """The PlannerConfig of named options (OPTIONS; others are ignored, absent
-    ones take the core's defaults), checked: ValueError if it does not fit.
-    The command line and the planner node both build their config here."""
-    o = {k: v for k, v in options.items() if k in OPTIONS}
-    base, cases, limits = PlannerConfig(), CaseSetOptions(), GaitLimits()
-    model = ModelParams(
-        stiffness=float(o.get("stiffness", base.model.stiffness)),
-        damping=float(o.get("damping", base.model.damping)),
-        accel_max=float(o.get("accel_limit", base.model.accel_max)),
-    )
-    case_options = CaseSetOptions(
-        offsets=tuple(float(v) for v in o.get("disturbances", cases.offsets)),
-        ground_stiffness_ratios=tuple(
-            float(v) for v in o.get("ground_stiffness_ratios", cases.ground_stiffness_ratios)
-        ),
-        ground_damping_ratio=float(o.get("ground_damping_ratio", cases.ground_damping_ratio)),
-        speed_errors=tuple(float(v) for v in o.get("speed_errors", cases.speed_errors)),
-    )
-    config = PlannerConfig(
-        method=str(o.get("method", base.method)),
-        disturbances=case_set(str(o.get("case_set", "height")), model, case_options),
-        linking=str(o.get("linking", base.linking)),
-        nodes=tuple(int(v) for v in o.get("nodes", base.nodes)),
-        collocation=str(o.get("collocation", base.collocation)),
-        control_points=int(o.get("control_points", base.control_points)),
-        model=model,
-        limits=GaitLimits(**{n: float(o.get(n, getattr(limits, n))) for n in LIMIT_OPTIONS}),
-        max_wall_time=float(o.get("solve_time_limit", base.max_wall_time)),
-        quasi_newton_warm_iter=int(o.get("quasi_newton_warm_iter", base.quasi_newton_warm_iter)),
-    )
-    config.validate()
-    return config

@@ -1,23 +1,31 @@
-"""IPOPT plumbing: built NLPs and solvers (cached), one solve, and deadlines.
+"""IPOPT plumbing: built NLPs and solvers (SolverCache), one solve, and deadlines.
 
 NLPs are built once per structure (PlannerConfig.structure_key) and reused
 with new parameters, since building the robust problem costs far more than
-solving it. Solvers are cached per (PlannerConfig.solver_key, mode).
+solving it. Solvers are kept per (PlannerConfig.solver_key, mode). Both live
+in a SolverCache, bounded: the one a planner.Planner owns while its calls
+run (`using`), else the process's shared one (plain solver.plan_step calls).
 """
 
 from __future__ import annotations
 
 import contextlib
 import contextvars
+import itertools
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from .config import PlannerConfig
 from .plan import SolverStats
 from .problem import Problem, build_problem
+from .requests import ErrorCode, PlanningError, failure_code
+
+if TYPE_CHECKING:  # the config refers to the methods, which build on this module
+    from .config import PlannerConfig
 
 # Solver modes: a cold start, a warm start with the exact Hessian, and a warm
 # start with an L-BFGS Hessian capped at config.quasi_newton_warm_iter iterations.
@@ -35,8 +43,82 @@ WARM_OPTIONS = {
     "ipopt.mu_init": 1e-6,
 }
 
-_PROBLEMS: dict = {}  # built NLPs by structure
-_CACHE: dict = {}  # IPOPT solvers by (solver key, mode)
+
+class SolverCache:
+    """Built NLPs by structure and IPOPT solvers by (solver key, mode), the
+    least recently used dropped beyond max_problems and max_solvers (a
+    dropped NLP takes its solvers with it). A robust NLP costs seconds to
+    build and tens of MB to keep: the bounds keep a long-running caller that
+    changes its settings from growing without end."""
+
+    def __init__(self, max_problems: int = 16, max_solvers: int = 48):
+        if max_problems < 1 or max_solvers < 1:
+            raise ValueError("a solver cache keeps at least one NLP and one solver")
+        self.max_problems, self.max_solvers = max_problems, max_solvers
+        self._problems: OrderedDict = OrderedDict()
+        self._solvers: OrderedDict = OrderedDict()
+
+    def problem_for(self, config: PlannerConfig) -> Problem:
+        key = config.structure_key()
+        if key in self._problems:
+            self._problems.move_to_end(key)
+            return self._problems[key]
+        problem = self._problems[key] = build_problem(config)
+        while len(self._problems) > self.max_problems:
+            old, _ = self._problems.popitem(last=False)
+            for skey in [k for k in self._solvers if k[0][: len(old)] == old]:
+                del self._solvers[skey]
+        return problem
+
+    def solver_for(self, config: PlannerConfig, mode: str = COLD):
+        """(problem, solver, deadline callback) for this config and mode."""
+        problem = self.problem_for(config)
+        key = (config.solver_key(), mode)
+        if key in self._solvers:
+            self._solvers.move_to_end(key)
+        else:
+            nlp = problem.nlp
+            stop = _StopAtDeadline(
+                f"stop_{next(_CALLBACK_IDS)}", nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel()
+            )
+            opts = {**_options(config, mode), "iteration_callback": stop}
+            self._solvers[key] = (ca.nlpsol("aslip", "ipopt", problem.nlp, opts), stop)
+            while len(self._solvers) > self.max_solvers:
+                self._solvers.popitem(last=False)
+        solver, stop = self._solvers[key]
+        return problem, solver, stop
+
+    def keeps(self, config: PlannerConfig) -> bool:
+        """Whether some solver of config's solver key is kept."""
+        key = config.solver_key()
+        return any(k[0] == key for k in self._solvers)
+
+    def sizes(self) -> tuple:
+        """(NLPs, solvers) kept."""
+        return len(self._problems), len(self._solvers)
+
+    def clear(self) -> None:
+        self._problems.clear()
+        self._solvers.clear()
+
+
+_CALLBACK_IDS = itertools.count()  # CasADi callbacks need names of their own
+_SHARED = SolverCache()  # the process's, for calls outside any Planner
+_IN_USE: contextvars.ContextVar = contextvars.ContextVar("solver_cache", default=None)
+
+
+@contextlib.contextmanager
+def using(cache: SolverCache):
+    """Every NLP and solver inside the block comes from (and stays in) cache."""
+    token = _IN_USE.set(cache)
+    try:
+        yield cache
+    finally:
+        _IN_USE.reset(token)
+
+
+def cache_in_use() -> SolverCache:
+    return _IN_USE.get() or _SHARED
 
 
 class Deadline:
@@ -131,10 +213,8 @@ class _StopAtDeadline(ca.Callback):
 
 
 def problem_for(config: PlannerConfig) -> Problem:
-    key = config.structure_key()
-    if key not in _PROBLEMS:
-        _PROBLEMS[key] = build_problem(config)
-    return _PROBLEMS[key]
+    """The built NLP of config's structure, from the cache in use."""
+    return cache_in_use().problem_for(config)
 
 
 def _options(config: PlannerConfig, mode: str) -> dict:
@@ -149,8 +229,7 @@ def _options(config: PlannerConfig, mode: str) -> dict:
     }
     if mode != COLD:
         opts.update(WARM_OPTIONS)
-    elif config.method == "robust" and config.cold_hessian_used == "lbfgs":
-        opts["ipopt.hessian_approximation"] = "limited-memory"
+    opts.update(config.plan_method.ipopt_options(config, mode))
     if mode == WARM_LBFGS:
         opts["ipopt.hessian_approximation"] = "limited-memory"
         opts["ipopt.max_iter"] = config.quasi_newton_warm_iter
@@ -158,18 +237,9 @@ def _options(config: PlannerConfig, mode: str) -> dict:
 
 
 def solver_for(config: PlannerConfig, mode: str = COLD):
-    """(problem, solver, deadline callback) for this config and mode."""
-    problem = problem_for(config)
-    key = (config.solver_key(), mode)
-    if key not in _CACHE:
-        nlp = problem.nlp
-        stop = _StopAtDeadline(
-            f"stop_{len(_CACHE)}", nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel()
-        )
-        opts = {**_options(config, mode), "iteration_callback": stop}
-        _CACHE[key] = (ca.nlpsol("aslip", "ipopt", nlp, opts), stop)
-    solver, stop = _CACHE[key]
-    return problem, solver, stop
+    """(problem, solver, deadline callback) for this config and mode, from
+    the cache in use."""
+    return cache_in_use().solver_for(config, mode)
 
 
 @dataclass
@@ -217,3 +287,19 @@ def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = N
     lam_x = np.asarray(sol["lam_x"]).ravel()
     lam_g = np.asarray(sol["lam_g"]).ravel()
     return RawSolution(problem, x, np.asarray(params, float), stats, lam_x, lam_g)
+
+
+def solve_failure(st: SolverStats, during: str, what: str) -> PlanningError:
+    """The PlanningError of an IPOPT run that did not succeed (stats st): TIMEOUT
+    when the deadline stopped it (during: where, e.g. "while seeding"), else the
+    status's code, with what went wrong (what) and how far it got."""
+    where = (
+        f"after {st.iterations} iterations (max constraint violation {st.constraint_violation:.2e})"
+    )
+    if st.status == "User_Requested_Stop":
+        if during:
+            return PlanningError(ErrorCode.TIMEOUT, f"the time budget ran out {during}", st)
+        return PlanningError(
+            ErrorCode.TIMEOUT, f"the time budget ran out: IPOPT stopped {where}", st
+        )
+    return PlanningError(failure_code(st.status), f"{what}: {st.status} {where}", st)

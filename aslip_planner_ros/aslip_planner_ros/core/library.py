@@ -323,6 +323,10 @@ class GaitLibrary:
     def __len__(self):
         return len(self.keys)
 
+    def solved(self, method: str) -> int:
+        """How many entries hold a solution of method."""
+        return int(np.asarray(self._data[f"{method}_ok"]).sum())
+
     def serves(self, config: PlannerConfig) -> bool:
         """Entries are decision vectors of one NLP: only a request with the same
         structure and disturbance cases can start from them."""

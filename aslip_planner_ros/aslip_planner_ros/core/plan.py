@@ -214,6 +214,11 @@ class Plan:
     def nominal(self) -> CaseTrajectory:
         return self.cases[0]
 
+    @property
+    def robust(self) -> bool:
+        """Whether the plan carries disturbance cases (and is not a stand-in)."""
+        return not self.fallback and len(self.cases) > 1
+
     def goal_errors(self) -> list:
         """Per case, (height, speed) at its end apex minus the goal: 0 to the
         solver's tolerance, except for cases met as closely as the input allows

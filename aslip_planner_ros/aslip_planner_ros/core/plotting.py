@@ -23,7 +23,7 @@ def plot_plan(plan: Plan, path) -> None:
     fig, axes = plt.subplots(3, 1, figsize=(7, 9), constrained_layout=True)
     colors = _case_colors(len(plan.cases))
     for case, color in zip(plan.cases, colors):
-        label = f"ground {case.offset:+.2f}" if plan.method == "robust" else "nominal"
+        label = f"ground {case.offset:+.2f}" if plan.robust else "nominal"
         axes[0].plot(case.x, case.y, color=color, label=label)
         axes[2].plot(case.time, case.force, color=color)
         axes[1].axvline(case.t_touchdown, color=color, lw=0.6, ls=":")

@@ -55,7 +55,7 @@ class Prediction:
         start), towards goal. None: its leg state at the next apex is not
         known (no apex hold), or it is a stand-in plan, which is not robust."""
         leg = plan.setpoint.held_leg
-        if leg is None or plan.fallback or plan.method != "robust":
+        if leg is None or not plan.robust:
             return None
         return cls(next_apex(plan, apex), leg, tuple(goal))
 

@@ -21,28 +21,36 @@ touchdown; rigid cases are built exactly as without compliance. Cases of equal
 drop (CaseSpec.drop) touch down at one time, so they share one leg angle (the
 touchdown schedule is a function of time).
 
+What differs between the plan methods (how the input enters: per-node
+accelerations or one shared profile, their cost and limits) is the method's
+NlpInput (methods/); what differs between case kinds is read from the
+CaseSpec (cases.py). This module builds what every NLP has: the phases, the
+dynamics, guards, gait limits and apex conditions of each case.
+
 NLP parameters: PARAMS (start, goal, control span, given leg state), then
 CASE_PARAMS for each disturbance case. Problem owns both layouts.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from . import model as mdl
-from .config import PlannerConfig, case_layout, touchdown_twin
-from .setpoint import TruncatedPowerBasis, node_interval_setpoint
+from .cases import CaseSpec, case_layout, touchdown_twin
+
+if TYPE_CHECKING:  # the config refers to the methods, which build on this module
+    from .config import PlannerConfig
 
 PHASES = ("descent", "stance", "ascent")
 BODY = ("x", "y", "vx", "vy")
 PARAMS = ("h0", "v0", "h1", "v1", "span", "r0_start", "dr0_start")
 N_FIXED_PARAMS = len(PARAMS)
-# Per disturbance case; a rigid case's ground entries are 0 and unused.
-CASE_PARAMS = ("offset", "height_error", "speed_error", "ground_stiffness", "ground_damping")
+# Per disturbance case (cases.CaseSpec says which and their values).
+CASE_PARAMS = CaseSpec.NLP_PARAMS
 
 
 class NlpBuilder:
@@ -119,16 +127,19 @@ class Phase:
     def n(self) -> int:
         return self.body.shape[1]
 
-    def step(self):
+    def spacing(self):
+        """Time between neighbouring nodes."""
         return self.duration / (self.n - 1)
 
     def times(self):
-        h = self.step()
+        h = self.spacing()
         return [self.start_time + j * h for j in range(self.n)]
 
 
 @dataclass
-class Case:
+class CaseBlock:
+    """The NLP's variables of one case (its three phases and leg angle)."""
+
     index: int
     spec: dict  # CASE_PARAMS as SX (parameters; nominal: zeros)
     theta: ca.SX
@@ -148,12 +159,8 @@ class Problem:
     builder: NlpBuilder
     nlp: dict
     bounds: dict
-    basis: TruncatedPowerBasis | None
+    basis: object  # setpoint.TruncatedPowerBasis of a shared profile, else None
     n_cases: int
-
-    @property
-    def robust(self) -> bool:
-        return self.config.method == "robust"
 
     def zeros(self) -> np.ndarray:
         """A decision vector of this NLP, all zero."""
@@ -166,7 +173,7 @@ class Problem:
         cases = self.config.cases if cases is None else cases
         if case_layout(cases) != case_layout(self.config.cases):
             raise ValueError("these cases do not have the layout the problem was built for")
-        values = [_case_values(c) for c in cases[1:]]
+        values = [c.nlp_values() for c in cases[1:]]
         return np.array([*start, *goal, span, *leg, *(v for row in values for v in row)], float)
 
     @staticmethod
@@ -211,20 +218,37 @@ class Problem:
             out[name] = ph
         return out
 
-    def shared_profile(self, x: np.ndarray) -> tuple:
-        """(control values, r0 at the apex, r0' at the apex) of a robust solution."""
-        values = self.unpack(x, "ctrl_accel").ravel()
-        r0_0 = float(self.unpack(x, "ctrl_r0_0")[0, 0])
-        dr0_0 = float(self.unpack(x, "ctrl_dr0_0")[0, 0])
-        return values, r0_0, dr0_0
-
 
 CASE_ARRAYS = ("body", "setpoint", "accel", "duration", "deflection")
 
 
-def _case_values(spec) -> list:
-    k = 0.0 if math.isinf(spec.ground_stiffness) else spec.ground_stiffness
-    return [spec.offset, spec.height_error, spec.speed_error, k, spec.ground_damping]
+class NlpInput:
+    """How a plan method's input enters one NLP (PlanMethod.nlp_input builds
+    one per NLP, before the cases; build_problem calls the hooks in order)."""
+
+    basis = None  # the shared profile's setpoint.TruncatedPowerBasis, if any
+
+    def node_accel(self, b: NlpBuilder, phase: Phase):
+        """r0'' at the phase's nodes (1 x n): variables, or expressions."""
+        raise NotImplementedError
+
+    def midpoint_setpoint(self, b: NlpBuilder, phase: Phase, j: int):
+        """(r0, r0') at the middle of node interval j (Hermite-Simpson)."""
+        raise NotImplementedError
+
+    def constrain_phase(self, b: NlpBuilder, phase: Phase) -> None:
+        """Constraints of the input within a phase (after its dynamics)."""
+
+    def constrain_joins(self, b: NlpBuilder, case: CaseBlock) -> None:
+        """Constraints of the input where a case's phases join."""
+
+    def constrain_case(self, b: NlpBuilder, case: CaseBlock) -> None:
+        """Constraints of the input over a whole case (after its apexes)."""
+
+    def finish(self, b: NlpBuilder, config: PlannerConfig, nominal: CaseBlock):
+        """Costs and limits of the input; returns the leg state (r0, r0') at
+        the start apex, as a 2-vector expression."""
+        raise NotImplementedError
 
 
 def build_problem(config: PlannerConfig) -> Problem:
@@ -239,48 +263,25 @@ def build_problem(config: PlannerConfig) -> Problem:
         {k: params[N_FIXED_PARAMS + nc * i + j] for j, k in enumerate(CASE_PARAMS)}
         for i in range(n_cases - 1)
     ]
-    robust = config.method == "robust"
     p = config.model
 
-    basis, profile = None, None
-    if robust:
-        basis, shared = _shared_profile(b, config, span)
-
-        def profile(t):
-            return profile_expressions(basis, shared, t)
-
+    inp = config.plan_method.nlp_input(b, config, span)
     cases = [
-        _case_variables(b, config, c, case_params[c], specs[c].compliant, profile)
+        _case_variables(b, config, c, case_params[c], specs[c].compliant, inp)
         for c in range(n_cases)
     ]
     for case in cases:
-        _dynamics(b, config, case, profile)
-        _phase_links(b, case, link_setpoint=not robust)
+        _dynamics(b, config, case, inp)
+        _phase_links(b, case)
+        inp.constrain_joins(b, case)
         _guards_and_paths(b, p, case)
         _gait_limits(b, config, case)
         _case_apexes(b, case, cases[touchdown_twin(specs, case.index)], (h0, v0, h1, v1))
-        if robust:
-            _link_to_profile(b, case, profile)
-            b.constrain(span - case.end_time(), 0.0, np.inf)
+        inp.constrain_case(b, case)
 
     nominal = cases[0]
     b.cost += _apex_leg_cost(config, nominal)
-    if robust:
-        start_leg = ca.vertcat(shared["r0_0"], shared["dr0_0"])
-        # Control points past the longest case touch no constraint; a tiny
-        # convex term keeps the KKT matrix regular there (without it IPOPT can
-        # spend most of a solve on Hessian regularisation).
-        values = shared["values"]
-        b.cost += config.control_regularization * ca.sumsqr(values)
-        if config.robust_effort_weight > 0:
-            b.cost += config.robust_effort_weight * _effort(nominal)
-        _profile_limits(b, config, basis, shared)
-    else:
-        start_leg = nominal.phases["descent"].setpoint[:, 0]
-        b.cost += _effort(nominal)
-        _node_limits(b, config.model, nominal)
-        end = nominal.phases["ascent"].setpoint[:, -1]
-        _stop_in_range(b, config, end[0], end[1])
+    start_leg = inp.finish(b, config, nominal)
 
     # Leg state at the apexes (left open by the paper): the step starts either
     # from a given leg state or from a free one it must return to (periodic).
@@ -292,14 +293,14 @@ def build_problem(config: PlannerConfig) -> Problem:
     x, g, lbx, ubx, lbg, ubg = b.arrays()
     nlp = {"x": x, "p": params, "f": b.cost, "g": g}
     bounds = {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-    return Problem(config, b, nlp, bounds, basis, n_cases)
+    return Problem(config, b, nlp, bounds, inp.basis, n_cases)
 
 
-def _case_variables(b: NlpBuilder, config: PlannerConfig, c, spec, compliant, profile) -> Case:
+def _case_variables(b: NlpBuilder, config: PlannerConfig, c, spec, compliant, inp) -> CaseBlock:
     p = config.model
     theta = b.var(f"c{c}_theta", (1, 1), -1.2, 1.2)
     ground = mdl.Ground(spec["ground_stiffness"], spec["ground_damping"]) if compliant else None
-    case = Case(c, spec, theta, ground)
+    case = CaseBlock(c, spec, theta, ground)
     start_time = ca.SX(0.0)
     body_lb = np.array([[-5.0], [0.0], [-1.0], [-10.0]])
     body_ub = np.array([[20.0], [5.0], [20.0], [10.0]])
@@ -315,10 +316,7 @@ def _case_variables(b: NlpBuilder, config: PlannerConfig, c, spec, compliant, pr
             # Deflection d [l0], down positive: an undamped ground never pulls,
             # so d >= 0 is no restriction; the bound keeps IPOPT near it.
             phase.deflection = b.var(f"{pre}_deflection", (1, n), -0.1, 0.5)
-        if profile is None:
-            phase.accel = b.var(f"{pre}_accel", (1, n), -p.accel_max, p.accel_max)
-        else:
-            phase.accel = ca.horzcat(*(profile(t)[0] for t in phase.times()))
+        phase.accel = inp.node_accel(b, phase)
         case.phases[name] = phase
         start_time = start_time + dur
     return case
@@ -338,10 +336,10 @@ def _stance_eval(p, ground, state, sp):
     return ca.vertcat(*derivative), force, length
 
 
-def _dynamics(b: NlpBuilder, config: PlannerConfig, case: Case, profile) -> None:
+def _dynamics(b: NlpBuilder, config: PlannerConfig, case: CaseBlock, inp: NlpInput) -> None:
     p = config.model
     for phase in case.phases.values():
-        h = phase.step()
+        h = phase.spacing()
         stance = phase.name == "stance"
         for j in range(phase.n - 1):
             xa, xb = phase.body[:, j], phase.body[:, j + 1]
@@ -356,39 +354,14 @@ def _dynamics(b: NlpBuilder, config: PlannerConfig, case: Case, profile) -> None
                 b.equal(xb, xa + h / 2 * (fa + fb))
             else:
                 xm = (xa + xb) / 2 + h / 8 * (fa - fb)
-                spm = _midpoint_setpoint(phase, j, profile, b)
+                spm = inp.midpoint_setpoint(b, phase, j)
                 phase.midpoints.append((xm, spm))
                 fm = _stance_rhs(p, case.ground, xm, spm)
                 b.equal(xb, xa + h / 6 * (fa + 4 * fm + fb))
-        if config.method == "min_effort":
-            _integrate_node_setpoint(b, phase)
+        inp.constrain_phase(b, phase)
 
 
-def _midpoint_setpoint(phase: Phase, j: int, profile, b: NlpBuilder):
-    """Set point at the middle of node interval j."""
-    h = phase.step()
-    if profile is not None:
-        # A variable linked to the profile keeps the Hessian of the dynamics
-        # sparse (the profile itself depends on every control point).
-        mid = b.var(f"{phase.prefix}_mid{j}", (2, 1), -np.inf, np.inf)
-        _, vel, pos = profile(phase.start_time + (j + 0.5) * h)
-        b.equal(mid, ca.vertcat(pos, vel))
-        return mid
-    sp, u = phase.setpoint, phase.accel
-    pos, vel = node_interval_setpoint(sp[0, j], sp[1, j], u[0, j], u[0, j + 1], h, h / 2)
-    return ca.vertcat(pos, vel)
-
-
-def _integrate_node_setpoint(b: NlpBuilder, phase: Phase) -> None:
-    """Exact set point for an acceleration linear between nodes."""
-    h = phase.step()
-    sp, u = phase.setpoint, phase.accel
-    for j in range(phase.n - 1):
-        pos, vel = node_interval_setpoint(sp[0, j], sp[1, j], u[0, j], u[0, j + 1], h, h)
-        b.equal(sp[:, j + 1], ca.vertcat(pos, vel))
-
-
-def _phase_links(b: NlpBuilder, case: Case, link_setpoint: bool) -> None:
+def _phase_links(b: NlpBuilder, case: CaseBlock) -> None:
     d, s, a = (case.phases[k] for k in PHASES)
     td_body, td_sp = d.body[:, -1], d.setpoint[:, -1]
     # Touchdown: the stance frame puts the foot at the origin.
@@ -397,13 +370,9 @@ def _phase_links(b: NlpBuilder, case: Case, link_setpoint: bool) -> None:
     b.equal(a.body[:, 0], s.body[:, -1])
     if s.deflection is not None:
         b.equal(s.deflection[0, 0], 0.0)  # each step lands on an undeflected patch
-    if link_setpoint:
-        for prev, nxt in ((d, s), (s, a)):
-            b.equal(nxt.setpoint[:, 0], prev.setpoint[:, -1])
-            b.equal(nxt.accel[0, 0], prev.accel[0, -1])
 
 
-def _guards_and_paths(b: NlpBuilder, p, case: Case) -> None:
+def _guards_and_paths(b: NlpBuilder, p, case: CaseBlock) -> None:
     d, s = case.phases["descent"], case.phases["stance"]
     cos_t = ca.cos(case.theta)
     # Touchdown guard (rp = 0 in descending flight, see README), foot above
@@ -418,7 +387,7 @@ def _guards_and_paths(b: NlpBuilder, p, case: Case) -> None:
         b.constrain(f, 0.0, np.inf)
 
 
-def _gait_limits(b: NlpBuilder, config: PlannerConfig, case: Case) -> None:
+def _gait_limits(b: NlpBuilder, config: PlannerConfig, case: CaseBlock) -> None:
     """config.limits at the stance nodes and midpoints of a case (gait.GaitLimits)."""
     lim, p = config.limits, config.model
     if not lim.active:
@@ -435,7 +404,7 @@ def _gait_limits(b: NlpBuilder, config: PlannerConfig, case: Case) -> None:
             b.constrain(sp[0] - r, -np.inf, lim.max_compression)
 
 
-def _apex_leg_cost(config: PlannerConfig, nominal: Case):
+def _apex_leg_cost(config: PlannerConfig, nominal: CaseBlock):
     """Preference for a set point at the goal apex (0 when none is set)."""
     lim = config.limits
     if not lim.apex_leg_length:
@@ -444,7 +413,7 @@ def _apex_leg_cost(config: PlannerConfig, nominal: Case):
     return lim.apex_leg_weight * (r0_end - lim.apex_leg_length) ** 2
 
 
-def _case_apexes(b: NlpBuilder, case: Case, twin: Case, apexes) -> None:
+def _case_apexes(b: NlpBuilder, case: CaseBlock, twin: CaseBlock, apexes) -> None:
     """Start and goal apex of a case in its own frame; a case that touches
     down with an earlier one (its twin) has its leg angle and a goal slack."""
     h0, v0, h1, v1 = apexes
@@ -453,13 +422,13 @@ def _case_apexes(b: NlpBuilder, case: Case, twin: Case, apexes) -> None:
     if twin is not case:
         slack = b.var(f"c{case.index}_goal_slack", (1, 1), 0.0, 1.0)
         b.cost += slack
-    y_start = h0 - sp["offset"] + sp["height_error"]
-    _apex_conditions(b, case, y_start, v0 + sp["speed_error"], h1, v1, slack)
+    y_start, v_start = CaseSpec.start_in_frame(sp, h0, v0)
+    _apex_conditions(b, case, y_start, v_start, h1, v1, slack)
     if twin is not case:
         b.equal(case.theta, twin.theta)
 
 
-def _apex_conditions(b: NlpBuilder, case: Case, y_start, v_start, y_goal, v_goal, slack=None):
+def _apex_conditions(b: NlpBuilder, case: CaseBlock, y_start, v_start, y_goal, v_goal, slack=None):
     """Start apex exactly; goal apex exactly, or within +-slack in height and
     speed. Why a slack: a case that touches down with an earlier one (equal
     drop: a soft-ground or a start-speed-error case) meets the same input at
@@ -486,94 +455,14 @@ def _apex_conditions(b: NlpBuilder, case: Case, y_start, v_start, y_goal, v_goal
         b.constrain(slack - err, 0.0, np.inf)
 
 
-def _effort(case: Case):
-    """Integral of r0''^2, exact for an acceleration linear between nodes."""
-    total = 0
-    for phase in case.phases.values():
-        h = phase.step()
-        u = phase.accel
-        for j in range(phase.n - 1):
-            total += h / 3 * (u[0, j] ** 2 + u[0, j] * u[0, j + 1] + u[0, j + 1] ** 2)
-    return total
-
-
-def _shared_profile(b: NlpBuilder, config: PlannerConfig, span):
-    p = config.model
-    m = config.control_points
-    # Knots at fixed fractions of the span; the span is an NLP parameter so the
-    # knot times are constants to the solver.
-    fractions = np.linspace(0.0, 1.0, m)
-    values = b.var("ctrl_accel", (m, 1), -p.accel_max, p.accel_max)
-    r0_0 = b.var("ctrl_r0_0", (1, 1), p.r0_min, p.r0_max)
-    dr0_0 = b.var("ctrl_dr0_0", (1, 1), -20.0, 20.0)
-    basis = TruncatedPowerBasis.build(fractions, config.linking)
-    # Rescale: a profile on knots span*fractions is the unit profile of t/span,
-    # with each integration bringing one factor of span.
-    weights = [ca.mtimes(ca.DM(row).T, values) for row in basis.coeff]
-    return basis, {"values": values, "r0_0": r0_0, "dr0_0": dr0_0, "w": weights, "span": span}
-
-
-def profile_expressions(basis: TruncatedPowerBasis, shared: dict, t):
-    """Shared acceleration, set-point velocity and position at time t."""
-    span, w = shared["span"], shared["w"]
-    s = t / span
-    acc = basis.evaluate(w, s, 0, ca.fmax)
-    vel = shared["dr0_0"] + span * basis.evaluate(w, s, 1, ca.fmax)
-    pos = shared["r0_0"] + shared["dr0_0"] * t + span**2 * basis.evaluate(w, s, 2, ca.fmax)
-    return acc, vel, pos
-
-
-def _link_to_profile(b: NlpBuilder, case: Case, profile) -> None:
-    """Input linking: every node's set point equals the shared profile.
-
-    The paper links only the inputs and lets each case integrate its own set
-    point; linking the set point (integrated exactly from the shared profile)
-    removes the drift between cases that aliasing otherwise causes. The input
-    itself is the profile (see the module docstring).
-    """
-    for phase in case.phases.values():
-        for j, t in enumerate(phase.times()):
-            _, vel, pos = profile(t)
-            b.equal(phase.setpoint[:, j], ca.vertcat(pos, vel))
-
-
-def _sag(accel_max: float, h):
+def sag(accel_max: float, h):
     """How far a function with |f''| <= accel_max can leave the chord over an
     interval of length h: accel_max h^2 / 8. Limits imposed at samples with
     this margin hold between the samples too."""
     return accel_max * h**2 / 8
 
 
-def _profile_limits(b: NlpBuilder, config: PlannerConfig, basis, shared) -> None:
-    """r0 in its range over the whole profile [0, span], not only at the nodes:
-    at fixed fractions of the span (linear constraints on the control values),
-    with the margin that covers the gaps; r0'' within its limit at the same
-    samples for cubic linking (linear linking never exceeds its control values)."""
-    p = config.model
-    span = shared["span"]
-    n = (config.control_points - 1) * config.limit_samples + 1
-    margin = _sag(p.accel_max, span / (n - 1))
-    for f in np.linspace(0.0, 1.0, n):
-        acc, _, pos = profile_expressions(basis, shared, f * span)
-        b.constrain(pos - (p.r0_min + margin), 0.0, np.inf)
-        b.constrain((p.r0_max - margin) - pos, 0.0, np.inf)
-        if config.linking != "linear":
-            b.constrain(acc, -p.accel_max, p.accel_max)
-    _, vel, pos = profile_expressions(basis, shared, span)
-    _stop_in_range(b, config, pos, vel)
-
-
-def _node_limits(b: NlpBuilder, p, case: Case) -> None:
-    """r0 in its range between the nodes of an acceleration linear between them."""
-    for phase in case.phases.values():
-        margin = _sag(p.accel_max, phase.step())
-        for j in range(phase.n):
-            r0 = phase.setpoint[0, j]
-            b.constrain(r0 - (p.r0_min + margin), 0.0, np.inf)
-            b.constrain((p.r0_max - margin) - r0, 0.0, np.inf)
-
-
-def _stop_in_range(b: NlpBuilder, config: PlannerConfig, r0, dr0) -> None:
+def stop_in_range(b: NlpBuilder, config: PlannerConfig, r0, dr0) -> None:
     """After its end the plan brakes the set point to rest (setpoint.braking_tail);
     where it comes to rest must be inside the range."""
     brake = config.tail_brake * config.model.accel_max

@@ -2,23 +2,19 @@
 
 from __future__ import annotations
 
-import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.interpolate import PPoly
 
 from . import gait
-from .config import PlannerConfig, own_touchdowns
-from .ipopt import RawSolution
-from .plan import CaseTrajectory, Plan, SetpointProfile, TouchdownSchedule
-from .problem import PHASES, Problem
-from .setpoint import (
-    braking_tail,
-    held_from,
-    interpolant,
-    piecewise_linear_accel,
-    rest_then_join,
-)
+from .plan import CaseTrajectory, Plan, SetpointProfile
+from .problem import PHASES
+from .setpoint import braking_tail, held_from, rest_then_join
+
+if TYPE_CHECKING:  # the config refers to the methods, which build on this module
+    from .config import PlannerConfig
+    from .ipopt import RawSolution
 
 # How long the published set point shows the held leg state after its tail [sqrt(l0/g)].
 TAIL_HOLD = 0.25
@@ -35,20 +31,8 @@ def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
     cases = [problem.read_case(x, c) for c in range(problem.n_cases)]
     specs = config.cases
     trajectories = [_trajectory(config.model, spec, case) for spec, case in zip(specs, cases)]
-    if problem.robust:
-        setpoint, residual = _robust_setpoint(problem, raw, trajectories)
-        raw.stats.linking_residual = residual
-        # Cases of equal drop share one touchdown (time and angle): one point.
-        own = [trajectories[i] for i in own_touchdowns(specs)]
-        pts = sorted((t.t_touchdown, t.theta) for t in own)
-        # Cases are few (5 by default): monotone cubic interpolation between them
-        # leaves 10x smaller apex errors at the disturbances in between than linear.
-        touchdown = TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "pchip")
-    else:
-        nom = trajectories[0]
-        t, a = nominal_accel(cases[0])
-        setpoint = _profile(config, piecewise_linear_accel(t, a), nom.r0[0], nom.dr0[0])
-        touchdown = fixed_foot_schedule(nom, setpoint, start[1])
+    method = problem.config.plan_method
+    setpoint, touchdown = method.read_input(config, raw, cases, trajectories, start)
     if config.apex_leg_hold:
         setpoint = apex_hold(config, setpoint, trajectories)
     if config.start_hold > 0:
@@ -90,7 +74,7 @@ def nominal_accel(case: dict):
     return times[keep], values[keep]
 
 
-def _profile(config: PlannerConfig, acc, r0_start, dr0_start) -> SetpointProfile:
+def published_profile(config: PlannerConfig, acc, r0_start, dr0_start) -> SetpointProfile:
     """The published profile: the plan's acceleration, then its braking tail."""
     decel = config.tail_brake * config.model.accel_max
     plan_end = float(acc.x[-1])
@@ -186,39 +170,6 @@ def start_hold(config: PlannerConfig, sp: SetpointProfile, trajectories) -> Setp
         plan_end=sp.plan_end,
         hold_from=sp.hold_from,
     )
-
-
-def _robust_setpoint(problem: Problem, raw: RawSolution, trajectories):
-    values, r0_0, dr0_0 = problem.shared_profile(raw.x)
-    knots = np.linspace(0.0, problem.param(raw.params, "span"), len(values))
-    acc = interpolant(knots, values, problem.config.linking)
-    setpoint = _profile(problem.config, acc, r0_0, dr0_0)
-    # The robust input is the profile itself; a node's set point is linked to
-    # it. How far the node set points sit from it:
-    residual = 0.0
-    for tr in trajectories:
-        r, v, a = setpoint.evaluate(np.asarray(tr.time))
-        tr.accel = [float(u) for u in a]
-        for got, want in ((tr.r0, r), (tr.dr0, v)):
-            residual = max(residual, float(np.max(np.abs(np.asarray(got) - want))))
-    return setpoint, residual
-
-
-def fixed_foot_schedule(nom: CaseTrajectory, setpoint: SetpointProfile, speed, n=120):
-    """The paper's policy for the minimum-effort plan: the leg points at a fixed
-    horizontal touchdown location. In descending flight x = V t whatever the
-    ground height, so the policy is a function of time alone."""
-    i = _touchdown_index(nom)
-    foot_x = nom.x[i] + nom.r0[i] * math.sin(nom.theta)
-    t_max = max(2.0 * nom.t_touchdown, nom.t_touchdown + 0.5)
-    times = np.unique(np.concatenate([np.linspace(0.0, t_max, n), [nom.t_touchdown]]))
-    r0, _, _ = setpoint.evaluate(times)
-    s = np.clip((foot_x - speed * times) / r0, -0.99, 0.99)
-    return TouchdownSchedule(times.tolist(), np.arcsin(s).tolist(), "linear")
-
-
-def _touchdown_index(tr: CaseTrajectory) -> int:
-    return tr.phase.index(1) - 1
 
 
 def _stance_arrays(spec, stance: dict) -> tuple:

@@ -34,6 +34,9 @@ class RecentSolutions:
         self.library = library  # a GaitLibrary, or None
         self._last: dict = {}  # layout -> LibraryEntry (key: its start and goal)
 
+    def __len__(self) -> int:
+        return len(self._last)
+
     def remember(self, raw, start, goal) -> None:
         """Keep raw (a converged RawSolution of a step from start to goal) as
         its layout's latest."""

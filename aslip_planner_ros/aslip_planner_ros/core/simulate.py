@@ -29,6 +29,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import model as mdl
+from .cases import CaseSpec
 from .plan import Plan
 
 RTOL, ATOL = 1e-10, 1e-12
@@ -73,6 +74,7 @@ class SimResult:
     # compliant ground: range of the contact point's deflection d [l0] in stance
     max_ground_deflection: float = 0.0
     min_ground_deflection: float = 0.0
+    case: dict | None = None  # the disturbance case run (CaseSpec.to_dict), by simulate_case
     trace: dict = field(default_factory=dict, repr=False)
 
     def record(self) -> dict:
@@ -292,6 +294,16 @@ def _ascend(run: _Run, res: SimResult, t_lo, s0, foot_x):
     res.apex_height_error = res.apex_height - h1
     res.apex_speed_error = res.apex_speed - v1
     return s
+
+
+def simulate_case(plan: Plan, spec: CaseSpec, params=None, t_max: float = 6.0) -> SimResult:
+    """Run one step of the plan in the world of a disturbance case (its
+    ground offset and ground, its start-apex error): the one place a case
+    kind (cases.CaseSpec) enters the simulation."""
+    start_error = (spec.height_error, spec.speed_error)
+    res = simulate(plan, spec.offset, params, t_max, spec.ground, start_error)
+    res.case = spec.to_dict()
+    return res
 
 
 def default_offsets(n: int = 11, limit: float = 0.1) -> list:

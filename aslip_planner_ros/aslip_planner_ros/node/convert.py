@@ -136,7 +136,7 @@ def statistics_msg(
         msg.method, msg.fallback = plan.method, plan.fallback or ""
         msg.source = "fallback" if plan.fallback else "planned"
         # Robust only with its disturbance cases (cases[0] is the nominal).
-        msg.robust = plan.method == "robust" and not plan.fallback and len(plan.cases) > 1
+        msg.robust = plan.robust
         msg.start_leg = plan.start_leg
         msg.warm_start, msg.hessian, msg.solver_status = bool(s.warm_start), s.hessian, s.status
         msg.iterations, msg.solve_time = max(int(s.iterations), 0), float(s.wall_time)
@@ -198,17 +198,18 @@ STEP_FIELDS = {  # StepResult field: key of the simulator's record (SI, None = n
 }
 
 
-def step_result_msg(rec: dict, stamp_ns: int, answer=None) -> StepResult:
-    """A StepResult from the simulator's record of a step (SI) and the
-    planner's answer (a PlanStep response, or None)."""
-    msg = StepResult(step=int(rec["step"]), success=bool(rec["success"]), reason=rec["reason"])
+def step_result_msg(rec, stamp_ns: int, answer=None) -> StepResult:
+    """A StepResult from the simulator's record of a step (a
+    tools.step_record.StepRecord, SI) and the planner's answer (a PlanStep
+    response, or None)."""
+    msg = StepResult(step=int(rec.step), success=bool(rec.success), reason=rec.reason)
     msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.ground_offset = float(rec["offset_m"])
+    msg.ground_offset = float(rec.offset_m)
     for field, key in STEP_FIELDS.items():
-        value = rec.get(key)
+        value = getattr(rec, key)
         setattr(msg, field, math.nan if value is None else float(value))
-    msg.latency = float(rec.get("latency_s", math.nan))
-    msg.late = bool(rec.get("late", False))
+    msg.latency = float(rec.latency_s)
+    msg.late = bool(rec.late)
     if answer is not None:
         msg.error_code, msg.planner_message = answer.error_code, answer.message
         msg.planner = answer.statistics

@@ -6,12 +6,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.parameter import Parameter
 
 from ..core import timing
-from ..core.cases import CaseSetOptions
-from ..core.config import DEFAULT_OFFSETS, FALLBACKS, PlannerConfig, config_from
-from ..core.model import ModelParams, Units
+from ..core.config import FALLBACKS, PlannerConfig
+from ..core.model import Units
+from ..core.options import OPTION_ALIASES, OPTIONS, Option, config_from
 from ..core.prediction import Tolerance
 from ..core.sequence import StepBounds
 
@@ -28,63 +30,28 @@ def _int(lo, hi, text):
     )
 
 
+def _option_parameter(opt: Option):
+    """(default, descriptor) of a core option (core.options.OPTIONS)."""
+    default = NODE_DEFAULTS.get(opt.name, opt.default)
+    if isinstance(default, tuple):
+        default = list(default)
+    text = opt.description()
+    if opt.bounds is None:
+        return default, ParameterDescriptor(description=text)
+    lo, hi = opt.bounds
+    make = _int if isinstance(opt.default, int) else _float
+    return default, make(lo, hi, text)
+
+
+# Where the node's default differs from the core's: a planner node answers
+# within seconds (the core's 30 s suits studies).
+NODE_DEFAULTS = {"solve_time_limit": 10.0}
+
 PLANNER_PARAMETERS = {
-    "method": ("robust", ParameterDescriptor(description="robust | min_effort")),
-    "disturbances": (
-        list(DEFAULT_OFFSETS),
-        ParameterDescriptor(
-            description="ground-height errors of the robust cases, nondimensional [l0]"
-        ),
-    ),
-    "case_set": (
-        "height",
-        ParameterDescriptor(
-            description="robust cases: height (the paper's) | height+impedance (and soft "
-            "ground) | all (and start-speed errors); core.cases"
-        ),
-    ),
-    "ground_stiffness_ratios": (
-        list(CaseSetOptions.ground_stiffness_ratios),
-        ParameterDescriptor(description="soft-ground cases: ground stiffness / leg stiffness"),
-    ),
-    "ground_damping_ratio": (
-        CaseSetOptions.ground_damping_ratio,
-        _float(0.0, 100.0, "soft-ground cases: ground damping / leg damping"),
-    ),
-    "speed_errors": (
-        list(CaseSetOptions.speed_errors),
-        ParameterDescriptor(description="start-speed error cases, nondimensional [sqrt(g l0)]"),
-    ),
-    "linking": ("linear", ParameterDescriptor(description="input linking: linear | cubic")),
-    "nodes": (
-        [12, 24, 12],
-        ParameterDescriptor(
-            description="collocation nodes: descending flight, stance, ascending flight"
-        ),
-    ),
-    "control_points": (20, _int(3, 200, "shared control points of the robust input")),
+    **{opt.name: _option_parameter(opt) for opt in OPTIONS},
     "leg_length": (1.0, _float(0.05, 10.0, "l0: maximum set-point length [m]")),
     "mass": (1.0, _float(0.01, 1000.0, "body mass [kg]")),
     "gravity": (9.81, _float(0.1, 100.0, "gravitational acceleration [m/s^2]")),
-    "stiffness": (
-        ModelParams.stiffness,
-        _float(1.0, 200.0, "leg stiffness, nondimensional [m g / l0]"),
-    ),
-    "damping": (
-        ModelParams.damping,
-        _float(0.001, 20.0, "leg damping, nondimensional [m sqrt(g / l0)]"),
-    ),
-    "accel_limit": (5.0, _float(0.1, 50.0, "|r0''| limit, nondimensional [g]")),
-    "max_leg_force": (0.0, _float(0.0, 100.0, "gait limit: peak leg force [m g]; 0 = none")),
-    "min_leg_length": (0.0, _float(0.0, 1.0, "gait limit: shortest leg in stance [l0]; 0 = none")),
-    "max_compression": (
-        0.0,
-        _float(0.0, 1.0, "gait limit: largest spring compression [l0]; 0 = none"),
-    ),
-    "apex_leg_length": (
-        0.0,
-        _float(0.0, 1.0, "preferred set point at the goal apex [l0] (a cost); 0 = none"),
-    ),
     "multi_step": (
         True,
         ParameterDescriptor(
@@ -98,7 +65,6 @@ PLANNER_PARAMETERS = {
             description="largest one-step change of apex height [l0] and speed [sqrt(g l0)]"
         ),
     ),
-    "solve_time_limit": (10.0, _float(0.001, 600.0, "IPOPT wall-time limit per solve [s]")),
     "time_budget": (
         0.0,
         _float(
@@ -145,10 +111,6 @@ PLANNER_PARAMETERS = {
     ),
     "apex_vz_tolerance": (0.05, _float(0.0, 10.0, "largest |vz| accepted as an apex [m/s]")),
     "diagnostics_rate": (2.0, _float(0.1, 100.0, "diagnostics publication rate [Hz]")),
-    "quasi_newton_warm_iter": (
-        25,
-        _int(0, 1000, "L-BFGS iterations tried first on a robust warm start (0 = exact only)"),
-    ),
     "warm_up": (
         True,
         ParameterDescriptor(description="build every solver when configured (else on first use)"),
@@ -206,14 +168,34 @@ LIVE_PARAMETERS = frozenset(
 )
 
 
+# Earlier names of parameters (core.options.OPTION_ALIASES), declared without
+# a value: one that is set stands for its new name.
+ALIAS_PARAMETERS = {
+    old: ParameterDescriptor(
+        description=f"the name of {new} before 0.9 (an alias: set, it stands for {new})",
+        type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+    )
+    for old, new in OPTION_ALIASES.items()
+}
+
+
 def declare_planner_parameters(node) -> None:
     for name, (default, descriptor) in PLANNER_PARAMETERS.items():
         node.declare_parameter(name, default, descriptor)
+    for name, descriptor in ALIAS_PARAMETERS.items():
+        node.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor)
 
 
 def parameter_values(node) -> dict:
-    """The planner's parameters by name (their current values)."""
-    return {name: node.get_parameter(name).value for name in PLANNER_PARAMETERS}
+    """The planner's parameters by name (their current values; an alias
+    that is not set is absent)."""
+    values = {name: node.get_parameter(name).value for name in PLANNER_PARAMETERS}
+    for name in ALIAS_PARAMETERS:
+        try:
+            values[name] = node.get_parameter(name).value
+        except ParameterUninitializedException:
+            pass
+    return values
 
 
 @dataclass(frozen=True)
@@ -265,7 +247,7 @@ def settings_from(g: dict) -> PlannerSettings:
     if not config.disturbances:
         # A request may ask for a robust plan whatever the method parameter says,
         # and one without its cases would be the nominal plan alone.
-        raise ValueError("the robust case set is empty: give at least one disturbance")
+        raise ValueError("the robust case set is empty: give at least one ground offset")
     if g["fallback"] not in FALLBACKS:
         raise ValueError(f"fallback must be one of {FALLBACKS}, got {g['fallback']!r}")
     if g["library_learn"] and not g["library"]:

@@ -48,6 +48,7 @@ from ..core.prediction import KEEP_FRACTION, Prediction
 from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
 from . import convert
 from .params import (
+    ALIAS_PARAMETERS,
     LIVE_PARAMETERS,
     PLANNER_PARAMETERS,
     declare_planner_parameters,
@@ -281,7 +282,8 @@ class PlannerNode(LifecycleNode):
         """Every update is checked as configure checks it and refused with the
         reason; while configured, only LIVE_PARAMETERS change (and take effect
         at the next request)."""
-        changed = {p.name: p.value for p in params if p.name in PLANNER_PARAMETERS}
+        names = PLANNER_PARAMETERS.keys() | ALIAS_PARAMETERS.keys()
+        changed = {p.name: p.value for p in params if p.name in names}
         if not changed:
             return SetParametersResult(successful=True)
         fixed = sorted(set(changed) - LIVE_PARAMETERS)

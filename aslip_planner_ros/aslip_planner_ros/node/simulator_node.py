@@ -24,7 +24,9 @@ from aslip_planner_interfaces.srv import PlanStep
 from lifecycle_msgs.msg import State, TransitionEvent
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -32,6 +34,7 @@ from ..core.handover import handed_over
 from ..core.handover import jump as handover_jump
 from ..core.model import Ground, ModelParams, Units
 from ..core.simulate import simulate
+from ..tools.step_record import StepRecord
 from ..world import terrain
 from ..world.schedule import GoalSchedule
 from . import convert
@@ -45,14 +48,21 @@ CLOCKS = ("waiting", "clocked")
 
 # name: (default, description); a callable default is computed from the
 # parameters declared before it (l0 = leg_length, g = gravity).
+# Names of parameters before 0.9, declared without a value: one that is set
+# stands for its new name (old: (new, type)).
+ALIASES = {
+    "disturbance_mode": ("bump_mode", Parameter.Type.STRING),
+    "disturbance_list": ("bump_list", Parameter.Type.DOUBLE_ARRAY),
+    "disturbance_range": ("bump_range", Parameter.Type.DOUBLE_ARRAY),
+}
 PARAMETERS = {
     "leg_length": (1.0, "l0 [m]"),
     "mass": (1.0, "[kg]"),
     "gravity": (9.81, "[m/s^2]"),
     "steps": (20, "steps to run"),
-    "disturbance_mode": ("uniform", "per-step bumps on top of the terrain: none | list | uniform"),
-    "disturbance_list": ([0.0], "ground offsets per step for mode 'list', cycled [m]"),
-    "disturbance_range": ([-0.1, 0.1], "bounds of mode 'uniform' [m]"),
+    "bump_mode": ("uniform", "a ground bump per step on top of the terrain: none | list | uniform"),
+    "bump_list": ([0.0], "the bumps of mode 'list', one per step, cycled [m]"),
+    "bump_range": ([-0.1, 0.1], "bounds of mode 'uniform' [m]"),
     "terrain": ("flat", "ground profile (world.terrain): flat | stairs | ramp | profile | mixed"),
     "terrain_args": (
         [0.0],
@@ -154,6 +164,9 @@ class SimulatorNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=text))
             if name == "gravity":  # the computed defaults need l0 > 0 and g > 0
                 Units(self.p("leg_length"), self.p("mass"), self.p("gravity")).validate()
+        for old, (new, kind) in ALIASES.items():
+            text = f"the name of {new} before 0.9 (an alias: set, it stands for {new})"
+            self.declare_parameter(old, kind, ParameterDescriptor(description=text))
         self.units = Units(self.p("leg_length"), self.p("mass"), self.p("gravity"))
         self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
         self.units.validate()
@@ -167,7 +180,7 @@ class SimulatorNode(Node):
         self.terrain = self._terrain()
         for k in range(len(self.p("ground_stiffness"))):
             self._ground(k)  # a bad ground fails here, not at its step
-        self.disturbances()  # a bad mode or range too
+        self.bumps()  # a bad mode or range too
         for name in ("publish_rate", "plan_timeout", "service_timeout", "reask_after"):
             value = self.p(name)
             if not (math.isfinite(value) and value > 0):
@@ -183,19 +196,26 @@ class SimulatorNode(Node):
             self._activations += 1
 
     def p(self, name):
+        for old, (new, _) in ALIASES.items():
+            if new == name and self.has_parameter(old):
+                try:
+                    return self.get_parameter(old).value
+                except ParameterUninitializedException:
+                    pass
         return self.get_parameter(name).value
 
-    def disturbances(self):
-        n, mode = self.p("steps"), self.p("disturbance_mode")
+    def bumps(self) -> list:
+        """The ground bump of each step [m], on top of the terrain."""
+        n, mode = self.p("steps"), self.p("bump_mode")
         if mode == "none":
             return [0.0] * n
         if mode == "list":
-            values = list(self.p("disturbance_list")) or [0.0]
+            values = list(self.p("bump_list")) or [0.0]
             return [values[i % len(values)] for i in range(n)]
         if mode == "uniform":
-            lo, hi = self.p("disturbance_range")
+            lo, hi = self.p("bump_range")
             return list(np.random.default_rng(self.p("seed")).uniform(lo, hi, n))
-        raise ValueError(f"unknown disturbance_mode {mode!r}")
+        raise ValueError(f"unknown bump_mode {mode!r}")
 
     # -- the loop (runs outside the executor thread) ------------------------------
     def run(self) -> int:
@@ -216,7 +236,7 @@ class SimulatorNode(Node):
         level = world = self.terrain.at(0.0)
         if self.p("clock") == "clocked":
             return self._run_clocked(apex, t_ns, x0, level, world)
-        for step, bump_m in enumerate(self.disturbances()):
+        for step, bump_m in enumerate(self.bumps()):
             goal = self._nondim(self.schedule.at(step))
             out = self._step(step, apex, goal, t_ns, x0, (level, world, bump_m), leg)
             if out is None:
@@ -242,7 +262,7 @@ class SimulatorNode(Node):
         with a plan). A failed or missing answer does not stop the robot."""
         u, rate = self.units, self.p("rate_factor")
         plan, shift, leg, wall_apex = None, 0.0, None, None
-        for step, bump_m in enumerate(self.disturbances()):
+        for step, bump_m in enumerate(self.bumps()):
             goal = self._nondim(self.schedule.at(step))
             if plan is None:  # the first step: planned while the robot stands
                 t0 = time.perf_counter()
@@ -274,13 +294,13 @@ class SimulatorNode(Node):
             else:
                 t_switch = math.inf
                 taking = handed_over(plan, shift, None, math.inf, apex, goal) if plan else None
-                rec["planning_error"] = why
+                rec.planning_error = why
                 self.get_logger().warning(f"step {step}: no new plan in force: {why}")
             if taking is None:  # no plan for the first step: the robot cannot set off
                 return self._planning_failed(rec, t_ns, why, answer) or EXIT_PLAN
             res, offset_m, under_foot = self._land(taking, step, x0, level, bump_m)
             world += offset_m
-            rec.update(offset_m=float(offset_m), ground_m=float(world))
+            rec.offset_m, rec.ground_m = float(offset_m), float(world)
             self._handover_record(rec, res, plan, shift, new, t_switch)
             self._publish_trace(res, t_ns, x0)
             self._report(rec, res, t_ns, answer)
@@ -365,33 +385,39 @@ class SimulatorNode(Node):
 
         return terrain.land(self.terrain, run_at, u.to_si(x0, "length"), level, bump_m)
 
-    def _clocked_record(self, step, bump_m, goal, latency) -> dict:
-        u = self.units
-        rec = {"step": step, "offset_m": float(bump_m), "latency_s": latency, "clock": "clocked"}
-        rec["wall_time"] = time.time()
-        rec["goal_height_m"] = u.to_si(goal[0], "length")
-        rec["goal_speed_mps"] = u.to_si(goal[1], "speed")
-        ground_here = self._ground(step)
-        rec["ground_stiffness"] = None if ground_here.rigid else ground_here.stiffness
-        return rec
+    def _record(self, step, bump_m, goal, latency, clock="waiting") -> StepRecord:
+        u, ground_here = self.units, self._ground(step)
+        return StepRecord(
+            step=step,
+            offset_m=float(bump_m),
+            latency_s=latency,
+            goal_height_m=u.to_si(goal[0], "length"),
+            goal_speed_mps=u.to_si(goal[1], "speed"),
+            wall_time=time.time(),
+            clock=clock,
+            ground_stiffness=None if ground_here.rigid else ground_here.stiffness,
+        )
+
+    def _clocked_record(self, step, bump_m, goal, latency) -> StepRecord:
+        return self._record(step, bump_m, goal, latency, "clocked")
 
     def _handover_record(self, rec, res, previous, shift, new, t_switch) -> None:
         u = self.units
         in_force = new is not None and t_switch <= res.t_touchdown
-        rec["late"] = not in_force
-        rec["deadline_s"] = _si(u, res.t_touchdown, "time")
-        rec["plan_arrival_s"] = _si(u, t_switch, "time") if math.isfinite(t_switch) else None
+        rec.late = not in_force
+        rec.deadline_s = _si(u, res.t_touchdown, "time")
+        rec.plan_arrival_s = _si(u, t_switch, "time") if math.isfinite(t_switch) else None
         # The new plan rests at its start state until then: one in force by then
         # takes over from the held leg without a jump (readout.start_hold).
         # (A set point that never moves rests to the end of its profile and on.)
         rest = min(new.setpoint.rest_until, new.setpoint.t_end) if new is not None else None
-        rec["plan_rest_until_s"] = _si(u, rest, "time")
+        rec.plan_rest_until_s = _si(u, rest, "time")
         if new is not None and previous is not None and math.isfinite(t_switch):
             dr, dv = handover_jump(previous, shift, new, t_switch)
-            rec["setpoint_jump_m"] = _si(u, dr, "length")
-            rec["setpoint_rate_jump_mps"] = _si(u, dv, "speed")
+            rec.setpoint_jump_m = _si(u, dr, "length")
+            rec.setpoint_rate_jump_mps = _si(u, dv, "speed")
         else:
-            rec["setpoint_jump_m"] = rec["setpoint_rate_jump_mps"] = 0.0
+            rec.setpoint_jump_m = rec.setpoint_rate_jump_mps = 0.0
 
     def _apex_param(self, which: str) -> tuple:
         return self._nondim((self.p(f"{which}_height"), self.p(f"{which}_speed")))
@@ -439,10 +465,7 @@ class SimulatorNode(Node):
         latency = time.perf_counter() - t0
         u = self.units
         level, world, bump_m = ground
-        rec = {"step": step, "offset_m": float(bump_m), "latency_s": latency}
-        rec["wall_time"] = time.time()  # when the answer came [s since the epoch]
-        rec["goal_height_m"] = u.to_si(goal[0], "length")
-        rec["goal_speed_mps"] = u.to_si(goal[1], "speed")
+        rec = self._record(step, bump_m, goal, latency)
         if answer is None or answer.error_code != PlanStep.Response.SUCCESS:
             why = answer.message if answer else "no answer from the plan service"
             return self._planning_failed(rec, t_ns, why, answer)
@@ -457,7 +480,6 @@ class SimulatorNode(Node):
             plan.goal = self._nondim((s.step_goal_height, s.step_goal_speed))
 
         ground_here = self._ground(step)
-        rec["ground_stiffness"] = None if ground_here.rigid else ground_here.stiffness
 
         def run_at(offset_m):
             r = simulate(plan, u.from_si(offset_m, "length"), self.model, ground=ground_here)
@@ -466,14 +488,14 @@ class SimulatorNode(Node):
         x0_m = u.to_si(x0, "length")
         res, offset_m, under_foot = terrain.land(self.terrain, run_at, x0_m, level, bump_m)
         world += offset_m
-        rec.update(offset_m=float(offset_m), ground_m=float(world))
+        rec.offset_m, rec.ground_m = float(offset_m), float(world)
         self._publish_trace(res, t_ns, x0)
         self._report(rec, res, t_ns, answer)
         return res, plan, under_foot, world
 
     def _planning_failed(self, rec, t_ns, why, answer):
-        self.get_logger().error(f"step {rec['step']}: planning failed: {why}")
-        rec.update(success=False, reason="planning_failed", planning_error=why)
+        self.get_logger().error(f"step {rec.step}: planning failed: {why}")
+        rec.success, rec.reason, rec.planning_error = False, "planning_failed", why
         self.results.append(rec)
         self.pub_result.publish(convert.step_result_msg(rec, t_ns, answer))
         return None
@@ -568,26 +590,27 @@ class SimulatorNode(Node):
 
     def _report(self, rec, res, t_ns, answer):
         u = self.units
-        rec.update(success=bool(res.success), reason=res.reason)
-        for name, kind in (("apex_height", "length"), ("apex_speed", "speed")):
-            for field in (name, name + "_error"):
-                suffix = "_m" if kind == "length" else "_mps"
-                rec[field + suffix] = _si(u, getattr(res, field), kind)
-        for name, kind in convert.GAIT_FIELDS.items():
-            rec[name + ("_N" if kind == "force" else "_m")] = _si(u, getattr(res, name), kind)
+        rec.success, rec.reason = bool(res.success), res.reason
+        rec.apex_height_m = _si(u, res.apex_height, "length")
+        rec.apex_height_error_m = _si(u, res.apex_height_error, "length")
+        rec.apex_speed_mps = _si(u, res.apex_speed, "speed")
+        rec.apex_speed_error_mps = _si(u, res.apex_speed_error, "speed")
+        rec.peak_leg_force_N = _si(u, res.peak_leg_force, "force")
+        rec.min_leg_length_m = _si(u, res.min_leg_length, "length")
+        rec.max_compression_m = _si(u, res.max_compression, "length")
         if answer is not None:
             s = answer.statistics
-            rec.update(solve_time_s=s.solve_time, warm=s.warm_start, fallback=s.fallback)
-            rec.update(steps_to_goal=int(s.steps_to_goal), start_leg=s.start_leg)
-            rec.update(source=s.source, error_code=int(answer.error_code))
-            rec["prediction_height_error_m"] = _finite(s.prediction_height_error)
-            rec["prediction_speed_error_mps"] = _finite(s.prediction_speed_error)
-            rec["planner"] = answer.message
+            rec.solve_time_s, rec.warm, rec.fallback = s.solve_time, s.warm_start, s.fallback
+            rec.steps_to_goal, rec.start_leg = int(s.steps_to_goal), s.start_leg
+            rec.source, rec.error_code = s.source, int(answer.error_code)
+            rec.prediction_height_error_m = _finite(s.prediction_height_error)
+            rec.prediction_speed_error_mps = _finite(s.prediction_speed_error)
+            rec.planner = answer.message
         self.results.append(rec)
         self.pub_result.publish(convert.step_result_msg(rec, t_ns, answer))
-        he = rec["apex_height_error_m"]
+        he = rec.apex_height_error_m
         self.get_logger().info(
-            f"step {rec['step']:3d} ground {rec['offset_m']:+.3f} m: {res.reason}"
+            f"step {rec.step:3d} ground {rec.offset_m:+.3f} m: {res.reason}"
             + (f", apex height error {he:+.2e} m" if he is not None else "")
         )
 
@@ -595,7 +618,7 @@ class SimulatorNode(Node):
         """Write the summary: the steps run so far, whatever ended the run."""
         path = self.p("summary_path")
         if path:
-            steps = self.results
+            steps = [rec.to_dict() for rec in self.results]
             with open(path, "w") as fh:
                 run = {"exit_code": self.exit_code, "clock": self.p("clock")}
                 run.update(rate_factor=self.p("rate_factor"), overruns=self.overruns)

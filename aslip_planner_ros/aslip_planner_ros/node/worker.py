@@ -261,6 +261,7 @@ def _serve(req, rep) -> None:
                 jobs.put(msg)
 
     threading.Thread(target=listen, daemon=True).start()
+    state = _ChildState()
     while True:
         _, job_id, kind, kwargs = jobs.get()
         if job_id in canceled:  # its caller has had its answer
@@ -273,7 +274,7 @@ def _serve(req, rep) -> None:
         cancel.clear()
         monitor = _PipeMonitor(rep, job_id, cancel)
         try:
-            result = _run(kind, kwargs, monitor)
+            result = _run(state, kind, kwargs, monitor)
         except Exception as exc:  # reported, the child keeps serving
             result = {
                 "code": ErrorCode.INTERNAL,
@@ -286,14 +287,14 @@ def _serve(req, rep) -> None:
         rep.send(("done", job_id, result))
 
 
-def _run(kind: str, kwargs: dict, monitor) -> dict:
+def _run(state, kind: str, kwargs: dict, monitor) -> dict:
     from ..core.ipopt import monitored
 
     with monitored(monitor):
         if kind == "prepare":
-            return prepare(**kwargs)
+            return prepare(state, **kwargs)
         if kind == "solve":
-            return solve(**kwargs)
+            return solve(state, **kwargs)
     raise ValueError(f"unknown job kind {kind!r}")
 
 
@@ -330,12 +331,26 @@ def _die_with_parent() -> None:
 
 
 # -- the jobs (in the child) ------------------------------------------------------
-_LIBRARIES: dict = {}  # loaded gait libraries by path
-_SAVES = None  # one thread that writes library files, in order
-_RECENT = None  # recent.RecentSolutions: this process's latest solution per NLP layout
+class _ChildState:
+    """What the solver process keeps between jobs: its planner.Planner (the
+    built solvers, the gait libraries by path, the latest solution per NLP
+    layout) and the one thread that writes library files, in order."""
+
+    def __init__(self):
+        from ..core.planner import Planner
+
+        self.planner = Planner()
+        self._saves = None
+
+    def save_later(self, lib, path: str) -> None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._saves = self._saves or ThreadPoolExecutor(max_workers=1)
+        self._saves.submit(_save, lib, path)
 
 
 def solve(
+    state: _ChildState,
     config: dict,
     start,
     goal,
@@ -355,28 +370,21 @@ def solve(
     entries, and this solve's is kept in turn. With learn, a plan solved
     cold is added to the library, whose file a background thread then
     rewrites (atomically), after the answer."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from ..core.config import PlannerConfig
     from ..core.library import LibraryError
-    from ..core.recent import RecentSolutions
-    from ..core.sequence import StepBounds, plan_towards
-    from ..core.solver import PlanningError, plan_step_raw
+    from ..core.sequence import StepBounds
+    from ..core.solver import PlanningError
 
-    global _SAVES, _RECENT
+    planner = state.planner
     cfg = PlannerConfig.from_dict(config)
     try:
-        lib = _library(library, cfg, learn)
+        lib = planner.load_library(library, cfg, learn)
         warm = lib
         if warm_recent:
-            _RECENT = _RECENT or RecentSolutions()
-            _RECENT.library = lib
-            warm = _RECENT
-        if step_bounds is None:
-            plan, raw = plan_step_raw(cfg, start, goal, warm, budget_s, fallback, leg)
-        else:
-            bounds = StepBounds(*step_bounds)
-            plan, raw = plan_towards(cfg, start, goal, warm, budget_s, fallback, leg, bounds)
+            planner.recent.library = lib
+            warm = planner.recent
+        bounds = None if step_bounds is None else StepBounds(*step_bounds)
+        plan, raw = planner.plan_raw(start, goal, cfg, warm, budget_s, fallback, leg, bounds=bounds)
     except LibraryError as exc:
         return {"code": ErrorCode.INVALID_PARAMETERS, "reason": str(exc), "stats": {}}
     except PlanningError as exc:
@@ -386,15 +394,15 @@ def solve(
             out["plan"] = exc.fallback.to_dict()
         return out
     if warm_recent:
-        _RECENT.remember(raw, plan.start, plan.goal)
+        planner.recent.remember(raw, plan.start, plan.goal)
     if learn and not raw.stats.warm_start and lib.serves(cfg):
         lib.add(cfg.method, (*plan.start, *plan.goal), raw, plan)
-        _SAVES = _SAVES or ThreadPoolExecutor(max_workers=1)
-        _SAVES.submit(_save, lib, library)
+        state.save_later(lib, library)
     return {"plan": plan.to_dict()}
 
 
 def prepare(
+    state: _ChildState,
     config: dict,
     library: str = "",
     learn=False,
@@ -409,39 +417,20 @@ def prepare(
     reason when it is no library this planner can use."""
     from ..core.config import PlannerConfig
     from ..core.library import LibraryError
-    from ..core.solver import prepare as build_all
 
     cfg = PlannerConfig.from_dict(config)
     try:
-        lib = _library(library, cfg, learn)
+        lib = state.planner.load_library(library, cfg, learn)
     except LibraryError as exc:  # refused at configure, with the reason
         return {"code": ErrorCode.INVALID_PARAMETERS, "reason": str(exc)}
     if build:
-        build_all(cfg, lib, leg_states, warm_recent)
+        state.planner.prepare(cfg, lib, leg_states, warm_recent)
     if lib is not None and not lib.serves(cfg):
         return {
             "warning": f"the gait library {library} was built for another problem (method, "
             "cases, nodes, control points, model or gait limits): every plan is solved cold"
         }
     return {}
-
-
-def _library(path: str, config, learn: bool):
-    """The library at path (loaded once per process and checked against the
-    config's NLP); with learn, a new empty one for config where the file does
-    not exist yet. LibraryError when it cannot serve as one."""
-    from ..core.library import GaitLibrary, check_path
-    from ..core.solver import check_library
-
-    if path and path not in _LIBRARIES:
-        check_path(path, learn)
-        if learn and not os.path.lexists(path):
-            lib = GaitLibrary.empty(config)
-        else:
-            lib = GaitLibrary.load(path)
-        check_library(config, lib)
-        _LIBRARIES[path] = lib
-    return _LIBRARIES.get(path)
 
 
 def _save(lib, path: str) -> None:

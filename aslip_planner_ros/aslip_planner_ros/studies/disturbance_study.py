@@ -14,9 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.cases import CaseSpec
 from ..core.model import ModelParams
 
-METHODS = ("min_effort", "robust", "combined")
+# The plans the study compares (the combined one is robust with a whole case set).
+COMPARED = ("min_effort", "robust", "combined")
 LABELS = {"min_effort": "min-effort", "robust": "height-robust", "combined": "combined robust"}
 # Simulated grid: offsets include the optimised ones (0, +-0.05, +-0.1) and
 # the ones between; stiffness includes the optimised 40 and 200 (2x and 10x
@@ -39,24 +41,29 @@ def config_for(method: str, case_set_name: str):
     return cfg.with_(disturbances=case_set(case_set_name, cfg.model))
 
 
-def sim_grid(case_set_name: str) -> list:
-    """(offset, ground stiffness, start-speed error) of every simulation."""
+def sim_grid(case_set_name: str, damping: float = ModelParams.damping) -> list:
+    """The simulated disturbances (cases.CaseSpec): ground offset x ground
+    stiffness (x start-speed error for the set "all"); the ground's damping
+    GROUND_DAMPING_RATIO times the leg's (damping)."""
     speeds = SIM_SPEED_ERRORS if case_set_name == "all" else (0.0,)
-    return [(d, k, v) for d in SIM_OFFSETS for k in SIM_STIFFNESS for v in speeds]
+    b = GROUND_DAMPING_RATIO * damping
+    return [
+        CaseSpec(d, k, 0.0 if math.isinf(k) else b, speed_error=v)
+        for d in SIM_OFFSETS
+        for k in SIM_STIFFNESS
+        for v in speeds
+    ]
 
 
 def simulate_grid(plan, case_set_name: str) -> list:
-    from ..core.model import Ground
-    from ..core.simulate import simulate
+    """The records (SimResult.record) of the plan over sim_grid."""
+    from ..core.simulate import simulate_case
 
-    damping = GROUND_DAMPING_RATIO * plan.config.get("model", {}).get(
-        "damping", ModelParams.damping
-    )
+    damping = plan.config.get("model", {}).get("damping", ModelParams.damping)
     out = []
-    for d, k, v in sim_grid(case_set_name):
-        ground = Ground() if math.isinf(k) else Ground(k, damping)
-        rec = simulate(plan, d, ground=ground, start_error=(0.0, v)).record()
-        rec["ground_stiffness"] = None if math.isinf(k) else k
+    for spec in sim_grid(case_set_name, damping):
+        rec = simulate_case(plan, spec).record()
+        rec["ground_stiffness"] = None if spec.ground.rigid else spec.ground_stiffness
         out.append(rec)
     return out
 
@@ -75,6 +82,10 @@ def plan_figures(plan) -> dict:
 def optimised(sim: dict, cases) -> bool:
     """Whether a simulated disturbance is one of these cases (CaseSpecs: the
     combined plan's config.cases); ground damping is the study's throughout."""
+    if sim.get("case") is not None:  # simulate_case records the case it ran
+        got = CaseSpec.from_dict(sim["case"])
+        return any(got.close_to(c) for c in cases)
+    # Records written before they carried their case: the fields the study varied.
     k = sim.get("ground_stiffness")
     got = (sim["offset"], math.inf if k is None else k, sim.get("start_speed_error", 0.0))
     return any(
@@ -131,7 +142,7 @@ def solve_time_ratio(records) -> float:
 
 def markdown(records) -> str:
     name = next(r.get("case_set", "height+impedance") for r in records if r["method"] == "combined")
-    stats = {m: method_stats(records, m, name) for m in METHODS}
+    stats = {m: method_stats(records, m, name) for m in COMPARED}
     rows = [
         ("plans solved", lambda s: f"{s['solved']}/{s['plans']}"),
         ("plan call time median [s]", lambda s: f"{s['solve_median']:.3f}"),
@@ -145,7 +156,7 @@ def markdown(records) -> str:
         ("effort median (integral of r0''^2)", lambda s: f"{s['effort_median']:.2f}"),
         ("nominal peak leg force median [m g]", lambda s: f"{s['force_median']:.2f}"),
     ]
-    head = " | ".join(LABELS[m] for m in METHODS)
+    head = " | ".join(LABELS[m] for m in COMPARED)
     lines = [
         f"Disturbance study, case set {name!r}: simulated over offsets {list(SIM_OFFSETS)} "
         f"x ground stiffness {['rigid' if math.isinf(k) else k for k in SIM_STIFFNESS]}"
@@ -155,7 +166,7 @@ def markdown(records) -> str:
         "",
         f"| | {head} |",
         "|---|---|---|---|",
-        *(f"| {label} | {' | '.join(f(stats[m]) for m in METHODS)} |" for label, f in rows),
+        *(f"| {label} | {' | '.join(f(stats[m]) for m in COMPARED)} |" for label, f in rows),
         "",
         f"Plan call time, combined over height-robust (median of per-pair ratios): "
         f"{solve_time_ratio(records):.2f}x.",
@@ -174,7 +185,7 @@ def write_maps(records, path) -> Path:
 
     ks = ["rigid" if math.isinf(k) else f"{k:g}" for k in SIM_STIFFNESS]
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
-    for col, method in enumerate(METHODS):
+    for col, method in enumerate(COMPARED):
         err = np.full((len(SIM_STIFFNESS), len(SIM_OFFSETS)), np.nan)
         fail = np.zeros_like(err)
         for i, k in enumerate(SIM_STIFFNESS):

@@ -25,8 +25,8 @@ def sim_params(steps: int, seed: int = 0) -> dict:
         "steps": steps,
         "terrain": "mixed",
         "terrain_args": [0.04, 4.0, 0.03],  # 4 cm steps, 4 m treads, 3 % ramps
-        "disturbance_mode": "uniform",
-        "disturbance_range": [-0.01, 0.01],
+        "bump_mode": "uniform",
+        "bump_range": [-0.01, 0.01],
         "seed": seed,
         "ground_stiffness": list(SOFT_CYCLE),
         "ground_damping": GROUND_DAMPING,
@@ -53,23 +53,21 @@ def run(
 def summary(steps: list) -> dict:
     """Falls, planning failures and apex errors (leg units with l0 = 1 m,
     g = 9.81: errors in m and m/s) on soft and on rigid steps."""
-    done = [s for s in steps if s.get("success")]
+    done = [s for s in steps if s.success]
 
     def errors(soft: bool):
-        sel = [s for s in done if (s.get("ground_stiffness") is not None) == soft]
-        return np.array(
-            [max(abs(s["apex_height_error_m"]), abs(s["apex_speed_error_mps"])) for s in sel]
-        )
+        sel = [s for s in done if (s.ground_stiffness is not None) == soft]
+        return np.array([max(abs(s.apex_height_error_m), abs(s.apex_speed_error_mps)) for s in sel])
 
     soft, rigid = errors(True), errors(False)
     return {
         "steps": len(steps),
-        "falls": sum(1 for s in steps if not s.get("success") and s["reason"] != "planning_failed"),
-        "planning_failures": sum(1 for s in steps if s.get("reason") == "planning_failed"),
+        "falls": sum(s.fell for s in steps),
+        "planning_failures": sum(s.planning_failed for s in steps),
         "soft_steps": len(soft),
         "soft_median": float(np.median(soft)) if len(soft) else float("nan"),
         "soft_max": float(np.max(soft)) if len(soft) else float("nan"),
         "rigid_median": float(np.median(rigid)) if len(rigid) else float("nan"),
         "rigid_max": float(np.max(rigid)) if len(rigid) else float("nan"),
-        "solve_median_s": float(np.median([s["solve_time_s"] for s in done])) if done else 0.0,
+        "solve_median_s": float(np.median([s.solve_time_s for s in done])) if done else 0.0,
     }

@@ -139,8 +139,8 @@ def sim_params(out: Path, steps: int, seed: int = 0) -> dict:
         "goal_schedule": schedule(steps, units),
         "terrain": "profile",
         "terrain_file": str(write_terrain(out / "terrain.txt", steps)),
-        "disturbance_mode": "uniform",
-        "disturbance_range": [-BUMP, BUMP],
+        "bump_mode": "uniform",
+        "bump_range": [-BUMP, BUMP],
         "seed": seed,
         "publish_rate": 100.0,
     }
@@ -165,7 +165,7 @@ def run_soak(out_dir, steps: int, library: Path, domain=None, seed: int = 0) -> 
     # Memory once WARM_STEPS steps are done (every solver built, library
     # loaded, the first plans made) and at the last step (not while the
     # nodes shut down).
-    times = [r["wall_time"] for r in res.steps]
+    times = [r.wall_time for r in res.steps]
     after, before = (times[min(WARM_STEPS, len(times)) - 1], times[-1]) if times else (0, 0)
     nodes = ("planner_node", "simulator_node")
     memory = {name: watch.first_last(name, after, before) for name in nodes}
@@ -173,11 +173,11 @@ def run_soak(out_dir, steps: int, library: Path, domain=None, seed: int = 0) -> 
 
 
 def figures(records: list, memory: dict, units: Units) -> SoakFigures:
-    ok = [r for r in records if r["success"]]
-    unplanned = sum(r["reason"] == "planning_failed" for r in records)
-    he = [abs(r["apex_height_error_m"]) / units.leg_length for r in ok]
-    ve = [abs(r["apex_speed_error_mps"]) / units.speed for r in ok]
-    lat = np.array([r["latency_s"] for r in records if r["reason"] != "planning_failed"])
+    ok = [r for r in records if r.success]
+    unplanned = sum(r.planning_failed for r in records)
+    he = [abs(r.apex_height_error_m) / units.leg_length for r in ok]
+    ve = [abs(r.apex_speed_error_mps) / units.speed for r in ok]
+    lat = np.array([r.latency_s for r in records if not r.planning_failed], float)
     latency = {
         "median": float(np.median(lat)) if lat.size else math.nan,
         "p95": float(np.percentile(lat, 95)) if lat.size else math.nan,
@@ -191,8 +191,8 @@ def figures(records: list, memory: dict, units: Units) -> SoakFigures:
         speed_error_max=max(ve, default=math.nan),
         latency=latency,
         memory_mb=memory,
-        top_speed=max((r["apex_speed_mps"] / units.speed for r in ok), default=math.nan),
-        split_steps=sum(r.get("steps_to_goal", 1) > 1 for r in ok),
-        warm=sum(bool(r.get("warm")) for r in ok),
+        top_speed=max((r.apex_speed_mps / units.speed for r in ok), default=math.nan),
+        split_steps=sum((r.steps_to_goal or 1) > 1 for r in ok),
+        warm=sum(bool(r.warm) for r in ok),
         records=records,
     )

@@ -118,27 +118,27 @@ def jump_line(contents: BagContents) -> str:
 
 
 def summary_rows(steps: list) -> list:
-    """The same rows from the simulator's own record (its summary file)."""
-    nan = math.nan
+    """The same rows from the simulator's own record (step_record.StepRecord
+    of its summary file)."""
     return [
         {
-            "step": int(s["step"]),
-            "offset_m": s["offset_m"],
-            "success": bool(s["success"]),
-            "reason": s["reason"],
-            "apex_height_error_m": _or_nan(s.get("apex_height_error_m")),
-            "apex_speed_error_mps": _or_nan(s.get("apex_speed_error_mps")),
-            "solve_time_s": _or_nan(s.get("solve_time_s", nan)),
-            "latency_s": _or_nan(s.get("latency_s")),
-            "warm": str(s["warm"]).lower() if "warm" in s else "-",
-            "ground_m": _or_nan(s.get("ground_m")),
-            "apex_speed_mps": _or_nan(s.get("apex_speed_mps")),
-            "goal_speed_mps": _or_nan(s.get("goal_speed_mps")),
-            "steps_to_goal": int(s.get("steps_to_goal", 0)),
-            "peak_leg_force_N": _or_nan(s.get("peak_leg_force_N")),
-            "min_leg_length_m": _or_nan(s.get("min_leg_length_m")),
-            "source": s.get("source") or "-",
-            "late": "late" if s.get("late") else "",
+            "step": int(s.step),
+            "offset_m": s.offset_m,
+            "success": bool(s.success),
+            "reason": s.reason,
+            "apex_height_error_m": _or_nan(s.apex_height_error_m),
+            "apex_speed_error_mps": _or_nan(s.apex_speed_error_mps),
+            "solve_time_s": _or_nan(s.solve_time_s),
+            "latency_s": _or_nan(s.latency_s),
+            "warm": "-" if s.warm is None else str(s.warm).lower(),
+            "ground_m": _or_nan(s.ground_m),
+            "apex_speed_mps": _or_nan(s.apex_speed_mps),
+            "goal_speed_mps": _or_nan(s.goal_speed_mps),
+            "steps_to_goal": int(s.steps_to_goal or 0),
+            "peak_leg_force_N": _or_nan(s.peak_leg_force_N),
+            "min_leg_length_m": _or_nan(s.min_leg_length_m),
+            "source": s.source or "-",
+            "late": "late" if s.late else "",
         }
         for s in steps
     ]
@@ -150,19 +150,17 @@ def clocked_summary(steps: list) -> dict:
     no new plan, the latency at the apex, answers by source, set-point jumps
     (all, and those of answers not flagged: prepared or planned with the leg
     state given), apex errors of the steps that reached an apex."""
-    clocked = [s for s in steps if s.get("clock") == "clocked" and s["step"] > 0]
-    lat = np.array([s["latency_s"] for s in clocked if s.get("latency_s") is not None], float)
+    clocked = [s for s in steps if s.clocked and s.step > 0]
+    lat = np.array([s.latency_s for s in clocked if s.latency_s is not None], float)
     lat = lat[np.isfinite(lat)]
-    jumps = [abs(s.get("setpoint_jump_m") or 0.0) for s in clocked]
-    prepared = [
-        s for s in clocked if s.get("source") == "prepared" and s.get("start_leg") == "given"
-    ]
-    after_rest = [s for s in prepared if not in_rest(s)]
-    unflagged = [abs(s.get("setpoint_jump_m") or 0.0) for s in prepared if in_rest(s)]
-    ok = [s for s in steps if s["success"] and s.get("apex_height_error_m") is not None]
+    jumps = [abs(s.setpoint_jump_m or 0.0) for s in clocked]
+    prepared = [s for s in clocked if s.source == "prepared" and s.start_leg == "given"]
+    after_rest = [s for s in prepared if not s.in_rest()]
+    unflagged = [abs(s.setpoint_jump_m or 0.0) for s in prepared if s.in_rest()]
+    ok = [s for s in steps if s.success and s.apex_height_error_m is not None]
     sources = {}
     for s in clocked:
-        sources[s.get("source") or "none"] = sources.get(s.get("source") or "none", 0) + 1
+        sources[s.source or "none"] = sources.get(s.source or "none", 0) + 1
 
     def q(p):
         return float(np.percentile(lat, p)) if lat.size else math.nan
@@ -170,9 +168,9 @@ def clocked_summary(steps: list) -> dict:
     return {
         "steps": len(steps),
         "clocked_steps": len(clocked),
-        "late": sum(bool(s.get("late")) for s in clocked),
-        "no_plan": sum(bool(s.get("planning_error")) for s in clocked),
-        "falls": sum(not s["success"] and s["reason"] != "planning_failed" for s in steps),
+        "late": sum(bool(s.late) for s in clocked),
+        "no_plan": sum(bool(s.planning_error) for s in clocked),
+        "falls": sum(s.fell for s in steps),
         "latency_median_s": q(50),
         "latency_p95_s": q(95),
         "latency_max_s": float(lat.max()) if lat.size else math.nan,
@@ -180,20 +178,9 @@ def clocked_summary(steps: list) -> dict:
         "largest_jump_m": max(jumps, default=0.0),
         "largest_unflagged_jump_m": max(unflagged, default=0.0),
         "prepared_after_rest": len(after_rest),
-        "largest_height_error_m": max(
-            (abs(s["apex_height_error_m"]) for s in ok), default=math.nan
-        ),
-        "largest_speed_error_mps": max(
-            (abs(s["apex_speed_error_mps"]) for s in ok), default=math.nan
-        ),
+        "largest_height_error_m": max((abs(s.apex_height_error_m) for s in ok), default=math.nan),
+        "largest_speed_error_mps": max((abs(s.apex_speed_error_mps) for s in ok), default=math.nan),
     }
-
-
-def in_rest(step: dict) -> bool:
-    """Whether a clocked step's answer was in force while the new plan's set
-    point still rested at its start state (so it took over without a jump)."""
-    arrival, rest = step.get("plan_arrival_s"), step.get("plan_rest_until_s")
-    return arrival is not None and rest is not None and arrival <= rest
 
 
 def clocked_line(c: dict) -> str:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .localhost_dds import loopback_env
+from .step_record import read_steps
 
 MODULE = "aslip_planner_ros.node"
 # A busy process (ends by itself after an hour, should its runner die first).
@@ -26,7 +27,7 @@ HOG = "import time\nend = time.time() + 3600\nwhile time.time() < end: pass"
 @dataclass
 class LoopResult:
     exit_code: int  # the simulator's (its record is the run's truth)
-    steps: list  # the simulator's record, one dict per step
+    steps: list  # the simulator's record, one step_record.StepRecord per step
     bag: Path
     logs: Path
     recorder_exit: int | None = None  # None: stopped by the runner; else it ended by itself
@@ -110,7 +111,7 @@ def run_closed_loop(
             if name in procs:
                 _stop(procs[name][0])
                 procs[name][1].close()
-    steps = json.loads(summary.read_text())["steps"] if summary.exists() else []
+    steps = read_steps(json.loads(summary.read_text())) if summary.exists() else []
     return LoopResult(code, steps, bag, logs, recorder_exit)
 
 
@@ -170,7 +171,7 @@ def cmd_closed_loop(ns) -> int:
         f"closed loop: {ns.steps} steps, {ns.method} planner ({ns.case_set} cases), "
         f"{ns.clock} clock{'' if ns.rate_factor == 1 else f' x{ns.rate_factor:g}'}, "
         f"preparation {'on' if ns.prepare else 'off'}, terrain {ns.terrain} "
-        f"{ns.terrain_args or ''}, bumps uniform in [-{ns.disturbance}, {ns.disturbance}] m "
+        f"{ns.terrain_args or ''}, bumps uniform in [-{ns.bump}, {ns.bump}] m "
         f"(seed {ns.seed}), goal {describe_goal(ns)} ...",
         flush=True,
     )
@@ -202,9 +203,9 @@ def loop_sim_params(ns) -> dict:
         "steps": ns.steps,
         "clock": ns.clock,
         "rate_factor": ns.rate_factor,
-        "disturbance_mode": "uniform",
+        "bump_mode": "uniform",
         "seed": ns.seed,
-        "disturbance_range": [-ns.disturbance, ns.disturbance],
+        "bump_range": [-ns.bump, ns.bump],
         "terrain": ns.terrain,
     }
     if ns.terrain_args:

@@ -1,0 +1,265 @@
+"""The robust ("disturbance aware") plan: the nominal case and the config's
+disturbance cases under one shared set-point profile in absolute time (its
+control points the decision variables), a pure constraint-satisfaction
+problem, each case seeded by its own minimum-effort step."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .. import gait, ipopt
+from ..cases import NOMINAL, dedupe, own_touchdowns, touchdown_twin
+from ..model import FREE_LEG
+from ..plan import TouchdownSchedule
+from ..problem import PHASES, NlpInput, sag, stop_in_range
+from ..readout import nominal_accel, published_profile
+from ..requests import ErrorCode, failure_code
+from ..setpoint import TruncatedPowerBasis, interpolant
+from .base import PlanMethod
+from .min_effort import effort, solve_min_effort
+
+# Control spans tried, in order, when the configured cold solve does not
+# converge: the span fixes where the shared control points sit.
+RETRY_SPAN_MARGINS = (1.5, 1.1)
+
+
+class Robust(PlanMethod):
+    name = "robust"
+    plans_disturbances = True
+    has_fallback = True
+    # The robust problem has no cost, so its multipliers, and with them the
+    # Lagrangian Hessian, are near zero at a solution: an L-BFGS attempt first.
+    quick_warm = True
+
+    def cases(self, config) -> tuple:
+        return (NOMINAL, *dedupe(config.disturbances))
+
+    def nlp_input(self, builder, config, span):
+        return ProfileInput(builder, config, span)
+
+    def ipopt_options(self, config, mode):
+        if mode == ipopt.COLD and config.cold_hessian_used == "lbfgs":
+            return {"ipopt.hessian_approximation": "limited-memory"}
+        return {}
+
+    def solve_cold(self, config, start, goal, deadline, leg):
+        """A cold solve, and again with the other control spans
+        (RETRY_SPAN_MARGINS) while it neither converges nor runs out of time."""
+        margins = [config.span_margin, *(m for m in RETRY_SPAN_MARGINS if m != config.span_margin)]
+        for margin in margins:
+            cfg = config.with_(span_margin=margin)
+            raw = solve_robust_cold(cfg, start, goal, deadline, leg)
+            if raw.stats.success or failure_code(raw.stats.status) == ErrorCode.TIMEOUT:
+                break
+        return cfg, raw
+
+    def read_input(self, config, raw, cases, trajectories, start):
+        setpoint, residual = _shared_setpoint(raw, trajectories)
+        raw.stats.linking_residual = residual
+        # Cases of equal drop share one touchdown (time and angle): one point.
+        own = [trajectories[i] for i in own_touchdowns(config.cases)]
+        pts = sorted((t.t_touchdown, t.theta) for t in own)
+        # Cases are few (5 by default): monotone cubic interpolation between them
+        # leaves 10x smaller apex errors at the disturbances in between than linear.
+        return setpoint, TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "pchip")
+
+
+# -- the NLP's input: one shared profile ----------------------------------------------
+class ProfileInput(NlpInput):
+    """The shared set-point profile: control values at fixed fractions of the
+    span, interpolated (config.linking) and integrated exactly; every case's
+    node set points are linked to it. No per-node input variables: linking
+    one would add a constraint that is only C0 in the node time, kinked at
+    every control point."""
+
+    def __init__(self, b, config, span):
+        p = config.model
+        m = config.control_points
+        # Knots at fixed fractions of the span; the span is an NLP parameter so
+        # the knot times are constants to the solver.
+        self.values = b.var("ctrl_accel", (m, 1), -p.accel_max, p.accel_max)
+        self.r0_0 = b.var("ctrl_r0_0", (1, 1), p.r0_min, p.r0_max)
+        self.dr0_0 = b.var("ctrl_dr0_0", (1, 1), -20.0, 20.0)
+        self.basis = TruncatedPowerBasis.build(np.linspace(0.0, 1.0, m), config.linking)
+        # Rescale: a profile on knots span*fractions is the unit profile of
+        # t/span, with each integration bringing one factor of span.
+        self.weights = [ca.mtimes(ca.DM(row).T, self.values) for row in self.basis.coeff]
+        self.span = span
+
+    def at(self, t):
+        """Shared acceleration, set-point velocity and position at time t."""
+        span, w = self.span, self.weights
+        s = t / span
+        acc = self.basis.evaluate(w, s, 0, ca.fmax)
+        vel = self.dr0_0 + span * self.basis.evaluate(w, s, 1, ca.fmax)
+        pos = self.r0_0 + self.dr0_0 * t + span**2 * self.basis.evaluate(w, s, 2, ca.fmax)
+        return acc, vel, pos
+
+    def node_accel(self, b, phase):
+        return ca.horzcat(*(self.at(t)[0] for t in phase.times()))
+
+    def midpoint_setpoint(self, b, phase, j):
+        # A variable linked to the profile keeps the Hessian of the dynamics
+        # sparse (the profile itself depends on every control point).
+        mid = b.var(f"{phase.prefix}_mid{j}", (2, 1), -np.inf, np.inf)
+        _, vel, pos = self.at(phase.start_time + (j + 0.5) * phase.spacing())
+        b.equal(mid, ca.vertcat(pos, vel))
+        return mid
+
+    def constrain_case(self, b, case):
+        """Input linking: every node's set point equals the shared profile.
+
+        The paper links only the inputs and lets each case integrate its own
+        set point; linking the set point (integrated exactly from the shared
+        profile) removes the drift between cases that aliasing otherwise
+        causes. The case must end within the span."""
+        for phase in case.phases.values():
+            for t_node, j in zip(phase.times(), range(phase.n)):
+                _, vel, pos = self.at(t_node)
+                b.equal(phase.setpoint[:, j], ca.vertcat(pos, vel))
+        b.constrain(self.span - case.end_time(), 0.0, np.inf)
+
+    def finish(self, b, config, nominal):
+        # Control points past the longest case touch no constraint; a tiny
+        # convex term keeps the KKT matrix regular there (without it IPOPT can
+        # spend most of a solve on Hessian regularisation).
+        b.cost += config.control_regularization * ca.sumsqr(self.values)
+        if config.robust_effort_weight > 0:
+            b.cost += config.robust_effort_weight * effort(nominal)
+        self._limits(b, config)
+        return ca.vertcat(self.r0_0, self.dr0_0)
+
+    def _limits(self, b, config) -> None:
+        """r0 in its range over the whole profile [0, span], not only at the
+        nodes: at fixed fractions of the span (linear constraints on the
+        control values), with the margin that covers the gaps; r0'' within its
+        limit at the same samples for cubic linking (linear linking never
+        exceeds its control values)."""
+        p = config.model
+        n = (config.control_points - 1) * config.limit_samples + 1
+        margin = sag(p.accel_max, self.span / (n - 1))
+        for f in np.linspace(0.0, 1.0, n):
+            acc, _, pos = self.at(f * self.span)
+            b.constrain(pos - (p.r0_min + margin), 0.0, np.inf)
+            b.constrain((p.r0_max - margin) - pos, 0.0, np.inf)
+            if config.linking != "linear":
+                b.constrain(acc, -p.accel_max, p.accel_max)
+        _, vel, pos = self.at(self.span)
+        stop_in_range(b, config, pos, vel)
+
+
+# -- reading the shared profile back ----------------------------------------------------
+def shared_profile(problem, x: np.ndarray) -> tuple:
+    """(control values, r0 at the apex, r0' at the apex) of a robust solution."""
+    values = problem.unpack(x, "ctrl_accel").ravel()
+    r0_0 = float(problem.unpack(x, "ctrl_r0_0")[0, 0])
+    dr0_0 = float(problem.unpack(x, "ctrl_dr0_0")[0, 0])
+    return values, r0_0, dr0_0
+
+
+def _shared_setpoint(raw, trajectories):
+    problem = raw.problem
+    values, r0_0, dr0_0 = shared_profile(problem, raw.x)
+    knots = np.linspace(0.0, problem.param(raw.params, "span"), len(values))
+    acc = interpolant(knots, values, problem.config.linking)
+    setpoint = published_profile(problem.config, acc, r0_0, dr0_0)
+    # The robust input is the profile itself; a node's set point is linked to
+    # it. How far the node set points sit from it:
+    residual = 0.0
+    for tr in trajectories:
+        r, v, a = setpoint.evaluate(np.asarray(tr.time))
+        tr.accel = [float(u) for u in a]
+        for got, want in ((tr.r0, r), (tr.dr0, v)):
+            residual = max(residual, float(np.max(np.abs(np.asarray(got) - want))))
+    return setpoint, residual
+
+
+# -- seeds and the cold solve -------------------------------------------------------------
+def robust_seed(config, start, goal, deadline=None, leg=None):
+    """(x0, params) of a cold robust solve: each case seeded with its own
+    minimum-effort solution from the nominal leg state (the given one, or the
+    nominal step's free choice)."""
+    nominal = solve_min_effort(config, start, goal, leg=leg, deadline=deadline)
+    if not nominal.stats.success:
+        # Without the nominal step there is no seed, and usually no robust plan.
+        raise ipopt.solve_failure(
+            nominal.stats,
+            "while seeding the robust solve",
+            "the nominal step alone did not converge",
+        )
+    problem = ipopt.problem_for(config)
+    x0 = problem.zeros()
+    nom_case = nominal.problem.read_case(nominal.x, 0)
+    nominal_leg = tuple(nom_case["descent"]["setpoint"][:, 0])  # the given one, if given
+    durations = []
+    # By the start in the case's own frame: cases that start alike (a ground
+    # offset and the equal start-height error) share one minimum-effort solve.
+    rigid_seeds = {tuple(start): nom_case}
+    for c, spec in enumerate(config.cases):
+        case_start = spec.start(start)
+        if case_start not in rigid_seeds:
+            seed = solve_min_effort(config, case_start, goal, nominal_leg, nominal.x, deadline)
+            ok = seed.stats.success
+            rigid_seeds[case_start] = seed.problem.read_case(seed.x, 0) if ok else nom_case
+        case = rigid_seeds[case_start]
+        if spec.compliant:
+            case = _soft_ground_seed(config, spec, case)
+        problem.fill_case(x0, c, case)
+        durations.append(sum(case[n]["duration"] for n in PHASES))
+    span = config.span_margin * max(durations)
+    knots = np.linspace(0.0, span, config.control_points)
+    problem.pack(x0, "ctrl_accel", np.interp(knots, *nominal_accel(nom_case))[:, None])
+    problem.pack(x0, "ctrl_r0_0", nominal_leg[0])
+    problem.pack(x0, "ctrl_dr0_0", nominal_leg[1])
+    return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
+
+
+def _soft_ground_seed(config, spec, case: dict) -> dict:
+    """A rigid-ground case seed for a compliant-ground case: the same body
+    motion, the ground deflected as a static spring under the rigid step's
+    vertical force (the NLP then finds the compliant motion)."""
+    stance = dict(case["stance"])
+    body, sp = stance["body"], stance["setpoint"]
+    force, r = gait.stance_force(config.model, body, sp)
+    d = np.maximum(force, 0.0) * body[1] / r / spec.ground_stiffness
+    stance["deflection"] = d[None, :]
+    return {**case, "stance": stance}
+
+
+def staged_seed(config, start, goal, deadline=None, leg=None):
+    """(x0, params) for a problem whose cases share touchdowns, from the robust
+    plan of its own-touchdown cases alone (a problem without slacks, solved
+    as fast as the height cases): each sharing case starts from its twin's
+    solution (soft ground deflected statically), the profile from the shared
+    one. On 6 wide pairs (height+impedance) this cut the slowest cold solve
+    from 16.6 s to 3.8 s and the median from 2.9 s to 2.4 s. None when the
+    inner plan does not solve (the caller then seeds case by case)."""
+    own = own_touchdowns(config.cases)
+    inner = config.with_(disturbances=tuple(config.cases[i] for i in own[1:]))
+    raw = solve_robust_cold(inner, start, goal, deadline, leg)
+    if not raw.stats.success:
+        return None
+    problem = ipopt.problem_for(config)
+    x0 = problem.zeros()
+    for c, spec in enumerate(config.cases):
+        case = raw.problem.read_case(raw.x, own.index(touchdown_twin(config.cases, c)))
+        if spec.compliant:
+            case = _soft_ground_seed(config, spec, case)
+        problem.fill_case(x0, c, case)
+    for name in ("ctrl_accel", "ctrl_r0_0", "ctrl_dr0_0"):
+        problem.pack(x0, name, raw.problem.unpack(raw.x, name))
+    span = raw.problem.param(raw.params, "span")
+    return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
+
+
+def solve_robust_cold(config, start, goal, deadline=None, leg=None):
+    """One cold robust solve (a RawSolution): staged where cases share
+    touchdowns, else seeded case by case."""
+    seed = None
+    if len(own_touchdowns(config.cases)) < len(config.cases):
+        seed = staged_seed(config, start, goal, deadline, leg)
+    x0, params = seed or robust_seed(config, start, goal, deadline, leg)
+    raw = ipopt.solve(config, params, x0, deadline=deadline)
+    raw.stats.hessian = config.cold_hessian_used
+    return raw

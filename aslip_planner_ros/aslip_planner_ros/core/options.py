@@ -1,0 +1,259 @@
+"""The planner's settings a user names, as data: one table (OPTIONS) behind
+the planner node's parameters (node/params.py declares them from it), the
+command line's flags (cli/options.py adds them from it) and the one
+PlannerConfig both build (config_from). A new setting of the core is one row
+here (and its field, where the core has none yet).
+
+Values are nondimensional (leg units, model.py) unless the text says
+otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from .cases import CASE_SETS, CaseSetOptions, case_set
+from .config import COLLOCATION_SCHEMES, PlannerConfig
+from .gait import GaitLimits
+from .methods import METHOD_NAMES
+from .model import ModelParams
+from .setpoint import LINKING_METHODS
+
+_CONFIG, _MODEL, _CASES, _LIMITS = PlannerConfig(), ModelParams(), CaseSetOptions(), GaitLimits()
+
+
+@dataclass(frozen=True)
+class Option:
+    """One named setting.
+
+    target: where config_from puts it, "<part>.<field>" with part config
+        (PlannerConfig), model (ModelParams), cases (CaseSetOptions) or limits
+        (GaitLimits); "case_set" names the case set the cases come from.
+    default: its value when not given (the core's own default); a tuple is
+        a list of numbers of its elements' type (of size elements when size).
+    bounds: (low, high) of a number; choices: the values a string may take.
+    group: the command line's help group of its flag.
+    """
+
+    name: str
+    target: str
+    default: object
+    text: str
+    bounds: tuple | None = None
+    choices: tuple = ()
+    size: int = 0
+    group: str = "plan"
+    metavar: object = None  # the command line's name of its value(s)
+
+    def coerce(self, value):
+        """The value as its default's type (sequences as tuples)."""
+        if isinstance(self.default, tuple):
+            kind = type(self.default[0]) if self.default else float
+            return tuple(kind(v) for v in value)
+        return type(self.default)(value)
+
+    def description(self) -> str:
+        if self.choices:
+            return f"{self.text}: {' | '.join(self.choices)}"
+        return self.text
+
+
+OPTIONS = (
+    Option("method", "config.method", _CONFIG.method, "plan method", choices=METHOD_NAMES),
+    Option(
+        "ground_offsets",
+        "cases.offsets",
+        _CASES.offsets,
+        "ground-height offsets of the robust cases [l0], positive = higher than expected",
+        group="robust cases (core.cases)",
+        metavar="D",
+    ),
+    Option(
+        "case_set",
+        "case_set",
+        CASE_SETS[0],
+        "robust cases: height (the paper's), height+impedance (and soft ground), all (and "
+        "start-speed errors)",
+        choices=CASE_SETS,
+        group="robust cases (core.cases)",
+    ),
+    Option(
+        "ground_stiffness_ratios",
+        "cases.ground_stiffness_ratios",
+        _CASES.ground_stiffness_ratios,
+        "soft-ground cases: ground stiffness / leg stiffness",
+        group="robust cases (core.cases)",
+        metavar="R",
+    ),
+    Option(
+        "ground_damping_ratio",
+        "cases.ground_damping_ratio",
+        _CASES.ground_damping_ratio,
+        "soft-ground cases: ground damping / leg damping",
+        bounds=(0.0, 100.0),
+        group="robust cases (core.cases)",
+    ),
+    Option(
+        "speed_errors",
+        "cases.speed_errors",
+        _CASES.speed_errors,
+        "start-speed error cases [sqrt(g l0)]",
+        group="robust cases (core.cases)",
+        metavar="DV",
+    ),
+    Option(
+        "linking",
+        "config.linking",
+        _CONFIG.linking,
+        "input linking of the robust cases",
+        choices=LINKING_METHODS,
+        group="transcription",
+    ),
+    Option(
+        "nodes",
+        "config.nodes",
+        _CONFIG.nodes,
+        "collocation nodes: descending flight, stance, ascending flight",
+        size=3,
+        group="transcription",
+        metavar=("DESCENT", "STANCE", "ASCENT"),
+    ),
+    Option(
+        "collocation",
+        "config.collocation",
+        _CONFIG.collocation,
+        "stance dynamics' collocation",
+        choices=COLLOCATION_SCHEMES,
+        group="transcription",
+    ),
+    Option(
+        "control_points",
+        "config.control_points",
+        _CONFIG.control_points,
+        "shared control points of the robust input",
+        bounds=(3, 200),
+        group="transcription",
+    ),
+    Option(
+        "stiffness",
+        "model.stiffness",
+        _MODEL.stiffness,
+        "leg stiffness [m g / l0]",
+        bounds=(1.0, 200.0),
+        group="model",
+    ),
+    Option(
+        "damping",
+        "model.damping",
+        _MODEL.damping,
+        "leg damping [m sqrt(g / l0)]",
+        bounds=(0.001, 20.0),
+        group="model",
+    ),
+    Option(
+        "accel_limit",
+        "model.accel_max",
+        _MODEL.accel_max,
+        "|r0''| limit [g]",
+        bounds=(0.1, 50.0),
+        group="model",
+    ),
+    Option(
+        "max_leg_force",
+        "limits.max_leg_force",
+        _LIMITS.max_leg_force,
+        "gait limit: peak leg force [m g]; 0 = none",
+        bounds=(0.0, 100.0),
+        group="gait limits (core.gait)",
+    ),
+    Option(
+        "min_leg_length",
+        "limits.min_leg_length",
+        _LIMITS.min_leg_length,
+        "gait limit: shortest leg in stance [l0]; 0 = none",
+        bounds=(0.0, 1.0),
+        group="gait limits (core.gait)",
+    ),
+    Option(
+        "max_compression",
+        "limits.max_compression",
+        _LIMITS.max_compression,
+        "gait limit: largest spring compression [l0]; 0 = none",
+        bounds=(0.0, 1.0),
+        group="gait limits (core.gait)",
+    ),
+    Option(
+        "apex_leg_length",
+        "limits.apex_leg_length",
+        _LIMITS.apex_leg_length,
+        "preferred set point at the goal apex [l0] (a cost); 0 = none",
+        bounds=(0.0, 1.0),
+        group="gait limits (core.gait)",
+    ),
+    Option(
+        "solve_time_limit",
+        "config.max_wall_time",
+        _CONFIG.max_wall_time,
+        "IPOPT wall-time limit per solve [s]",
+        bounds=(0.001, 600.0),
+        group="solver",
+    ),
+    Option(
+        "quasi_newton_warm_iter",
+        "config.quasi_newton_warm_iter",
+        _CONFIG.quasi_newton_warm_iter,
+        "L-BFGS iterations tried first on a robust warm start (0 = exact only)",
+        bounds=(0, 1000),
+        group="solver",
+    ),
+)
+OPTION_NAMES = tuple(o.name for o in OPTIONS)
+# Earlier names of options, still accepted (README "Names"): old -> new. An
+# alias that is set (not empty) stands for its new name.
+OPTION_ALIASES = {"disturbances": "ground_offsets"}
+
+
+def option(name: str) -> Option:
+    return next(o for o in OPTIONS if o.name == name)
+
+
+def config_from(options: dict) -> PlannerConfig:
+    """The PlannerConfig of named options (OPTIONS, or their aliases; others
+    are ignored, absent ones take their defaults), checked: ValueError if it
+    does not fit. The command line and the planner node both build their
+    config here."""
+    given = dict(options)
+    for old, new in OPTION_ALIASES.items():
+        value = given.pop(old, None)
+        if value is not None and (not hasattr(value, "__len__") or len(value)):
+            given[new] = value
+    parts = {"config": {}, "model": {}, "cases": {}, "limits": {}}
+    for opt in OPTIONS:
+        value = opt.coerce(given.get(opt.name, opt.default))
+        part, _, name = opt.target.partition(".")
+        parts["config" if part == "case_set" else part][name or part] = value
+    model = ModelParams(**parts["model"])
+    config = parts["config"]
+    cases = case_set(config.pop("case_set"), model, CaseSetOptions(**parts["cases"]))
+    config = PlannerConfig(
+        disturbances=cases, model=model, limits=GaitLimits(**parts["limits"]), **config
+    )
+    config.validate()
+    return config
+
+
+def _check_targets() -> None:
+    """Every target names a field (a typo fails at import, not at a request)."""
+    known = {
+        "config": PlannerConfig,
+        "model": ModelParams,
+        "cases": CaseSetOptions,
+        "limits": GaitLimits,
+    }
+    for opt in OPTIONS:
+        part, _, name = opt.target.partition(".")
+        if part != "case_set" and name not in {f.name for f in fields(known[part])}:
+            raise AssertionError(f"option {opt.name}: no field {opt.target}")
+
+
+_check_targets()

@@ -1,0 +1,89 @@
+"""The seams a likely change goes through: plan methods as objects, the
+planner that owns its solvers, the disturbance case in the simulation, the
+step record, and the earlier names still accepted."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from aslip_planner_ros.core import ipopt
+from aslip_planner_ros.core.cases import NOMINAL, CaseSpec
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.methods import METHOD_NAMES, METHODS, method_of
+from aslip_planner_ros.core.options import config_from
+from aslip_planner_ros.core.planner import Planner
+from aslip_planner_ros.core.simulate import simulate, simulate_case
+from aslip_planner_ros.core.solver import plan_step
+from aslip_planner_ros.tools.step_record import StepRecord, read_steps
+
+START, GOAL = (1.1, 1.0), (1.15, 1.2)
+
+
+def test_each_method_is_one_object_the_config_resolves():
+    assert METHOD_NAMES == ("robust", "min_effort") == tuple(METHODS)
+    robust = PlannerConfig(disturbances=(0.1, -0.1))
+    assert robust.plan_method is method_of("robust") and robust.plan_method.has_fallback
+    assert robust.cases == (NOMINAL, CaseSpec(0.1), CaseSpec(-0.1))
+    me = robust.with_(method="min_effort")
+    assert me.plan_method.name == "min_effort" and me.cases == (NOMINAL,)
+    assert not me.plan_method.has_fallback and not me.quick_warm_used
+    with pytest.raises(ValueError, match="unknown method 'fast'"):
+        PlannerConfig(method="fast").validate()
+
+
+def test_a_planner_owns_its_solvers_bounded_and_apart_from_the_shared_ones():
+    shared_before = ipopt._SHARED.sizes()
+    planner = Planner(PlannerConfig(method="min_effort"), max_problems=1, max_solvers=1)
+    plan = planner.plan(START, GOAL)
+    assert planner.sizes()["problems"] == 1 and planner.sizes()["solvers"] == 1
+    # Another structure: the first NLP and its solver are dropped, not kept.
+    other = planner.config.with_(nodes=(10, 20, 10))
+    planner.plan(START, GOAL, config=other)
+    assert planner.solvers.sizes() == (1, 1)
+    assert planner.solvers.keeps(other) and not planner.solvers.keeps(planner.config)
+    assert ipopt._SHARED.sizes() == shared_before  # nothing of the planner's leaked there
+    # The same solve as the plain function's, on solvers of its own.
+    again = plan_step(planner.config, START, GOAL)
+    assert again.solver.iterations == plan.solver.iterations
+    np.testing.assert_allclose(again.setpoint.evaluate(0.3)[0], plan.setpoint.evaluate(0.3)[0])
+    planner.clear()
+    assert planner.sizes() == {"problems": 0, "solvers": 0, "libraries": 0, "recent": 0}
+
+
+def test_a_case_enters_the_simulation_through_simulate_case():
+    plan = plan_step(PlannerConfig(method="min_effort"), START, GOAL)
+    spec = CaseSpec(offset=0.03, ground_stiffness=60.0, ground_damping=0.5, speed_error=0.01)
+    got = simulate_case(plan, spec)
+    want = simulate(plan, 0.03, ground=spec.ground, start_error=(0.0, 0.01))
+    assert got.record() == {**want.record(), "case": spec.to_dict()}  # it says what it ran
+    assert spec.start(START) == pytest.approx((START[0] - 0.03, START[1] + 0.01))
+
+
+def test_the_step_record_round_trips_through_its_summary_file():
+    rec = StepRecord(step=3, offset_m=0.01, latency_s=math.nan, goal_height_m=1.1, goal_speed_mps=2)
+    rec.late, rec.plan_arrival_s, rec.plan_rest_until_s = False, 0.1, 0.2
+    rec.success, rec.reason = True, "apex"
+    text = json.dumps({"steps": [rec.to_dict()]}, allow_nan=False)  # valid JSON: no NaN
+    (back,) = read_steps(json.loads(text))
+    assert math.isnan(back.latency_s) and back.in_rest() and not back.fell
+    back.latency_s = rec.latency_s = 0.0
+    assert back == rec
+    # A file of another version: fields this one does not know are left out.
+    assert StepRecord.from_dict({**rec.to_dict(), "extra": 1}) == rec
+
+
+def test_earlier_option_names_still_work():
+    from aslip_planner_ros.cli import build_parser
+    from aslip_planner_ros.cli.options import config_of
+
+    ap = build_parser()
+    base = ["plan", "--start", "1.1", "1", "--goal", "1.1", "1", "--out", "p.json"]
+    new = config_of(ap.parse_args([*base, "--ground-offsets", "0.07", "-0.07"]))
+    old = config_of(ap.parse_args([*base, "--disturbances", "0.07", "-0.07"]))
+    assert new == old and new.disturbances == (CaseSpec(0.07), CaseSpec(-0.07))
+    assert config_from({"disturbances": [0.07]}) == config_from({"ground_offsets": [0.07]})
+    assert config_from({"disturbances": []}) == config_from({})  # an alias not set
+    assert ap.parse_args(["experiment", "--disturbances", "all"]).case_set == "all"
+    assert ap.parse_args(["closed-loop", "--disturbance", "0.03"]).bump == 0.03
