@@ -57,7 +57,7 @@ setup(
             "colcon-output",
             "colcon-library-path",
         ],
-        "test": ["pytest", "ruff"],
+        "test": ["pytest", "pytest-xdist", "ruff"],
         # Library builds on a Dask distributed cluster (aslip library build --scheduler).
         "cluster": ["dask[distributed]"],
     },

@@ -13,11 +13,13 @@ from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.problem import CASE_PARAMS, N_FIXED_PARAMS, PHASES, build_problem
 
 NODES = (6, 10, 6)  # small, so each build takes a fraction of a second
+CONTROL_POINTS = 6
 SOFT = CaseSpec(offset=0.0, ground_stiffness=2.0, ground_damping=0.5)
 
 
 def _robust(*cases, **kw) -> PlannerConfig:
-    return PlannerConfig(method="robust", disturbances=tuple(cases), nodes=NODES, **kw)
+    kw = {"nodes": NODES, "control_points": CONTROL_POINTS, **kw}
+    return PlannerConfig(method="robust", disturbances=tuple(cases), **kw)
 
 
 def _sizes(problem) -> tuple:
@@ -45,7 +47,7 @@ def test_variable_counts_follow_the_layout():
     min_effort = build_problem(PlannerConfig(method="min_effort", nodes=NODES))
     assert _sizes(min_effort)[0] == 1 + per_phase + n
     rigid = 1 + per_phase + 2 * (NODES[1] - 1)
-    shared = PlannerConfig().control_points + 2
+    shared = CONTROL_POINTS + 2
     robust = build_problem(_robust(0.1, -0.1))
     assert _sizes(robust)[0] == shared + 3 * rigid
     soft = build_problem(_robust(0.1, SOFT))
