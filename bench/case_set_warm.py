@@ -23,8 +23,14 @@ import numpy as np
 
 from aslip_planner_ros.core.cases import case_set
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.library import GaitLibrary
-from aslip_planner_ros.core.solver import WARM_LBFGS, PlanningError, plan_step, prepare, solve_warm
+from aslip_planner_ros.core.solve.library import GaitLibrary
+from aslip_planner_ros.core.solve.solver import (
+    WARM_LBFGS,
+    PlanningError,
+    plan_step,
+    prepare,
+    solve_warm,
+)
 from aslip_planner_ros.studies.library_build import axis, build_library, grid_points
 from aslip_planner_ros.world.samples import WIDE, wide_pairs
 

@@ -29,7 +29,7 @@ from aslip_planner_ros.core.cases import case_set
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.model import Ground
 from aslip_planner_ros.core.simulate import simulate
-from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
 from aslip_planner_ros.world.samples import wide_pairs
 
 OFFSETS = (-0.1, -0.05, 0.0, 0.05, 0.1)

@@ -24,7 +24,7 @@ import numpy as np
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.gait import GaitLimits
 from aslip_planner_ros.core.simulate import simulate_many
-from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
 from aslip_planner_ros.world.samples import wide_pairs
 
 LEG = (0.8, 0.0)

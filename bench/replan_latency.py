@@ -19,9 +19,9 @@ import time
 import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.library import GaitLibrary
 from aslip_planner_ros.core.simulate import simulate_many
-from aslip_planner_ros.core.solver import PlanningError, plan_step, prepare
+from aslip_planner_ros.core.solve.library import GaitLibrary
+from aslip_planner_ros.core.solve.solver import PlanningError, plan_step, prepare
 from aslip_planner_ros.world.samples import wide_pairs
 
 

@@ -1,12 +1,14 @@
 """Solve-time benchmark: cold plans over the wide sample, and the cost of more cases.
 
 Table 1 (default): the wide sample of `aslip_planner_ros.world.samples`
-(--pairs pairs, seed 0: apex heights 1.0-1.3 l0, speeds 0.5-1.5 sqrt(g l0),
+(--pairs pairs, --seed 0: apex heights 1.0-1.3 l0, speeds 0.5-1.5 sqrt(g l0),
 one-step changes up to +-0.6 in speed and +-0.15 in height, a third of them at
 the largest change). Each pair is planned cold --repeats times per method (a
 pair's time is the median of its repeats; whole plan_step calls). Every robust
 plan is then simulated on 11 ground offsets in [-0.1, 0.1]. Pairs whose
-minimum-effort plan does not solve are listed apart.
+minimum-effort plan does not solve are listed apart; the slowest 5 robust
+pairs are listed with their iterations, IPOPT status and Hessian. A --seed
+other than 0 draws a sample of its own (one not tuned on).
 
 Table 2 (--cases): the steady gait and --sweep-pairs pairs of the wide sample,
 robust cold with 3, 5, 9 and 13 cases (evenly spaced ground offsets in
@@ -15,7 +17,7 @@ iteration.
 
 Times are medians on this machine; problem construction is paid before timing.
 
-    python bench/solve_times.py [--pairs 48] [--repeats 3]
+    python bench/solve_times.py [--pairs 48] [--repeats 3] [--seed 0]
     python bench/solve_times.py --cases [--sweep-pairs 3]
 """
 
@@ -26,27 +28,46 @@ import time
 
 import numpy as np
 
-from aslip_planner_ros.core import ipopt
 from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.simulate import simulate_many
-from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
 from aslip_planner_ros.world.samples import wide_pairs
 
 
 def timed(cfg, start, goal):
+    """(plan or None, error code, call time, the last solve's SolverStats)."""
     t0 = time.perf_counter()
     try:
         plan, code = plan_step(cfg, start, goal), ""
+        stats = plan.solver
     except PlanningError as exc:
-        plan, code = None, exc.code
-    return plan, code, time.perf_counter() - t0
+        plan, code, stats = None, exc.code, exc.stats
+    return plan, code, time.perf_counter() - t0, stats
 
 
 def solve_pair(cfg, start, goal, repeats):
-    """(plan or None, error code, median call time over the repeats)."""
+    """(plan or None, error code, median call time over the repeats, stats)."""
     runs = [timed(cfg, start, goal) for _ in range(repeats)]
-    plan, code, _ = runs[-1]
-    return plan, code, float(np.median([r[2] for r in runs]))
+    plan, code, _, stats = runs[-1]
+    return plan, code, float(np.median([r[2] for r in runs])), stats
+
+
+def slowest(pairs, rows, n=5) -> list:
+    """Lines on the n slowest pairs: time, iterations, IPOPT status, Hessian."""
+    order = sorted(range(len(rows)), key=lambda i: rows[i][2], reverse=True)[:n]
+    lines = []
+    for i in order:
+        (s, g), (plan, code, t, st) = pairs[i], rows[i]
+        what = "solved" if plan is not None else code
+        if st is None:
+            lines.append(f"  {t:7.3f} s  {s} -> {g}: {what}")
+            continue
+        lines.append(
+            f"  {t:7.3f} s  {s} -> {g}: {what}, {st.iterations} iterations, {st.status}, "
+            f"{st.hessian or 'exact'} Hessian{', warm' if st.warm_start else ''}"
+        )
+    return lines
 
 
 def pct(values, q):
@@ -73,12 +94,14 @@ def table_wide(pairs, repeats):
             f"{pct(times, 95):8.3f} {max(times):8.3f} {np.median(iters):10.0f}"
         )
     print("(robust solved counts pairs whose minimum-effort plan solves)")
+    print("slowest robust pairs (the last solve's statistics):")
+    print("\n".join(slowest(pairs, rows["robust"])))
     for (s, g), r, ok in zip(pairs, rows["robust"], me_ok):
         if r[0] is None:
             why = "min-effort fails too" if not ok else "min-effort solves"
             print(f"  robust failed: {s} -> {g}: {r[1]} after {r[2]:.2f} s ({why})")
     errors, fails = [], 0
-    for plan, _, _ in rows["robust"]:
+    for plan, *_ in rows["robust"]:
         if plan is None:
             continue
         for res in simulate_many(plan):
@@ -109,7 +132,7 @@ def table_cases(pairs):
         ipopt.solver_for(cfg)
         build = time.perf_counter() - t0
         runs = [timed(cfg, s, g) for s, g in pairs]
-        ok = [(p, t) for p, _, t in runs if p is not None]
+        ok = [(p, t) for p, _, t, _ in runs if p is not None]
         its = [p.solver.iterations for p, _ in ok]
         per_it = [1e3 * p.solver.wall_time / max(p.solver.iterations, 1) for p, _ in ok]
         med = np.median([t for _, t in ok]) if ok else float("nan")
@@ -125,13 +148,15 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=48)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0, help="of the wide sample (0: the README's)")
     ap.add_argument("--cases", action="store_true", help="the case-count sweep instead")
     ap.add_argument("--sweep-pairs", type=int, default=3)
     ns = ap.parse_args()
     if ns.cases:
         table_cases([((1.1, 1.0), (1.1, 1.0)), *wide_pairs(ns.sweep_pairs, seed=3)])
         return
-    table_wide(wide_pairs(ns.pairs), ns.repeats)
+    print(f"wide sample: {ns.pairs} pairs, seed {ns.seed}", flush=True)
+    table_wide(wide_pairs(ns.pairs, seed=ns.seed), ns.repeats)
     print("paper (MATLAB, mean): min_effort 0.90 s, robust 4.3 s")
 
 

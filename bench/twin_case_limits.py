@@ -23,7 +23,7 @@ from aslip_planner_ros.core.cases import case_set
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.model import ModelParams
 from aslip_planner_ros.core.simulate import simulate
-from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
 
 PAIRS = (((1.1, 1.0), (1.1, 1.0)), ((1.1, 1.0), (1.15, 1.1)))
 # label: (stance nodes, control points, model)

@@ -25,9 +25,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from aslip_planner_ros.core import ipopt
-from aslip_planner_ros.core import solver as S
-from aslip_planner_ros.core.library import GaitLibrary
+from aslip_planner_ros.core.nlp import ipopt
+from aslip_planner_ros.core.solve import solver as S
+from aslip_planner_ros.core.solve.library import GaitLibrary
 
 N_VARYING = 4  # start height, start speed, goal height, goal speed lead the parameters
 

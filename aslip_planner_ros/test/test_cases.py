@@ -14,14 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aslip_planner_ros.core import ipopt
 from aslip_planner_ros.core.cases import NOMINAL, CaseSetOptions, CaseSpec, case_set
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.library import GaitLibrary
 from aslip_planner_ros.core.model import ModelParams
+from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.plan import Plan, PlanFileError
 from aslip_planner_ros.core.simulate import simulate
-from aslip_planner_ros.core.solver import plan_step, plan_step_raw
+from aslip_planner_ros.core.solve.library import GaitLibrary
+from aslip_planner_ros.core.solve.solver import plan_step, plan_step_raw
 
 START, GOAL = (1.1, 1.0), (1.15, 1.1)
 LEG = (0.9, 0.0)

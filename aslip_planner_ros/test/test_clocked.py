@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 
 from aslip_planner_ros.core import simulate as simulate_module
+from aslip_planner_ros.core.clock.handover import handed_over, jump
+from aslip_planner_ros.core.clock.prediction import Prediction, Tolerance
+from aslip_planner_ros.core.clock.timing import earliest_touchdown
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.handover import handed_over, jump
 from aslip_planner_ros.core.model import ModelParams
 from aslip_planner_ros.core.plan import SetpointProfile
-from aslip_planner_ros.core.prediction import Prediction, Tolerance
-from aslip_planner_ros.core.recent import RecentSolutions
 from aslip_planner_ros.core.simulate import default_offsets, simulate
-from aslip_planner_ros.core.solver import plan_step, plan_step_raw
-from aslip_planner_ros.core.timing import earliest_touchdown
+from aslip_planner_ros.core.solve.recent import RecentSolutions
+from aslip_planner_ros.core.solve.solver import plan_step, plan_step_raw
 from aslip_planner_ros.world.samples import wide_pairs
 
 P = ModelParams()

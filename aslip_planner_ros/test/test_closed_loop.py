@@ -17,7 +17,7 @@ pytest.importorskip("rosbags")
 
 from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
 from aslip_planner_ros.core.model import Units  # noqa: E402
-from aslip_planner_ros.core.solver import plan_step  # noqa: E402
+from aslip_planner_ros.core.solve.solver import plan_step  # noqa: E402
 from aslip_planner_ros.node import convert  # noqa: E402
 from aslip_planner_ros.node.recorder_node import TOPICS  # noqa: E402
 from aslip_planner_ros.tools.bag_report import read_bag, setpoint_jumps, step_rows  # noqa: E402

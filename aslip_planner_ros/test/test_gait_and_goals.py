@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from aslip_planner_ros.core import sequence
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.gait import GaitLimits
 from aslip_planner_ros.core.plan import Plan
 from aslip_planner_ros.core.requests import ErrorCode, PlanningError
-from aslip_planner_ros.core.sequence import StepBounds, end_leg, plan_sequence, steps_needed
 from aslip_planner_ros.core.simulate import simulate, simulate_many
-from aslip_planner_ros.core.solver import plan_step
+from aslip_planner_ros.core.solve import sequence
+from aslip_planner_ros.core.solve.sequence import StepBounds, end_leg, plan_sequence, steps_needed
+from aslip_planner_ros.core.solve.solver import plan_step
 from aslip_planner_ros.world import terrain
 from aslip_planner_ros.world.schedule import GoalSchedule, ScheduleError
 

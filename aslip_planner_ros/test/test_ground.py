@@ -103,7 +103,7 @@ def test_on_an_undamped_ground_the_leg_force_builds_up_from_zero():
     # The massless contact carries nothing until the ground deflects: the
     # force starts at 0, which is a touchdown, not a leg that cannot push.
     from aslip_planner_ros.core.config import PlannerConfig
-    from aslip_planner_ros.core.solver import plan_step
+    from aslip_planner_ros.core.solve.solver import plan_step
 
     plan = plan_step(PlannerConfig(), (1.094, 0.923), (1.202, 0.909))
     for offset in (-0.05, 0.05, 0.1):

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.library import GaitLibrary, LibraryError, check_path
 from aslip_planner_ros.core.simulate import simulate_many
-from aslip_planner_ros.core.solver import check_library, plan_step
+from aslip_planner_ros.core.solve.library import GaitLibrary, LibraryError, check_path
+from aslip_planner_ros.core.solve.solver import check_library, plan_step
 from aslip_planner_ros.studies.library_build import build_library, grid_points
 
 POINTS = grid_points([1.05, 1.15], [0.9, 1.1])  # 16 start/goal pairs
@@ -109,7 +109,7 @@ def test_dask_cluster_builds_the_same_library(library, tmp_path):
 def test_library_fallback_when_the_budget_runs_out(library):
     """A budget too short for any solve: TIMEOUT, with the nearest stored robust
     plan as a flagged fallback."""
-    from aslip_planner_ros.core.solver import PlanningError
+    from aslip_planner_ros.core.solve.solver import PlanningError
 
     lib = GaitLibrary.load(library)
     start, goal = OFF_GRID[0]

@@ -12,7 +12,7 @@ from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.model import ModelParams
 from aslip_planner_ros.core.plan import Plan
 from aslip_planner_ros.core.simulate import simulate, simulate_many
-from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
 from aslip_planner_ros.world.samples import wide_pairs
 
 P = ModelParams()

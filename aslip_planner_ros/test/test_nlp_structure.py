@@ -1,4 +1,4 @@
-"""The NLP itself (core.problem), without solving it: variable and constraint
+"""The NLP itself (core.nlp.problem), without solving it: variable and constraint
 counts per case layout, rigid cases built the same whatever else is in the
 problem, the decision-vector layout and its round trip, the parameter layout.
 A constraint added or lost by mistake shows here, not only end to end."""
@@ -10,7 +10,7 @@ import pytest
 
 from aslip_planner_ros.core.cases import CaseSpec
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.problem import CASE_PARAMS, N_FIXED_PARAMS, PHASES, build_problem
+from aslip_planner_ros.core.nlp.problem import CASE_PARAMS, N_FIXED_PARAMS, PHASES, build_problem
 
 NODES = (6, 10, 6)  # small, so each build takes a fraction of a second
 CONTROL_POINTS = 6

@@ -9,7 +9,7 @@ from aslip_planner_ros.core import model as mdl
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.plan import Plan
 from aslip_planner_ros.core.simulate import default_offsets, simulate, simulate_many
-from aslip_planner_ros.core.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
 
 TOL = 1e-3
 

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core a
 rclpy = pytest.importorskip("rclpy")
 
 from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
-from aslip_planner_ros.core.library import GaitLibrary  # noqa: E402
+from aslip_planner_ros.core.solve.library import GaitLibrary  # noqa: E402
 
 from .ros_harness import (  # noqa: E402
     PlannerClient,

@@ -26,7 +26,7 @@ from rclpy.qos import DurabilityPolicy, ReliabilityPolicy  # noqa: E402
 from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
 from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.requests import ErrorCode  # noqa: E402
-from aslip_planner_ros.core.solver import plan_step  # noqa: E402
+from aslip_planner_ros.core.solve.solver import plan_step  # noqa: E402
 from aslip_planner_ros.node import convert  # noqa: E402
 
 from .ros_harness import (  # noqa: E402

@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from aslip_planner_ros.core import ipopt
 from aslip_planner_ros.core.cases import NOMINAL, CaseSpec
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.methods import METHOD_NAMES, METHODS, method_of
+from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.options import config_from
-from aslip_planner_ros.core.planner import Planner
 from aslip_planner_ros.core.simulate import simulate, simulate_case
-from aslip_planner_ros.core.solver import plan_step
+from aslip_planner_ros.core.solve.planner import Planner
+from aslip_planner_ros.core.solve.solver import plan_step
 from aslip_planner_ros.tools.step_record import StepRecord, read_steps
 
 START, GOAL = (1.1, 1.0), (1.15, 1.2)

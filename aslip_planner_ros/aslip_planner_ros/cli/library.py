@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..core.cases import CASE_SETS, case_set
 from ..core.config import METHODS, PlannerConfig
-from ..core.library import GaitLibrary, LibraryError
+from ..core.solve.library import GaitLibrary, LibraryError
 from ..errors import CliError
 from ..world.samples import WIDE
 

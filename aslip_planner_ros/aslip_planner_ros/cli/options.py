@@ -46,7 +46,7 @@ def config_of(ns):
 
 def plan_or_fail(cfg, start, goal, leg=None):
     """solver.plan_step, its PlanningError a CliError with the exit status of its code."""
-    from ..core.solver import PlanningError, plan_step
+    from ..core.solve.solver import PlanningError, plan_step
 
     try:
         return plan_step(cfg, start, goal, leg=leg)

@@ -76,10 +76,10 @@ def gait_line(figures: dict) -> str:
 
 
 def cmd_plan_sequence(ns) -> int:
-    """Steps from start to goal through intermediate apexes (core.sequence)."""
-    from ..core.sequence import StepBounds, plan_sequence, steps_needed
+    """Steps from start to goal through intermediate apexes (core.solve.sequence)."""
     from ..core.simulate import simulate_many
-    from ..core.solver import PlanningError
+    from ..core.solve.sequence import StepBounds, plan_sequence, steps_needed
+    from ..core.solve.solver import PlanningError
 
     cfg = config_of(ns)
     bounds = StepBounds(*ns.step_bounds)

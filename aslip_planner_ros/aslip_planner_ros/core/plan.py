@@ -205,7 +205,7 @@ class Plan:
     start_leg: str = "free"
     # gait figures (core.gait.METRICS): {"worst": {...}, "cases": [{...}, ...]}
     gait: dict = field(default_factory=dict)
-    # Goals beyond one step (core.sequence): this plan is the first of
+    # Goals beyond one step (core.solve.sequence): this plan is the first of
     # steps_to_goal steps towards final_goal (None: goal itself).
     steps_to_goal: int = 1
     final_goal: tuple | None = None

@@ -151,7 +151,7 @@ def statistics_msg(
 
 
 GAIT_FIELDS = {"peak_leg_force": "force", "min_leg_length": "length", "max_compression": "length"}
-# PlanStatistics fields of core.prediction.Prediction.errors (height, speed, set point)
+# PlanStatistics fields of core.clock.prediction.Prediction.errors (height, speed, set point)
 PREDICTION_FIELDS = {
     "prediction_height_error": "length",
     "prediction_speed_error": "speed",

@@ -10,12 +10,12 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.parameter import Parameter
 
-from ..core import timing
+from ..core.clock import timing
+from ..core.clock.prediction import Tolerance
 from ..core.config import FALLBACKS, PlannerConfig
 from ..core.model import Units
 from ..core.options import OPTION_ALIASES, OPTIONS, Option, config_from
-from ..core.prediction import Tolerance
-from ..core.sequence import StepBounds
+from ..core.solve.sequence import StepBounds
 
 
 def _float(lo, hi, text):
@@ -72,7 +72,7 @@ PLANNER_PARAMETERS = {
             600.0,
             "time for one plan call [s]; 0 = the touchdown deadline: the earliest touchdown "
             "of the start's leg state (a straight leg at its set point) on the highest case "
-            "ground, less 0.02 s (core.timing), none when the start carries no leg state "
+            "ground, less 0.02 s (core.clock.timing), none when the start carries no leg state "
             "(no plan is in force yet); < 0 = no limit",
         ),
     ),

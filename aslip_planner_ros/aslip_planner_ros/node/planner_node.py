@@ -40,12 +40,12 @@ from rclpy.task import Future as RclpyFuture
 from rclpy.wait_for_message import wait_for_message
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core import timing
+from ..core.clock import timing
+from ..core.clock.prediction import KEEP_FRACTION, Prediction
 from ..core.config import FALLBACKS, METHODS
-from ..core.library import check_path
 from ..core.plan import Plan
-from ..core.prediction import KEEP_FRACTION, Prediction
 from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
+from ..core.solve.library import check_path
 from . import convert
 from .params import (
     ALIAS_PARAMETERS,

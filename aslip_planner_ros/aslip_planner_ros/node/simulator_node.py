@@ -30,8 +30,8 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..core.handover import handed_over
-from ..core.handover import jump as handover_jump
+from ..core.clock.handover import handed_over
+from ..core.clock.handover import jump as handover_jump
 from ..core.model import Ground, ModelParams, Units
 from ..core.simulate import simulate
 from ..tools.step_record import StepRecord

@@ -29,7 +29,7 @@ from concurrent.futures import Future
 from dataclasses import dataclass, field
 
 from ..core.requests import ErrorCode
-from ..core.threads import one_thread_per_solver
+from ..core.solve.threads import one_thread_per_solver
 
 PROGRESS_PERIOD_S = 0.05  # at most one progress message per this interval
 RESPAWN_WAIT_S = 5.0  # longest wait of a job for the replacement of a dead child
@@ -288,7 +288,7 @@ def _serve(req, rep) -> None:
 
 
 def _run(state, kind: str, kwargs: dict, monitor) -> dict:
-    from ..core.ipopt import monitored
+    from ..core.nlp.ipopt import monitored
 
     with monitored(monitor):
         if kind == "prepare":
@@ -337,7 +337,7 @@ class _ChildState:
     layout) and the one thread that writes library files, in order."""
 
     def __init__(self):
-        from ..core.planner import Planner
+        from ..core.solve.planner import Planner
 
         self.planner = Planner()
         self._saves = None
@@ -364,16 +364,16 @@ def solve(
 ) -> dict:
     """A plan dict (with the reason when it is a fallback) or an error dict.
     With step_bounds (height, speed), goals beyond them are planned towards
-    through intermediate apexes (core.sequence). With warm_recent, the latest
+    through intermediate apexes (core.solve.sequence). With warm_recent, the latest
     solution of the same NLP layout (kept in this process: a prepared step,
     or the step before) is tried as a warm start before the library's
     entries, and this solve's is kept in turn. With learn, a plan solved
     cold is added to the library, whose file a background thread then
     rewrites (atomically), after the answer."""
     from ..core.config import PlannerConfig
-    from ..core.library import LibraryError
-    from ..core.sequence import StepBounds
-    from ..core.solver import PlanningError
+    from ..core.solve.library import LibraryError
+    from ..core.solve.sequence import StepBounds
+    from ..core.solve.solver import PlanningError
 
     planner = state.planner
     cfg = PlannerConfig.from_dict(config)
@@ -416,7 +416,7 @@ def prepare(
     a warning when the library cannot serve the config, an error code and
     reason when it is no library this planner can use."""
     from ..core.config import PlannerConfig
-    from ..core.library import LibraryError
+    from ..core.solve.library import LibraryError
 
     cfg = PlannerConfig.from_dict(config)
     try:
@@ -436,7 +436,7 @@ def prepare(
 def _save(lib, path: str) -> None:
     """A library file rewrite, in the save thread: a refusal is reported on
     the solver process's stderr (the node's log), the entries stay in memory."""
-    from ..core.library import LibraryError
+    from ..core.solve.library import LibraryError
 
     try:
         lib.save(path)

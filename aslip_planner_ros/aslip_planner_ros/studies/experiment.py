@@ -13,7 +13,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..core.threads import one_thread_per_solver
+from ..core.solve.threads import one_thread_per_solver
 from .progress import show_progress
 
 # Grid (the paper does not give its values): apex heights 5-25 % above the
@@ -44,7 +44,7 @@ def run_task(pair_id, start, goal, method, offsets, case_set="height") -> dict:
     case_set other than "height": the disturbance study's methods and
     simulation grid (disturbance_study)."""
     from ..core.simulate import simulate_many
-    from ..core.solver import PlanningError
+    from ..core.solve.solver import PlanningError
     from . import disturbance_study as study
 
     rec = {"pair": pair_id, "method": method, "start": list(start), "goal": list(goal)}
@@ -81,7 +81,7 @@ _PLANNER = None  # this worker process's planner.Planner: its solvers, kept betw
 def _planner():
     global _PLANNER
     if _PLANNER is None:
-        from ..core.planner import Planner
+        from ..core.solve.planner import Planner
 
         _PLANNER = Planner()
     return _PLANNER

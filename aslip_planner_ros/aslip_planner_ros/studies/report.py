@@ -204,7 +204,7 @@ def write_figures(records, folder, example=((1.1, 1.0), (1.1, 1.0))) -> list:
     from ..core.config import PlannerConfig
     from ..core.plotting import plot_plan, plot_simulation
     from ..core.simulate import simulate_many
-    from ..core.solver import plan_step
+    from ..core.solve.solver import plan_step
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -7,7 +7,7 @@ Units are the caller's (the simulator node uses SI: m and m/s). Three kinds:
     ramp      a target approached from the first apex by at most a rate per
               step in height and in speed (then held)
 A goal far from the apex is the planner's to split into steps
-(core.sequence); a ramp does the splitting in the schedule instead.
+(core.solve.sequence); a ramp does the splitting in the schedule instead.
 """
 
 from __future__ import annotations

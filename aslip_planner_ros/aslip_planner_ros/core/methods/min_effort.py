@@ -10,13 +10,13 @@ import math
 import casadi as ca
 import numpy as np
 
-from .. import ipopt
 from ..cases import NOMINAL
 from ..model import FREE_LEG
+from ..nlp import ipopt
+from ..nlp.problem import NlpInput, sag, stop_in_range
+from ..nlp.readout import nominal_accel, published_profile
+from ..nlp.seed import passive_seed
 from ..plan import CaseTrajectory, SetpointProfile, TouchdownSchedule
-from ..problem import NlpInput, sag, stop_in_range
-from ..readout import nominal_accel, published_profile
-from ..seed import passive_seed
 from ..setpoint import node_interval_setpoint, piecewise_linear_accel
 from .base import PlanMethod
 

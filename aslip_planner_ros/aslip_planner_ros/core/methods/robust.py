@@ -8,12 +8,13 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .. import gait, ipopt
+from .. import gait
 from ..cases import NOMINAL, dedupe, own_touchdowns, touchdown_twin
 from ..model import FREE_LEG
+from ..nlp import ipopt
+from ..nlp.problem import PHASES, NlpInput, sag, stop_in_range
+from ..nlp.readout import nominal_accel, published_profile
 from ..plan import TouchdownSchedule
-from ..problem import PHASES, NlpInput, sag, stop_in_range
-from ..readout import nominal_accel, published_profile
 from ..requests import ErrorCode, failure_code
 from ..setpoint import TruncatedPowerBasis, interpolant
 from .base import PlanMethod

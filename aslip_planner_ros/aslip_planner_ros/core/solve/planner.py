@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import os
 
-from . import ipopt, sequence, solver
-from .config import PlannerConfig
+from ..config import PlannerConfig
+from ..nlp import ipopt
+from . import sequence, solver
 from .library import GaitLibrary, check_path
 from .recent import RecentSolutions
 

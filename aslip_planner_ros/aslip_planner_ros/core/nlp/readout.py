@@ -7,13 +7,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.interpolate import PPoly
 
-from . import gait
-from .plan import CaseTrajectory, Plan, SetpointProfile
+from .. import gait
+from ..plan import CaseTrajectory, Plan, SetpointProfile
+from ..setpoint import braking_tail, held_from, rest_then_join
 from .problem import PHASES
-from .setpoint import braking_tail, held_from, rest_then_join
 
 if TYPE_CHECKING:  # the config refers to the methods, which build on this module
-    from .config import PlannerConfig
+    from ..config import PlannerConfig
     from .ipopt import RawSolution
 
 # How long the published set point shows the held leg state after its tail [sqrt(l0/g)].

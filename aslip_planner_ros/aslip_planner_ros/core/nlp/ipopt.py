@@ -20,12 +20,12 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from .plan import SolverStats
+from ..plan import SolverStats
+from ..requests import ErrorCode, PlanningError, failure_code
 from .problem import Problem, build_problem
-from .requests import ErrorCode, PlanningError, failure_code
 
 if TYPE_CHECKING:  # the config refers to the methods, which build on this module
-    from .config import PlannerConfig
+    from ..config import PlannerConfig
 
 # Solver modes: a cold start, a warm start with the exact Hessian, and a warm
 # start with an L-BFGS Hessian capped at config.quasi_newton_warm_iter iterations.

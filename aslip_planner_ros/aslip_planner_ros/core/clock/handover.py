@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plan import Plan
+from ..plan import Plan
 
 
 @dataclass

@@ -39,11 +39,11 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
-from . import model as mdl
-from .cases import CaseSpec, case_layout, touchdown_twin
+from .. import model as mdl
+from ..cases import CaseSpec, case_layout, touchdown_twin
 
 if TYPE_CHECKING:  # the config refers to the methods, which build on this module
-    from .config import PlannerConfig
+    from ..config import PlannerConfig
 
 PHASES = ("descent", "stance", "ascent")
 BODY = ("x", "y", "vx", "vy")

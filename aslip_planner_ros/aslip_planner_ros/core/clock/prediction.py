@@ -88,8 +88,8 @@ def next_apex(plan, apex=None) -> tuple:
     start): its goal, corrected for the part of a start error that an
     open-loop step passes on (a start-speed error mostly). The goal where the
     simulation does not get there."""
-    from .requests import PlanningError, check_apex
-    from .simulate import simulate
+    from ..requests import PlanningError, check_apex
+    from ..simulate import simulate
 
     if apex is None:
         return tuple(plan.goal)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from .model import ModelParams
+from ..model import ModelParams
 
 # Kept back from the touchdown deadline [s]: the answer's transport to the
 # actuator and its switch to the new plan.

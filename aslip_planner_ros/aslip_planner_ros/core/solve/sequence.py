@@ -18,7 +18,7 @@ import math
 import time
 from dataclasses import dataclass
 
-from .requests import ErrorCode, PlanningError, check_apex
+from ..requests import ErrorCode, PlanningError, check_apex
 from .solver import plan_step_raw
 
 # Failures after which a goal is split into more steps.

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import model as mdl
+from .. import model as mdl
 
 SEED_R0 = mdl.FREE_LEG[0]
 

@@ -9,7 +9,7 @@ either does).
 
 from __future__ import annotations
 
-from .config import PlannerConfig
+from ..config import PlannerConfig
 from .library import LibraryEntry
 
 # A recent solution warm-starts a request only when its start and goal are

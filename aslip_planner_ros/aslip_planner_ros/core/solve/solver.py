@@ -1,0 +1,231 @@
+"""Solve strategy: warm starts, deadlines, leg resets and fallbacks.
+
+The other jobs live in their own modules: request checks and error codes in
+`requests` (no CasADi), IPOPT plumbing and caches in `ipopt`, each method's
+NLP input, seed and cold solve in `methods`, the plan read-out in `readout`.
+This module is the planner's entry point (plan_step; planner.Planner owns
+the built solvers for a caller that keeps them).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import FALLBACKS, METHODS, PlannerConfig
+from ..methods.min_effort import MinEffort, solve_min_effort
+from ..model import FREE_LEG
+from ..nlp import ipopt
+from ..nlp.ipopt import WARM, WARM_LBFGS, Deadline, RawSolution, solve_failure
+from ..nlp.readout import extract_plan
+from ..plan import Plan
+from ..requests import ErrorCode, PlanningError, RequestLimits, check_apex, check_leg
+
+__all__ = [
+    "ErrorCode",
+    "PlanningError",
+    "RequestLimits",
+    "check_apex",
+    "plan_step",
+    "plan_step_raw",
+    "prepare",
+    "solve_failure",
+    "solve_min_effort",
+]
+
+# Time kept back from a request's budget for its fallback plan and read-out [s]:
+# a minimum-effort solve takes 25-65 ms here (the wide sample's large changes).
+FALLBACK_RESERVE_S = 0.1
+# The fallback is stopped no earlier than this after the robust attempt [s]: a
+# plan somewhat late beats none (the budget's end alone cut off slow ones).
+FALLBACK_MIN_S = 0.5
+
+
+def make_params(config, start, goal, span=1.0, leg=FREE_LEG) -> np.ndarray:
+    return ipopt.problem_for(config).params(start, goal, span=span, leg=leg)
+
+
+def prepare(config: PlannerConfig, library=None, leg_states=False, warm=False) -> None:
+    """Build every NLP and IPOPT solver a request may need, so that none pays
+    for it (building the robust solvers takes seconds): the cold path's (which
+    includes the minimum-effort fallback's), by planning one step, and the warm
+    modes' when the library serves config or warm is set (warm starts from
+    recent solutions, recent.RecentSolutions); with leg_states, the same again
+    for requests that give the start leg state (their constraints differ)."""
+    for leg in (None, FREE_LEG) if leg_states else (None,):
+        try:
+            plan_step(config, (1.1, 1.0), (1.1, 1.0), leg=leg)
+        except PlanningError:
+            pass  # the solvers are built whether or not this step converges
+        cfg = config.with_(fixed_start_leg=leg is not None)
+        if warm or (library is not None and library.serves(cfg)):
+            for mode in (WARM_LBFGS, WARM) if cfg.quick_warm_used else (WARM,):
+                ipopt.solver_for(cfg, mode)
+
+
+def check_library(config: PlannerConfig, library) -> None:
+    """LibraryError unless the library's entries, for each method whose NLP
+    it serves, have that NLP's numbers of variables and constraints."""
+    for method in METHODS:
+        cfg = config.with_(method=method)
+        if library.serves(cfg):
+            nlp = ipopt.problem_for(cfg).nlp
+            library.check_widths(method, nlp["x"].numel(), nlp["g"].numel())
+
+
+def plan_step(
+    config: PlannerConfig, start, goal, library=None, budget_s=None, fallback="none", leg=None
+) -> Plan:
+    """Plan one step from an apex to the next. Raises PlanningError.
+
+    With a GaitLibrary built for the same configuration, the solve starts from
+    the nearest library solutions (primal and dual); if none of those
+    converges it falls back to the cold path, so a library never loses a plan.
+
+    budget_s bounds the whole call (wall clock). When the robust plan is not
+    ready in time the answer is PlanningError TIMEOUT; with fallback
+    "min_effort" or "library" the error carries a fallback plan of that kind
+    (Plan.fallback says which; it is not robust to ground height errors).
+
+    leg = (r0, r0') starts the step from that leg state (the actuator's at the
+    start apex, so that the plan continues the one before it) instead of a
+    free one the step must return to; both methods, every robust case.
+    """
+    return plan_step_raw(config, start, goal, library, budget_s, fallback, leg)[0]
+
+
+def plan_step_raw(
+    config: PlannerConfig,
+    start,
+    goal,
+    library=None,
+    budget_s=None,
+    fallback="none",
+    leg=None,
+    leg_reset=True,
+):
+    """plan_step, returning (plan, the RawSolution it was read from); with
+    leg_reset False, no free-leg retry when no plan starts from leg."""
+    try:
+        config.validate()
+    except ValueError as exc:
+        raise PlanningError(ErrorCode.INVALID_PARAMETERS, str(exc)) from None
+    _check_budget(budget_s, fallback)
+    start, goal = check_apex("start", start), check_apex("goal", goal)
+    if leg is not None:
+        leg = check_leg(leg, config.model)
+    robust = config.plan_method.has_fallback
+    reserve = FALLBACK_RESERVE_S if robust and fallback != "none" else 0.0
+    final = Deadline(budget_s)
+    deadline = Deadline(None if budget_s is None else budget_s - reserve)
+    try:
+        return _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset)
+    except PlanningError as exc:
+        if robust and exc.code == ErrorCode.TIMEOUT and fallback != "none":
+            left = Deadline(max(final.left(), FALLBACK_MIN_S))
+            cfg = config.with_(fixed_start_leg=leg is not None)
+            exc.fallback = _fallback(cfg, start, goal, library, fallback, left, leg)
+        raise
+
+
+def _check_budget(budget_s, fallback: str) -> None:
+    if fallback not in FALLBACKS:
+        raise PlanningError(
+            ErrorCode.INVALID_PARAMETERS,
+            f"fallback must be one of {FALLBACKS}, got {fallback!r}",
+        )
+    b = budget_s
+    if b is not None and not (np.isfinite(b) and b > 0):
+        raise PlanningError(
+            ErrorCode.INVALID_PARAMETERS, f"time budget must be a positive number, got {b!r}"
+        )
+
+
+# Failures after which a step that was asked to start from a given leg state
+# is planned again from a free one (the leg then jumps: Plan.start_leg "reset").
+LEG_RESET_CODES = (ErrorCode.INFEASIBLE, ErrorCode.NOT_CONVERGED)
+
+
+def _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset=True):
+    """_solve from the given leg state; when no plan starts from it (after a
+    large apex error, say), from a free leg, flagged, rather than no plan."""
+    if leg is None:
+        return _solve(config.with_(fixed_start_leg=False), start, goal, library, deadline)
+    try:
+        plan, raw = _solve(config.with_(fixed_start_leg=True), start, goal, library, deadline, leg)
+    except PlanningError as exc:
+        if not leg_reset or exc.code not in LEG_RESET_CODES or deadline.passed():
+            raise
+        free = config.with_(fixed_start_leg=False)
+        plan, raw = _solve(free, start, goal, library, deadline)
+        plan.start_leg = "reset"
+        return plan, raw
+    plan.start_leg = "given"
+    return plan, raw
+
+
+def _solve(config, start, goal, library, deadline, leg=None):
+    if library is not None and library.serves(config):
+        entries = library.nearest(config.method, start, goal, config=config)
+        for mode, entry in _warm_attempts(config, entries):
+            try:
+                raw = solve_warm(config, start, goal, entry, mode, deadline, leg)
+            except RuntimeError:  # an entry CasADi refuses: the cold path still plans
+                continue
+            if raw.stats.success:
+                return finish(config, raw, start, goal), raw
+            _raise_if_past(deadline, raw)
+    cfg, raw = config.plan_method.solve_cold(config, start, goal, deadline, leg)
+    return finish(cfg, raw, start, goal), raw
+
+
+def _raise_if_past(deadline: Deadline, raw: RawSolution) -> None:
+    if deadline.passed():
+        raise PlanningError(
+            ErrorCode.TIMEOUT, "the time budget ran out during the warm starts", raw.stats
+        )
+
+
+def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=None):
+    """The plan a caller accepts when the robust one is not ready in time."""
+    if kind == "library":
+        # The stored plans of a gait library (recent.RecentSolutions wraps one).
+        library = getattr(library, "library", library)
+        if library is None or not library.serves(config):
+            return None
+        entries = library.nearest(config.method, start, goal, k=1)
+        if not entries:
+            return None
+        plan = library.plan(config.method, entries[0].index)
+    else:
+        cfg = config.with_(method=MinEffort.name)
+        raw = solve_min_effort(cfg, start, goal, leg=leg, deadline=deadline)
+        if not raw.stats.success:
+            return None
+        plan = extract_plan(cfg, raw, start, goal)
+        plan.start_leg = "free" if leg is None else "given"
+    plan.fallback = kind
+    return plan
+
+
+def _warm_attempts(config: PlannerConfig, entries: list) -> list:
+    """(mode, entry) in the order tried: the quick L-BFGS attempt from the
+    nearest entry, then exact-Hessian starts from each entry."""
+    first = [(WARM_LBFGS, entries[0])] if config.quick_warm_used and entries else []
+    return first + [(WARM, e) for e in entries]
+
+
+def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None, leg=None):
+    """Re-solve from a stored solution: its x, multipliers and control span
+    (a RawSolution); with leg, from that leg state (config.fixed_start_leg)."""
+    params = make_params(config, start, goal, span=entry.span, leg=leg or FREE_LEG)
+    lam = (entry.lam_x, entry.lam_g)
+    raw = ipopt.solve(config, params, entry.x, lam=lam, mode=mode, deadline=deadline)
+    raw.stats.warm_start = True
+    raw.stats.hessian = "lbfgs" if mode == WARM_LBFGS else "exact"
+    return raw
+
+
+def finish(config, raw: RawSolution, start, goal) -> Plan:
+    if not raw.stats.success:
+        raise solve_failure(raw.stats, "", "solver did not converge")
+    return extract_plan(config, raw, start, goal)
