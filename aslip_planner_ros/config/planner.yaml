@@ -1,9 +1,11 @@
 # Defaults of the planner node (aslip_planner). Topics are SI; the model
 # parameters (stiffness, damping, accel_limit, ground_offsets) are nondimensional.
 # While configured only method, time_budget, fallback, prepare_next,
-# prepare_ahead, prediction_tolerance, apex_vz_tolerance, plan_from_leg_state, multi_step and
-# step_bounds can be changed (params.LIVE_PARAMETERS); the rest while unconfigured.
-aslip_planner:
+# prepare_ahead, prediction_tolerance, apex_vz_tolerance, plan_from_leg_state, multi_step,
+# step_bounds and apex_frames can be changed (params.LIVE_PARAMETERS); the rest while
+# unconfigured, except diagnostics_rate, warm_up, autostart, library and library_learn:
+# read-only, set at launch.
+/**:  # every node that reads this file, whatever its name and namespace
   ros__parameters:
     method: robust              # robust | min_effort
     ground_offsets: [0.10, 0.05, -0.05, -0.10]  # ground-height offsets of the robust cases [l0]
@@ -34,6 +36,7 @@ aslip_planner:
     prediction_tolerance: [0.005, 0.001, 1.0e-6]  # request - prediction: height [m], speed [m/s], leg [m, m/s]
     fallback: none              # none | min_effort | library: answered (flagged) when the robust plan is late
     apex_vz_tolerance: 0.05     # [m/s]
+    apex_frames: [map, odom, ""]  # frames a request's apexes may name ("" = none given)
     diagnostics_rate: 2.0       # [Hz]
     quasi_newton_warm_iter: 25  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
     warm_up: true               # configure builds every solver (else the first request does)

@@ -7,7 +7,7 @@ qos: {reliability: reliable, durability: volatile, depth: 10}
 meaning: "The robot's state at the flight apex it is in: the start of a plan when a PlanStep request names none. (The simulator publishes it at every apex.)"
 fields:
   header.stamp: {meaning: "time of the apex; the plan's time origin (its trajectories are stamped with it); 0 is refused (INVALID_STAMP)", units: s}
-  header.frame_id: {meaning: "frame of the forward speed: map, or empty (anything else: INVALID_FRAME)", units: "-"}
+  header.frame_id: {meaning: "frame of the forward speed: one of the planner's apex_frames (default map, odom, or empty; anything else: INVALID_FRAME)", units: "-"}
   height: {meaning: apex height above the ground expected under the next step, units: m}
   speed: {meaning: forward speed, units: m/s}
   vertical_speed: {meaning: "must be ~0 (|vz| <= parameter apex_vz_tolerance)", units: m/s}

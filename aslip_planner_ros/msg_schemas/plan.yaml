@@ -47,4 +47,4 @@ errors:
   INACTIVE: the node is not active (configure and activate it through its lifecycle services)
   CANCELED: "the action goal was canceled (plan_step), or the node is shutting down (SIGINT/SIGTERM during a solve: the solve is stopped and the call answered before the process exits)"
   INVALID_STAMP: "the start's header.stamp is 0; it must be the apex time (the plan's time origin)"
-  INVALID_FRAME: "the start's or the goal's header.frame_id is neither 'map' nor empty"
+  INVALID_FRAME: "the start's or the goal's header.frame_id is not one of the planner's apex_frames (default map, odom, empty)"

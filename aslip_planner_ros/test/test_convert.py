@@ -68,7 +68,7 @@ def test_config_file_gives_every_parameter_its_declared_default():
     from aslip_planner_ros.node.params import PLANNER_PARAMETERS
 
     path = Path(__file__).parents[1] / "config" / "planner.yaml"
-    params = yaml.safe_load(path.read_text())["aslip_planner"]["ros__parameters"]
+    params = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
     assert params.keys() == PLANNER_PARAMETERS.keys()
     for name, (default, _descriptor) in PLANNER_PARAMETERS.items():
         assert params[name] == pytest.approx(default), name
@@ -88,3 +88,23 @@ def test_statistics_carry_the_gait_figures_and_the_step_goal_in_si(robust_plan):
     assert msg.step_goal_speed == pytest.approx(1.2 * math.sqrt(9.81 * 0.9))
     none = convert.statistics_msg(None, 0.2, None, {"status": "Infeasible"}, UNITS)
     assert none.steps_to_goal == 0 and math.isnan(none.peak_leg_force)
+
+
+def test_apex_frames_are_map_odom_or_none_unless_set_otherwise():
+    from aslip_planner_ros.core.requests import ErrorCode
+    from aslip_planner_ros.node.params import PLANNER_PARAMETERS, settings_from
+
+    msg = convert.apex_msg(1.1, 1.0, UNITS, 1, frame="odom")
+    convert.check_header("start", msg, stamped=True)  # REP 105's odom by default
+    msg.header.frame_id = "base_link"
+    with pytest.raises(convert.HeaderError) as err:
+        convert.check_header("start", msg, stamped=True)
+    assert err.value.code == ErrorCode.INVALID_FRAME and "'map', 'odom', ''" in str(err.value)
+    msg.header.frame_id = "odom"
+    with pytest.raises(convert.HeaderError):
+        convert.check_header("start", msg, stamped=True, frames=("map",))
+    values = {name: default for name, (default, _) in PLANNER_PARAMETERS.items()}
+    assert settings_from(values).apex_frames == ("map", "odom", "")
+    assert settings_from({**values, "apex_frames": ["map"]}).apex_frames == ("map",)
+    with pytest.raises(ValueError, match="at least one frame"):
+        settings_from({**values, "apex_frames": []})

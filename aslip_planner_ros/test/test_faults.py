@@ -10,7 +10,9 @@ import json
 import math
 import os
 import signal
+import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
@@ -186,7 +188,7 @@ def _burst_of_thirty_calls_is_answered(planner):
     # server has discovered the caller's reply reader is lost (a DDS discovery
     # race, more likely on a loaded machine). So each caller first gets one
     # quick answer (INVALID_FRAME, no solve) before the burst.
-    quick = client.request(client.apex(1.1, V, frame="odom"), STEADY[1])
+    quick = client.request(client.apex(1.1, V, frame="base_link"), STEADY[1])
     for c in [*callers, bursty]:
         assert any(client.wait_done(c.call_async(quick), timeout=5) for _ in range(6))
     for source in ("thirty callers", "one caller"):
@@ -218,14 +220,17 @@ def _apex_stamp_and_frame_are_checked(planner):
     n_before = len(client.setpoints)
     res = client.call(client.apex(1.1, V, stamp_ns=0), STEADY[1])
     assert code_name(res) == "INVALID_STAMP" and "stamp" in res.message
-    res = client.call(client.apex(1.1, V, frame="odom"), STEADY[1])
-    assert code_name(res) == "INVALID_FRAME" and "'odom'" in res.message
-    res = client.call(STEADY[0], client.apex(1.1, V, frame="base_link"))
+    res = client.call(client.apex(1.1, V, frame="base_link"), STEADY[1])
+    assert code_name(res) == "INVALID_FRAME" and "'base_link'" in res.message
+    assert "'odom'" in res.message  # the message names the frames it takes
+    res = client.call(STEADY[0], client.apex(1.1, V, frame="laser"))
     assert code_name(res) == "INVALID_FRAME"
     empty = client.apex(1.1, V, frame="")
     assert code_name(client.call(empty, empty)) == "SUCCESS"  # '' is documented
+    odom = client.apex(1.1, V, frame="odom")  # REP 105: the continuous estimate's frame
+    assert code_name(client.call(odom, STEADY[1])) == "SUCCESS"
     time.sleep(0.3)
-    assert len(client.setpoints) == n_before + 1  # only the valid request published
+    assert len(client.setpoints) == n_before + 2  # only the valid requests published
     # Stamps that are no time: negative, or nanoseconds of a second and more.
     for stamp in ((-5, 0), (5, 3_000_000_000)):
         bad = client.apex(1.1, V)
@@ -343,6 +348,56 @@ def test_files_and_values_the_node_cannot_use_are_refused(ros, tmp_path):
         assert code_name(client.call(*STEADY)) == "INACTIVE"
         assert not (tmp_path / "missing").exists()
     finally:
+        assert stop(proc) == 0, log.read_text()[-2000:]
+
+
+def test_the_params_file_applies_under_any_name_and_start_up_values_are_read_only(ros, tmp_path):
+    """The shipped params file is keyed /**: a planner renamed and put in a
+    namespace reads it (a copy with four values changed). A start-up-only
+    parameter refuses a change rather than ignoring it; apex_frames is
+    checked when set and applies to the next request."""
+    import yaml
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.parameter import Parameter, parameter_value_to_python
+
+    from aslip_planner_ros.tools.closed_loop import node_command
+
+    client = ros[0]
+    shipped = Path(__file__).parents[1] / "config" / "planner.yaml"
+    config = yaml.safe_load(shipped.read_text())
+    config["/**"]["ros__parameters"].update(
+        diagnostics_rate=7.0, apex_frames=["map"], method="min_effort", warm_up=False
+    )
+    path = tmp_path / "planner.yaml"
+    path.write_text(yaml.safe_dump(config))
+    cmd = node_command("planner_node", {}, str(path))
+    cmd += ["-r", "__ns:=/robot1", "-r", "__node:=leg_planner"]
+    log = tmp_path / "renamed.log"
+    with open(log, "w") as out:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT)
+    node = client.node
+    get = node.create_client(GetParameters, "/robot1/leg_planner/get_parameters")
+    put = node.create_client(SetParameters, "/robot1/leg_planner/set_parameters")
+    try:
+        assert get.wait_for_service(timeout_sec=30), log.read_text()[-2000:]
+        names = ["diagnostics_rate", "apex_frames", "method", "warm_up"]
+        got = client.wait(get.call_async(GetParameters.Request(names=names)))
+        values = [parameter_value_to_python(v) for v in got.values]
+        assert values == [7.0, ["map"], "min_effort", False], values
+
+        def set_one(name, value):
+            msg = Parameter(name, value=value).to_parameter_msg()
+            res = client.wait(put.call_async(SetParameters.Request(parameters=[msg])))
+            return res.results[0].successful, res.results[0].reason
+
+        for name, value in (("diagnostics_rate", 1.0), ("warm_up", True), ("autostart", True)):
+            ok, reason = set_one(name, value)
+            assert not ok and "read-only" in reason, (name, reason)
+        ok, reason = set_one("apex_frames", ["odom", ""])
+        assert ok, reason
+    finally:
+        node.destroy_client(get)
+        node.destroy_client(put)
         assert stop(proc) == 0, log.read_text()[-2000:]
 
 

@@ -62,7 +62,10 @@ def duration_to_seconds(d: Duration) -> float:
     return d.sec + d.nanosec * 1e-9
 
 
-APEX_FRAMES = ("map", "")  # the frames an ApexState may name
+# The frames an ApexState may name by default ('' = none given): a world-fixed
+# frame, map or odom (REP 105: odom is where a robot's continuous state
+# estimate lives); the planner node's parameter apex_frames sets them.
+APEX_FRAMES = ("map", "odom", "")
 
 
 class HeaderError(MessageError):
@@ -73,14 +76,15 @@ class HeaderError(MessageError):
         self.code = code
 
 
-def check_header(name: str, msg: ApexState, stamped: bool) -> None:
-    """The frame must be one of APEX_FRAMES and a stamp normalised (sec >= 0,
+def check_header(name: str, msg: ApexState, stamped: bool, frames=APEX_FRAMES) -> None:
+    """The frame must be one of frames and a stamp normalised (sec >= 0,
     nanosec < 1e9); with stamped, the stamp must be set (it is the plan's
     time origin: 0 would publish a plan from 1970)."""
-    if msg.header.frame_id not in APEX_FRAMES:
+    if msg.header.frame_id not in frames:
         raise HeaderError(
             ErrorCode.INVALID_FRAME,
-            f"{name} is in frame {msg.header.frame_id!r}; the planner takes 'map' or ''",
+            f"{name} is in frame {msg.header.frame_id!r}; the planner takes "
+            + ", ".join(repr(f) for f in frames),
         )
     stamp = msg.header.stamp
     if stamp.sec < 0 or stamp.nanosec >= 1_000_000_000:

@@ -16,11 +16,14 @@ from ..core.config import FALLBACKS, PlannerConfig
 from ..core.model import Units
 from ..core.options import OPTION_ALIASES, OPTIONS, Option, config_from
 from ..core.solve.sequence import StepBounds
+from .convert import APEX_FRAMES
 
 
-def _float(lo, hi, text):
+def _float(lo, hi, text, read_only=False):
     return ParameterDescriptor(
-        description=text, floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)]
+        description=text,
+        floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)],
+        read_only=read_only,
     )
 
 
@@ -110,15 +113,31 @@ PLANNER_PARAMETERS = {
         ),
     ),
     "apex_vz_tolerance": (0.05, _float(0.0, 10.0, "largest |vz| accepted as an apex [m/s]")),
-    "diagnostics_rate": (2.0, _float(0.1, 100.0, "diagnostics publication rate [Hz]")),
+    "apex_frames": (
+        list(APEX_FRAMES),
+        ParameterDescriptor(
+            description="frames a request's start and goal ApexState may name ('' = none "
+            "given); others are answered INVALID_FRAME"
+        ),
+    ),
+    # Read at start-up only: read-only, so that a change is refused, not ignored.
+    "diagnostics_rate": (
+        2.0,
+        _float(0.1, 100.0, "diagnostics publication rate [Hz]; set at launch", read_only=True),
+    ),
     "warm_up": (
         True,
-        ParameterDescriptor(description="build every solver when configured (else on first use)"),
+        ParameterDescriptor(
+            description="build every solver when configured (else on first use); set at launch",
+            read_only=True,
+        ),
     ),
     "autostart": (
         False,
         ParameterDescriptor(
-            description="configure and activate at start-up (else wait for lifecycle transitions)"
+            description="configure and activate at start-up (else wait for lifecycle "
+            "transitions); set at launch",
+            read_only=True,
         ),
     ),
     "plan_from_leg_state": (
@@ -164,6 +183,7 @@ LIVE_PARAMETERS = frozenset(
         "plan_from_leg_state",
         "multi_step",
         "step_bounds",
+        "apex_frames",
     }
 )
 
@@ -212,6 +232,7 @@ class PlannerSettings:
     prepare_next: bool = True
     prepare_ahead: int = 2  # steps kept prepared
     prediction_tolerance: Tolerance = Tolerance()  # nondimensional
+    apex_frames: tuple = APEX_FRAMES  # frames a request's apexes may name
 
     def budget_s(
         self, start_height: float, time_budget: float | None = None, leg=None
@@ -283,4 +304,12 @@ def settings_from(g: dict) -> PlannerSettings:
         bool(g["prepare_next"]),
         int(g["prepare_ahead"]),
         tolerance,
+        _frames(g["apex_frames"]),
     )
+
+
+def _frames(values) -> tuple:
+    frames = tuple(str(v) for v in values)
+    if not frames:
+        raise ValueError("apex_frames must name at least one frame ('' for none given)")
+    return frames

@@ -545,8 +545,9 @@ class PlannerNode(LifecycleNode):
         if goal_msg is None:
             return Answer("NO_GOAL", "NO_GOAL: no goal in the request and no goal message yet")
         try:
-            convert.check_header("start", start_msg, stamped=True)
-            convert.check_header("goal", goal_msg, stamped=False)
+            frames = settings.apex_frames
+            convert.check_header("start", start_msg, stamped=True, frames=frames)
+            convert.check_header("goal", goal_msg, stamped=False, frames=frames)
         except convert.HeaderError as exc:
             return Answer(exc.code, f"{exc.code}: {exc}")
         units, tol = settings.units, settings.apex_vz_tolerance
