@@ -46,7 +46,8 @@ from ..core.config import FALLBACKS, METHODS
 from ..core.plan import Plan
 from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
 from ..core.solve.library import check_path
-from . import convert
+from . import convert, health
+from .health import Health
 from .params import (
     ALIAS_PARAMETERS,
     LIVE_PARAMETERS,
@@ -82,6 +83,12 @@ DUPLICATE_LISTEN_S = 1.5
 # ... after the node has been up this long: the graph holds the other
 # participants only once discovery has found them.
 DISCOVERY_S = 1.0
+# Health levels (node.health) as diagnostic_msgs levels.
+LEVELS = {
+    health.OK: DiagnosticStatus.OK,
+    health.WARN: DiagnosticStatus.WARN,
+    health.ERROR: DiagnosticStatus.ERROR,
+}
 
 
 @dataclass
@@ -142,7 +149,7 @@ class PlannerNode(LifecycleNode):
         # from a better prediction (see _prepare_soon).
         self._standby: Preparation | None = None
         self._answers = 0  # plans answered so far (a preparation is for the latest)
-        self._counts = {"ok": 0, "failed": 0}
+        self._health = Health()
         self._last = {}
         # Reentrant, so a request arriving while another awaits its solve is
         # taken (and answered BUSY) instead of waiting for the group.
@@ -522,7 +529,8 @@ class PlannerNode(LifecycleNode):
         return self._count(answer)
 
     def _count(self, answer: Answer) -> Answer:
-        self._counts["ok" if answer.code == ErrorCode.SUCCESS else "failed"] += 1
+        stats = answer.statistics
+        self._health.note(answer.code, bool(stats is not None and stats.fallback))
         if answer.code != ErrorCode.SUCCESS:
             self.get_logger().warning(answer.message)
 
@@ -757,16 +765,17 @@ class PlannerNode(LifecycleNode):
         values = {
             "active": self._active,
             "busy": busy,
-            "plans_ok": self._counts["ok"],
-            "plans_failed": self._counts["failed"],
+            "plans_ok": self._health.ok,
+            "plans_failed": self._health.failed,
+            "client_errors": self._health.client_errors,
+            "recent_failures": self._health.recent_failures,
             "node_pid": os.getpid(),
             "prepared_steps": sum(p.ready is not None for p in self._preparations),
             "worker_pid": self._worker.process.pid if self._worker else 0,
             "worker_restarts": self._worker.restarts if self._worker else 0,
             **self._last,
         }
-        degraded = self._counts["failed"] or self._last.get("fallback", "none") != "none"
-        level = DiagnosticStatus.WARN if degraded else DiagnosticStatus.OK
+        level = LEVELS[self._health.level()]
         text = "solving" if busy else ("idle" if self._active else "inactive")
         status = convert.status(self._diagnostics_name, level, text, values)
         self._pub_diag.publish(convert.diagnostics_msg(self.get_clock().now().to_msg(), [status]))
