@@ -207,14 +207,9 @@ OPTIONS = (
         group="solver",
     ),
 )
-OPTION_NAMES = tuple(o.name for o in OPTIONS)
 # Earlier names of options, still accepted (README "Names"): old -> new. An
 # alias that is set (not empty) stands for its new name.
 OPTION_ALIASES = {"disturbances": "ground_offsets"}
-
-
-def option(name: str) -> Option:
-    return next(o for o in OPTIONS if o.name == name)
 
 
 def config_from(options: dict) -> PlannerConfig:

@@ -287,7 +287,7 @@ class SimulatorNode(Node):
                     arrived = u.from_si((got_at - wall_apex) * rate, "time")
             self._publish_next_goal(step)
             new, why = self._usable(answer, apex, goal)
-            rec = self._clocked_record(step, bump_m, goal, latency)
+            rec = self._record(step, bump_m, goal, latency, clock="clocked")
             if new is not None:
                 t_switch = arrived
                 taking = handed_over(plan, shift, new, t_switch, apex, new.goal) if plan else new
@@ -397,9 +397,6 @@ class SimulatorNode(Node):
             clock=clock,
             ground_stiffness=None if ground_here.rigid else ground_here.stiffness,
         )
-
-    def _clocked_record(self, step, bump_m, goal, latency) -> StepRecord:
-        return self._record(step, bump_m, goal, latency, "clocked")
 
     def _handover_record(self, rec, res, previous, shift, new, t_switch) -> None:
         u = self.units

@@ -116,7 +116,7 @@ class ProfileInput(NlpInput):
         profile) removes the drift between cases that aliasing otherwise
         causes. The case must end within the span."""
         for phase in case.phases.values():
-            for t_node, j in zip(phase.times(), range(phase.n)):
+            for j, t_node in enumerate(phase.times()):
                 _, vel, pos = self.at(t_node)
                 b.equal(phase.setpoint[:, j], ca.vertcat(pos, vel))
         b.constrain(self.span - case.end_time(), 0.0, np.inf)
