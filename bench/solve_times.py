@@ -148,7 +148,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=48)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--seed", type=int, default=0, help="of the wide sample (0: the README's)")
+    ap.add_argument("--seed", type=int, default=0, help="of the wide sample (0: docs/results.md)")
     ap.add_argument("--cases", action="store_true", help="the case-count sweep instead")
     ap.add_argument("--sweep-pairs", type=int, default=3)
     ns = ap.parse_args()

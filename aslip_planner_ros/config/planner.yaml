@@ -1,9 +1,11 @@
-# Defaults of the planner node (aslip_planner). Topics are SI; the model
-# parameters (stiffness, damping, accel_limit, ground_offsets) are nondimensional.
+# Defaults of the planner node (aslip_planner). Topics and parameters are SI,
+# except the model's and the cases' (stiffness, damping, accel_limit,
+# ground_offsets, speed_errors, step_bounds): nondimensional, in leg units
+# (l0, m g, sqrt(g l0)) as their comments say.
 # While configured only method, time_budget, fallback, prepare_next,
-# prepare_ahead, prediction_tolerance, apex_vz_tolerance, plan_from_leg_state, multi_step,
-# step_bounds and apex_frames can be changed (params.LIVE_PARAMETERS); the rest while
-# unconfigured, except diagnostics_rate, warm_up, autostart, library and library_learn:
+# prepare_ahead, prediction_tolerance, apex_vz_tolerance, plan_from_leg_state,
+# multi_step, step_bounds, apex_frames and the trajectories' names can be
+# changed (params.LIVE_PARAMETERS); the rest while unconfigured, except diagnostics_rate, warm_up, autostart, library and library_learn:
 # read-only, set at launch.
 /**:  # every node that reads this file, whatever its name and namespace
   ros__parameters:
@@ -23,10 +25,11 @@
     stiffness: 20.0             # [m g / l0]
     damping: 0.89               # [m sqrt(g / l0)]
     accel_limit: 5.0            # |r0''| [g]
-    max_leg_force: 0.0          # gait limit: peak leg force [m g]; 0 = none
-    min_leg_length: 0.0         # gait limit: shortest leg in stance [l0]; 0 = none
-    max_compression: 0.0        # gait limit: largest spring compression [l0]; 0 = none
-    apex_leg_length: 0.0        # preferred set point at the goal apex [l0] (a cost); 0 = none
+    gait_limits:                # SI; 0 = none (before 0.10: max_leg_force [m g] etc., now refused)
+      max_leg_force: 0.0        # peak leg force [N]
+      min_leg_length: 0.0       # shortest leg in stance [m]
+      max_compression: 0.0      # largest spring compression [m]
+      apex_leg_length: 0.0      # preferred set point at the goal apex [m] (a cost)
     multi_step: true            # goals beyond step_bounds: plan the first of several steps
     step_bounds: [0.15, 0.6]    # largest one-step change of apex height [l0] and speed [sqrt(g l0)]
     solve_time_limit: 10.0      # [s] per IPOPT solve
@@ -37,6 +40,9 @@
     fallback: none              # none | min_effort | library: answered (flagged) when the robust plan is late
     apex_vz_tolerance: 0.05     # [m/s]
     apex_frames: [map, odom, ""]  # frames a request's apexes may name ("" = none given)
+    setpoint_joint: leg_setpoint          # joint name of setpoint_trajectory
+    touchdown_joint: leg_touchdown_angle  # joint name of touchdown_schedule
+    touchdown_angle_convention: foot_ahead  # foot_ahead (+ = foot ahead) | rep103 (+ about y: foot behind)
     diagnostics_rate: 2.0       # [Hz]
     quasi_newton_warm_iter: 25  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
     warm_up: true               # configure builds every solver (else the first request does)

@@ -81,6 +81,10 @@ def test_plain_colcon_build_finds_and_builds_both_packages(workspace):
     share = ws / "install" / "aslip_planner_interfaces" / "share" / "aslip_planner_interfaces"
     assert (share / "srv" / "PlanStep.srv").is_file()
     assert (share / "action" / "PlanStep.action").is_file()
+    # What the launch file finds under share/, and the example for controllers.
+    own = ws / "install" / "aslip_planner_ros" / "share" / "aslip_planner_ros"
+    for path in ("config/planner.yaml", "launch/planner.launch.py", "examples/leg_controller.py"):
+        assert (own / path).is_file(), path
 
 
 def test_installed_types_import_from_the_workspace(workspace):

@@ -68,7 +68,13 @@ def test_config_file_gives_every_parameter_its_declared_default():
     from aslip_planner_ros.node.params import PLANNER_PARAMETERS
 
     path = Path(__file__).parents[1] / "config" / "planner.yaml"
-    params = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
+    nested = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
+    params = {}  # as ROS names them: a nested key is group.name
+    for key, value in nested.items():
+        if isinstance(value, dict):
+            params.update({f"{key}.{name}": v for name, v in value.items()})
+        else:
+            params[key] = value
     assert params.keys() == PLANNER_PARAMETERS.keys()
     for name, (default, _descriptor) in PLANNER_PARAMETERS.items():
         assert params[name] == pytest.approx(default), name
@@ -108,3 +114,65 @@ def test_apex_frames_are_map_odom_or_none_unless_set_otherwise():
     assert settings_from({**values, "apex_frames": ["map"]}).apex_frames == ("map",)
     with pytest.raises(ValueError, match="at least one frame"):
         settings_from({**values, "apex_frames": []})
+
+
+def test_joint_names_and_the_rep103_angle_are_parameters(robust_plan):
+    names = convert.TrajectoryNames("knee_length", "hip_pitch", "rep103")
+    sp = convert.setpoint_message(robust_plan, UNITS, 0, names)
+    td = convert.touchdown_message(robust_plan, UNITS, 0, names)
+    assert sp.joint_names == ["knee_length"] and td.joint_names == ["hip_pitch"]
+    ahead = convert.touchdown_message(robust_plan, UNITS, 0)  # the default: foot ahead
+    assert ahead.joint_names == [convert.TOUCHDOWN_JOINT]
+    angles = [p.positions[0] for p in td.points]
+    assert angles == pytest.approx([-p.positions[0] for p in ahead.points])
+    assert max(p.positions[0] for p in ahead.points) > 0.1  # foot ahead at touchdown
+    back = convert.plan_from_messages(
+        sp, td, UNITS, robust_plan.start, robust_plan.goal, None, names
+    )
+    t = np.linspace(*robust_plan.touchdown.times[:: len(robust_plan.touchdown.times) - 1], 7)
+    assert back.touchdown.angle(t) == pytest.approx(robust_plan.touchdown.angle(t), abs=1e-6)
+    with pytest.raises(convert.MessageError, match="knee_length"):  # read with the default names
+        convert.plan_from_messages(sp, td, UNITS, robust_plan.start, robust_plan.goal)
+    for bad in (("a", "a", "rep103"), ("", "b", "rep103"), ("a", "b", "clockwise")):
+        with pytest.raises(ValueError):
+            convert.TrajectoryNames(*bad).validate()
+
+
+def test_gait_limit_parameters_are_si_and_the_old_names_refused():
+    from aslip_planner_ros.node.params import PLANNER_PARAMETERS, settings_from
+
+    values = {name: default for name, (default, _) in PLANNER_PARAMETERS.items()}
+    robot = {"leg_length": 0.9, "mass": 30.0, "gravity": 9.81}
+    si = {"gait_limits.max_leg_force": 1500.0, "gait_limits.min_leg_length": 0.63}
+    si |= {"gait_limits.max_compression": 0.18, "gait_limits.apex_leg_length": 0.81}
+    limits = settings_from({**values, **robot, **si}).config.limits
+    assert limits.max_leg_force == pytest.approx(1500.0 / (30.0 * 9.81))
+    assert limits.min_leg_length == pytest.approx(0.7)
+    assert limits.max_compression == pytest.approx(0.2)
+    assert limits.apex_leg_length == pytest.approx(0.9)
+    assert "max_leg_force" not in PLANNER_PARAMETERS
+    with pytest.raises(ValueError, match=r"min_leg_length \[l0\] was replaced by gait_limits"):
+        settings_from({**values, "min_leg_length": 0.7})
+
+
+def test_the_readme_parameter_table_is_the_node_s():
+    """Every parameter in the README's table, each once, with when it may be
+    set as the node has it (live, unconfigured, read-only)."""
+    import re
+    from pathlib import Path
+
+    from aslip_planner_ros.node.params import LIVE_PARAMETERS, PLANNER_PARAMETERS
+
+    text = (Path(__file__).parents[2] / "README.md").read_text()
+    table = text.split("## Parameters", 1)[1].split("\n## ", 1)[0]
+    rows = [line.split("|")[1:-1] for line in table.splitlines() if line.startswith("| `")]
+    when = {}
+    for cells in rows:
+        for name in re.findall(r"`([^`]+)`", cells[0]):
+            assert name not in when, name
+            when[name] = cells[2].strip()
+    assert when.keys() == PLANNER_PARAMETERS.keys()
+    for name, (_, descriptor) in PLANNER_PARAMETERS.items():
+        live = name in LIVE_PARAMETERS
+        expect = "live" if live else "read-only" if descriptor.read_only else "unconfigured"
+        assert when[name] == expect, name

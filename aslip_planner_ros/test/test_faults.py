@@ -368,6 +368,7 @@ def test_the_params_file_applies_under_any_name_and_start_up_values_are_read_onl
     config["/**"]["ros__parameters"].update(
         diagnostics_rate=7.0, apex_frames=["map"], method="min_effort", warm_up=False
     )
+    config["/**"]["ros__parameters"]["gait_limits"]["min_leg_length"] = 0.6  # nested: SI [m]
     path = tmp_path / "planner.yaml"
     path.write_text(yaml.safe_dump(config))
     cmd = node_command("planner_node", {}, str(path))
@@ -381,9 +382,10 @@ def test_the_params_file_applies_under_any_name_and_start_up_values_are_read_onl
     try:
         assert get.wait_for_service(timeout_sec=30), log.read_text()[-2000:]
         names = ["diagnostics_rate", "apex_frames", "method", "warm_up"]
+        names += ["gait_limits.min_leg_length", "touchdown_angle_convention"]
         got = client.wait(get.call_async(GetParameters.Request(names=names)))
         values = [parameter_value_to_python(v) for v in got.values]
-        assert values == [7.0, ["map"], "min_effort", False], values
+        assert values == [7.0, ["map"], "min_effort", False, 0.6, "foot_ahead"], values
 
         def set_one(name, value):
             msg = Parameter(name, value=value).to_parameter_msg()
@@ -395,6 +397,12 @@ def test_the_params_file_applies_under_any_name_and_start_up_values_are_read_onl
             assert not ok and "read-only" in reason, (name, reason)
         ok, reason = set_one("apex_frames", ["odom", ""])
         assert ok, reason
+        # A gait limit by its nondimensional name of before 0.10: refused, naming the new one.
+        ok, reason = set_one("max_leg_force", 3.0)
+        assert not ok and "replaced by gait_limits.max_leg_force [N]" in reason, reason
+        assert set_one("touchdown_angle_convention", "rep103") == (True, "")
+        ok, reason = set_one("touchdown_angle_convention", "clockwise")
+        assert not ok and "foot_ahead" in reason, reason
     finally:
         node.destroy_client(get)
         node.destroy_client(put)

@@ -7,6 +7,7 @@ rclpy and the generated types). Error codes, the documented interface
 from __future__ import annotations
 
 import math
+import threading
 import time
 from pathlib import Path
 
@@ -28,6 +29,7 @@ from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.requests import ErrorCode  # noqa: E402
 from aslip_planner_ros.core.solve.solver import plan_step  # noqa: E402
 from aslip_planner_ros.node import convert  # noqa: E402
+from aslip_planner_ros.node.params import TRAJECTORY_PARAMETERS  # noqa: E402
 
 from .ros_harness import (  # noqa: E402
     PlannerClient,
@@ -99,10 +101,27 @@ def test_error_code_constants_are_the_core_codes():
 
 
 def test_lifecycle_from_another_process(planner):
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
     client, proc, log = planner
     assert client.state() == "unconfigured"
     assert code_name(client.call(*STEADY)) == "INACTIVE"
-    assert client.transition("configure"), log.read_text()  # builds every solver
+    # Configure builds every solver (seconds) in the background: meanwhile the
+    # node answers get_state, plan calls and parameter updates, and refuses
+    # another transition.
+    request = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_CONFIGURE))
+    configure = client.change_state.call_async(request)
+    assert wait_until(lambda: client.state() == "configuring", timeout=10)
+    assert code_name(client.call(*STEADY)) == "INACTIVE"
+    assert client.set_param("control_points", 12) == (
+        False,
+        "control_points: shapes the problem built at configure; set it while unconfigured "
+        "(cleanup, set, configure)",
+    )
+    assert not client.transition("activate")
+    assert not configure.done()  # each answer above came while configure was running
+    assert client.wait(configure, timeout=300).success, log.read_text()
     assert client.state() == "inactive"
     assert code_name(client.call(*STEADY)) == "INACTIVE"
     assert client.transition("activate")
@@ -221,6 +240,103 @@ def test_response_and_topics_carry_the_core_plan(active):
     # The latched topic holds the same trajectory.
     assert wait_until(lambda: len(client.setpoints) > n_before)
     assert client.setpoints[-1].points == res.setpoint.points
+    # Joint names and the touchdown angle's sign are live parameters.
+    changes = {"setpoint_joint": "knee_length", "touchdown_joint": "hip_pitch"}
+    changes["touchdown_angle_convention"] = "rep103"
+    try:
+        for name, value in changes.items():
+            assert client.set_param(name, value) == (True, "")
+        rep = client.call(client.apex(1.12, 0.95 * V, stamp_ns=stamp), client.apex(1.1, V))
+        assert list(rep.setpoint.joint_names) == ["knee_length"]
+        assert list(rep.touchdown.joint_names) == ["hip_pitch"]
+        ahead = [p.positions[0] for p in res.touchdown.points]
+        assert [p.positions[0] for p in rep.touchdown.points] == pytest.approx(
+            [-a for a in ahead], abs=1e-9
+        )
+    finally:
+        for name, (default, _) in TRAJECTORY_PARAMETERS.items():
+            assert client.set_param(name, default) == (True, "")
+
+
+def _fill(msg, values: dict):
+    """Set a message's fields from a YAML mapping, as `ros2 service call` does."""
+    import importlib
+    import re
+
+    types = msg.get_fields_and_field_types()
+    for key, value in values.items():
+        if isinstance(value, dict):
+            _fill(getattr(msg, key), value)
+        elif isinstance(value, list) and value and isinstance(value[0], dict):
+            pkg, name = re.match(r"sequence<(\w+)/(\w+)", types[key]).groups()
+            cls = getattr(importlib.import_module(f"{pkg}.msg"), name)
+            setattr(msg, key, [_fill(cls(), v) for v in value])
+        else:
+            setattr(msg, key, type(getattr(msg, key))(value))
+    return msg
+
+
+def test_the_readme_service_call_is_answered_with_a_plan(active):
+    """The README's `ros2 service call` line, sent as that command would."""
+    client = active[0]
+    text = (Path(__file__).parents[2] / "README.md").read_text()
+    line = next(x for x in text.splitlines() if x.startswith("ros2 service call /plan "))
+    _, _, _, service, srv_type, fields = line.split(" ", 5)
+    assert (service, srv_type) == ("/plan", "aslip_planner_interfaces/srv/PlanStep")
+    request = _fill(PlanStep.Request(), yaml.safe_load(fields.strip('"')))
+    assert math.isnan(request.start[0].leg_setpoint)
+    res = client.wait(client.plan.call_async(request), timeout=120)
+    assert code_name(res) == "SUCCESS", res.message
+    assert res.statistics.step_goal_height == pytest.approx(1.15)
+
+
+def test_the_example_controller_follows_the_plan_it_is_answered(active):
+    """examples/leg_controller.py against the running planner: an apex on
+    apex_state, a plan call, and leg commands sampled from the answer."""
+    import importlib.util
+
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "leg_controller.py"
+    spec = importlib.util.spec_from_file_location("leg_controller", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    client = active[0]
+    controller = example.LegController()
+    commands = []
+    listener = client.node.create_subscription(JointState, "leg_command", commands.append, 10)
+    executor = SingleThreadedExecutor()
+    executor.add_node(controller)
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.02)
+
+    spinner = threading.Thread(target=spin)
+    spinner.start()
+    try:
+        assert controller.plan.wait_for_service(timeout_sec=10)
+        stamp = controller.get_clock().now().nanoseconds
+        assert wait_until(lambda: client.pub_state.get_subscription_count() >= 1)
+        client.pub_state.publish(client.apex(1.1, V, stamp_ns=stamp))
+        assert wait_until(lambda: controller.follower is not None, timeout=60), controller.last_code
+        assert controller.last_code == "SUCCESS"
+        assert wait_until(lambda: len(commands) > 5)
+        follower = controller.follower
+        # Exact at the trajectory's points; within their range in between.
+        for t, r in zip(follower.t, follower.r):
+            assert follower.sample(t)[0] == pytest.approx(r, abs=1e-12)
+        lo, hi = min(follower.r), max(follower.r)
+        margin = 0.01 * (hi - lo)
+        for msg in commands:
+            assert msg.name == ["leg_setpoint"] and lo - margin <= msg.position[0] <= hi + margin
+    finally:
+        stop.set()
+        spinner.join(5)
+        controller.destroy_node()
+        client.node.destroy_subscription(listener)
 
 
 def test_action_reports_progress_and_can_be_canceled(active):

@@ -67,7 +67,7 @@ class PlannerConfig:
         the first touchdown (readout.start_hold): an answer that reaches the
         actuator within it takes over without a jump; 0 = none.
     tail_brake: after the plan's end the set point brakes to rest at this
-        fraction of the acceleration limit and then holds (see README).
+        fraction of the acceleration limit and then holds (docs/design.md).
     limits: optional bounds on the gait's leg force, leg length and spring
         compression, and a preferred leg length at the apex (gait.GaitLimits).
     formulation: transcription version (FORMULATION); a gait library records it.

@@ -207,7 +207,7 @@ OPTIONS = (
         group="solver",
     ),
 )
-# Earlier names of options, still accepted (README "Names"): old -> new. An
+# Earlier names of options, still accepted (docs/design.md, "Names"): old -> new. An
 # alias that is set (not empty) stands for its new name.
 OPTION_ALIASES = {"disturbances": "ground_offsets"}
 

@@ -1,6 +1,6 @@
 """The plan: one plain data structure, and its JSON file format.
 
-Conventions (see README, "Plan file"): nondimensional units; time in seconds of
+Conventions (docs/cli.md, "Plan file"): nondimensional units; time in seconds of
 sqrt(l0/g) since the starting apex; leg angles in radians from the downward
 vertical, positive with the foot ahead of the body; heights above the ground of
 the case; x in the world frame with the starting apex at x = 0.

@@ -170,7 +170,7 @@ def _descend(run: _Run, res: SimResult):
     v0 = run.plan.start[1] + res.start_speed_error
     td = run.plan.touchdown
 
-    rp0 = 0.0  # the spring has relaxed at the apex (see README)
+    rp0 = 0.0  # the spring has relaxed at the apex (docs/design.md)
 
     def guard(t, s):
         return mdl.touchdown_guard(

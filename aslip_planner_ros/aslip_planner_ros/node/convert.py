@@ -9,6 +9,7 @@ state it was planned from.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from aslip_planner_interfaces.action import PlanStep as PlanStepAction
@@ -25,8 +26,13 @@ from ..core.model import Units
 from ..core.plan import Plan, SetpointProfile, TouchdownSchedule
 from ..core.requests import ErrorCode
 
-SETPOINT_JOINT = "leg_setpoint"
-TOUCHDOWN_JOINT = "leg_touchdown_angle"
+SETPOINT_JOINT = "leg_setpoint"  # the default joint names (parameters setpoint_joint,
+TOUCHDOWN_JOINT = "leg_touchdown_angle"  # touchdown_joint)
+# Touchdown angle conventions (parameter touchdown_angle_convention): the
+# core's angle is the leg's from the vertical, positive with the foot ahead of
+# the body; REP 103's positive rotation about y (x forward, z up) swings the
+# foot back, so "rep103" publishes the angle negated.
+ANGLE_CONVENTIONS = {"foot_ahead": 1.0, "rep103": -1.0}
 # Nondimensional spacing of the published set-point samples, besides every
 # break of the acceleration (a spline through positions and velocities then
 # carries a piecewise-linear acceleration exactly). Message size is answer
@@ -39,6 +45,36 @@ SAMPLE_DT_CURVED = 0.002
 # Of the pchip schedule, linear between them: with 101 a replay's apex errors
 # moved by up to 3e-6 from the plan's, with 151 by less than 1e-6.
 TOUCHDOWN_SAMPLES = 151
+
+
+@dataclass(frozen=True)
+class TrajectoryNames:
+    """The joint names of the two published trajectories and the sign of the
+    touchdown angle on them (ANGLE_CONVENTIONS)."""
+
+    setpoint_joint: str = SETPOINT_JOINT
+    touchdown_joint: str = TOUCHDOWN_JOINT
+    angle_convention: str = "foot_ahead"
+
+    def validate(self) -> None:
+        joints = {"setpoint_joint": self.setpoint_joint, "touchdown_joint": self.touchdown_joint}
+        for field, name in joints.items():
+            if not name or name != name.strip():
+                raise ValueError(f"{field} must be a name without spaces at its ends, got {name!r}")
+        if self.setpoint_joint == self.touchdown_joint:
+            raise ValueError(f"the two joints must differ, both are {self.setpoint_joint!r}")
+        if self.angle_convention not in ANGLE_CONVENTIONS:
+            raise ValueError(
+                f"touchdown_angle_convention must be one of {tuple(ANGLE_CONVENTIONS)}, "
+                f"got {self.angle_convention!r}"
+            )
+
+    @property
+    def angle_sign(self) -> float:
+        return ANGLE_CONVENTIONS[self.angle_convention]
+
+
+DEFAULT_NAMES = TrajectoryNames()
 
 
 class MessageError(ValueError):
@@ -233,8 +269,10 @@ def body_odometry(stamp_ns: int, x, y, vx, vy, units: Units) -> Odometry:
     return odom
 
 
-def leg_joint_state(stamp_ns: int, r0, force, units: Units) -> JointState:
-    js = JointState(name=[SETPOINT_JOINT])
+def leg_joint_state(
+    stamp_ns: int, r0, force, units: Units, names: TrajectoryNames = DEFAULT_NAMES
+) -> JointState:
+    js = JointState(name=[names.setpoint_joint])
     js.header.stamp = ns_to_stamp(stamp_ns)
     js.position = [float(units.to_si(r0, "length"))]
     js.effort = [float(units.to_si(force, "force"))]
@@ -255,12 +293,14 @@ def setpoint_times(plan: Plan) -> np.ndarray:
     return np.unique(np.concatenate([grid[~near], breaks]))
 
 
-def setpoint_message(plan: Plan, units: Units, stamp_ns: int) -> JointTrajectory:
+def setpoint_message(
+    plan: Plan, units: Units, stamp_ns: int, names: TrajectoryNames = DEFAULT_NAMES
+) -> JointTrajectory:
     t = setpoint_times(plan)
     r, v, a = plan.setpoint.evaluate(t)
     msg = JointTrajectory()
     msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.joint_names = [SETPOINT_JOINT]
+    msg.joint_names = [names.setpoint_joint]
     for ti, ri, vi, ai in zip(t, r, v, a):
         msg.points.append(
             JointTrajectoryPoint(
@@ -281,15 +321,18 @@ def touchdown_times(plan: Plan) -> np.ndarray:
     return np.unique(np.concatenate([np.linspace(lo, hi, TOUCHDOWN_SAMPLES), td.times]))
 
 
-def touchdown_message(plan: Plan, units: Units, stamp_ns: int) -> JointTrajectory:
+def touchdown_message(
+    plan: Plan, units: Units, stamp_ns: int, names: TrajectoryNames = DEFAULT_NAMES
+) -> JointTrajectory:
     t = touchdown_times(plan)
     msg = JointTrajectory()
     msg.header.stamp = ns_to_stamp(stamp_ns)
-    msg.joint_names = [TOUCHDOWN_JOINT]
+    msg.joint_names = [names.touchdown_joint]
     for ti, th in zip(t, plan.touchdown.angle(t)):
         msg.points.append(
             JointTrajectoryPoint(
-                positions=[float(th)], time_from_start=seconds_to_duration(units.to_si(ti, "time"))
+                positions=[float(names.angle_sign * th)],
+                time_from_start=seconds_to_duration(units.to_si(ti, "time")),
             )
         )
     return msg
@@ -316,21 +359,24 @@ def plan_from_messages(
     start,
     goal,
     model: dict | None = None,
+    names: TrajectoryNames = DEFAULT_NAMES,
 ) -> Plan:
     """Rebuild a core plan from the two published trajectories (the set point
-    by SetpointProfile.from_samples; the accelerations are checked only)."""
+    by SetpointProfile.from_samples; the accelerations are checked only),
+    named and signed as names says."""
     t = np.array([duration_to_seconds(p.time_from_start) for p in setpoint.points])
     t = units.from_si(t, "time")
-    acc = units.from_si(_column(setpoint, SETPOINT_JOINT, "accelerations"), "accel")
-    r0 = units.from_si(_column(setpoint, SETPOINT_JOINT, "positions"), "length")
-    dr0 = units.from_si(_column(setpoint, SETPOINT_JOINT, "velocities"), "speed")
+    acc = units.from_si(_column(setpoint, names.setpoint_joint, "accelerations"), "accel")
+    r0 = units.from_si(_column(setpoint, names.setpoint_joint, "positions"), "length")
+    dr0 = units.from_si(_column(setpoint, names.setpoint_joint, "velocities"), "speed")
     if np.any(np.diff(t) <= 0) or not np.all(np.isfinite(np.concatenate([acc, r0, dr0]))):
         raise MessageError("set-point samples must be finite with increasing times")
     sp = SetpointProfile.from_samples(t, r0, dr0)
     td_t = units.from_si(
         np.array([duration_to_seconds(p.time_from_start) for p in touchdown.points]), "time"
     )
-    td = TouchdownSchedule(td_t.tolist(), _column(touchdown, TOUCHDOWN_JOINT, "positions").tolist())
+    angles = names.angle_sign * _column(touchdown, names.touchdown_joint, "positions")
+    td = TouchdownSchedule(td_t.tolist(), angles.tolist())
     plan = Plan("from_messages", tuple(start), tuple(goal), sp, td, config={"model": model or {}})
     plan.check()
     return plan

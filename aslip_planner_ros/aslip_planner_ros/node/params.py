@@ -16,7 +16,7 @@ from ..core.config import FALLBACKS, PlannerConfig
 from ..core.model import Units
 from ..core.options import OPTION_ALIASES, OPTIONS, Option, config_from
 from ..core.solve.sequence import StepBounds
-from .convert import APEX_FRAMES
+from .convert import APEX_FRAMES, DEFAULT_NAMES, TrajectoryNames
 
 
 def _float(lo, hi, text, read_only=False):
@@ -50,8 +50,75 @@ def _option_parameter(opt: Option):
 # within seconds (the core's 30 s suits studies).
 NODE_DEFAULTS = {"solve_time_limit": 10.0}
 
+# Core options the node takes in SI under another name: parameter ->
+# (option, Units kind, text). The core's options are nondimensional ([m g],
+# [l0]); a robot's limits are known in N and m. Their nondimensional names
+# are refused (RENAMED_PARAMETERS), not taken in another unit.
+SI_OPTIONS = {
+    "gait_limits.max_leg_force": ("max_leg_force", "force", "peak leg force [N]"),
+    "gait_limits.min_leg_length": ("min_leg_length", "length", "shortest leg in stance [m]"),
+    "gait_limits.max_compression": (
+        "max_compression",
+        "length",
+        "largest spring compression [m]",
+    ),
+    "gait_limits.apex_leg_length": (
+        "apex_leg_length",
+        "length",
+        "preferred set point at the goal apex [m] (a cost, not a bound)",
+    ),
+}
+SI_NAMES = {option: name for name, (option, _kind, _text) in SI_OPTIONS.items()}
+_SI_BOUNDS = {"force": (0.0, 1.0e6), "length": (0.0, 10.0)}
+
+
+def _si_parameter(option: str, kind: str, text: str):
+    default = next(o.default for o in OPTIONS if o.name == option)
+    if default != 0:  # an SI default would depend on the units
+        raise AssertionError(f"{option}: SI parameters need the default 0 (none)")
+    return 0.0, _float(*_SI_BOUNDS[kind], f"gait limit: {text}; 0 = none")
+
+
+# The names of the trajectories' joints and the touchdown angle's sign
+# (convert.TrajectoryNames); the simulator takes the same parameters.
+TRAJECTORY_PARAMETERS = {
+    "setpoint_joint": (
+        DEFAULT_NAMES.setpoint_joint,
+        ParameterDescriptor(
+            description="joint name of setpoint_trajectory (the leg's set-point length [m])"
+        ),
+    ),
+    "touchdown_joint": (
+        DEFAULT_NAMES.touchdown_joint,
+        ParameterDescriptor(
+            description="joint name of touchdown_schedule (the leg's touchdown angle [rad])"
+        ),
+    ),
+    "touchdown_angle_convention": (
+        DEFAULT_NAMES.angle_convention,
+        ParameterDescriptor(
+            description="sign of the published touchdown angle: foot_ahead (positive = foot "
+            "ahead of the body, the core's) | rep103 (a positive rotation about y, x forward "
+            "and z up: positive = foot behind)"
+        ),
+    ),
+}
+
+
+def trajectory_names(g: dict) -> TrajectoryNames:
+    """The TrajectoryNames of parameter values by name; ValueError if they do
+    not fit."""
+    names = TrajectoryNames(
+        str(g["setpoint_joint"]), str(g["touchdown_joint"]), str(g["touchdown_angle_convention"])
+    )
+    names.validate()
+    return names
+
+
 PLANNER_PARAMETERS = {
-    **{opt.name: _option_parameter(opt) for opt in OPTIONS},
+    **{opt.name: _option_parameter(opt) for opt in OPTIONS if opt.name not in SI_NAMES},
+    **{name: _si_parameter(*row) for name, row in SI_OPTIONS.items()},
+    **TRAJECTORY_PARAMETERS,
     "leg_length": (1.0, _float(0.05, 10.0, "l0: maximum set-point length [m]")),
     "mass": (1.0, _float(0.01, 1000.0, "body mass [kg]")),
     "gravity": (9.81, _float(0.1, 100.0, "gravitational acceleration [m/s^2]")),
@@ -148,7 +215,7 @@ PLANNER_PARAMETERS = {
         ),
     ),
     # Files: set at launch only (read-only parameters), so that no caller on
-    # the domain chooses what the node reads or writes (README, threat model).
+    # the domain chooses what the node reads or writes (docs/reliability.md, threat model).
     "library": (
         "",
         ParameterDescriptor(
@@ -184,6 +251,7 @@ LIVE_PARAMETERS = frozenset(
         "multi_step",
         "step_bounds",
         "apex_frames",
+        *TRAJECTORY_PARAMETERS,
     }
 )
 
@@ -197,6 +265,16 @@ ALIAS_PARAMETERS = {
     )
     for old, new in OPTION_ALIASES.items()
 }
+# Names the node no longer takes, declared without a value so that one that is
+# set is refused with the name to use (settings_from): the gait limits moved
+# to SI under gait_limits.* in 0.10.
+RENAMED_PARAMETERS = {
+    option: ParameterDescriptor(
+        description=f"replaced by {name} (in SI); refused when set",
+        type=ParameterType.PARAMETER_DOUBLE,
+    )
+    for option, name in SI_NAMES.items()
+}
 
 
 def declare_planner_parameters(node) -> None:
@@ -204,13 +282,15 @@ def declare_planner_parameters(node) -> None:
         node.declare_parameter(name, default, descriptor)
     for name, descriptor in ALIAS_PARAMETERS.items():
         node.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor)
+    for name, descriptor in RENAMED_PARAMETERS.items():
+        node.declare_parameter(name, Parameter.Type.DOUBLE, descriptor)
 
 
 def parameter_values(node) -> dict:
-    """The planner's parameters by name (their current values; an alias
-    that is not set is absent)."""
+    """The planner's parameters by name (their current values; an alias or a
+    renamed parameter that is not set is absent)."""
     values = {name: node.get_parameter(name).value for name in PLANNER_PARAMETERS}
-    for name in ALIAS_PARAMETERS:
+    for name in ALIAS_PARAMETERS.keys() | RENAMED_PARAMETERS.keys():
         try:
             values[name] = node.get_parameter(name).value
         except ParameterUninitializedException:
@@ -233,6 +313,7 @@ class PlannerSettings:
     prepare_ahead: int = 2  # steps kept prepared
     prediction_tolerance: Tolerance = Tolerance()  # nondimensional
     apex_frames: tuple = APEX_FRAMES  # frames a request's apexes may name
+    names: TrajectoryNames = DEFAULT_NAMES  # the trajectories' joints and angle sign
 
     def budget_s(
         self, start_height: float, time_budget: float | None = None, leg=None
@@ -264,7 +345,21 @@ def planner_settings(node) -> PlannerSettings:
 def settings_from(g: dict) -> PlannerSettings:
     """Core settings from parameter values by name; ValueError if they do not
     fit (the check of every parameter update and of configure)."""
-    config = config_from(g)
+    renamed = sorted(name for name in RENAMED_PARAMETERS if g.get(name) is not None)
+    if renamed:
+        raise ValueError(
+            "; ".join(
+                f"parameter {old} [{_OLD_UNITS[SI_OPTIONS[SI_NAMES[old]][1]]}] was replaced by "
+                f"{SI_NAMES[old]} [{_SI_UNITS[SI_OPTIONS[SI_NAMES[old]][1]]}]: set that instead"
+                for old in renamed
+            )
+        )
+    units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
+    units.validate()
+    options = dict(g)
+    for name, (option, kind, _text) in SI_OPTIONS.items():
+        options[option] = units.from_si(float(g[name]), kind)
+    config = config_from(options)
     if not config.disturbances:
         # A request may ask for a robust plan whatever the method parameter says,
         # and one without its cases would be the nominal plan alone.
@@ -273,8 +368,6 @@ def settings_from(g: dict) -> PlannerSettings:
         raise ValueError(f"fallback must be one of {FALLBACKS}, got {g['fallback']!r}")
     if g["library_learn"] and not g["library"]:
         raise ValueError("library_learn needs a library file (parameter library)")
-    units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
-    units.validate()
     if len(g["step_bounds"]) != 2:
         raise ValueError(f"step_bounds must be [height, speed], got {list(g['step_bounds'])}")
     bounds = StepBounds(*(float(v) for v in g["step_bounds"]))
@@ -305,7 +398,12 @@ def settings_from(g: dict) -> PlannerSettings:
         int(g["prepare_ahead"]),
         tolerance,
         _frames(g["apex_frames"]),
+        trajectory_names(g),
     )
+
+
+_OLD_UNITS = {"force": "m g", "length": "l0"}
+_SI_UNITS = {"force": "N", "length": "m"}
 
 
 def _frames(values) -> tuple:

@@ -31,6 +31,7 @@ from aslip_planner_interfaces.msg import ApexState, PlanStatistics
 from aslip_planner_interfaces.srv import PlanStep
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.msg import Transition
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -52,6 +53,7 @@ from .params import (
     ALIAS_PARAMETERS,
     LIVE_PARAMETERS,
     PLANNER_PARAMETERS,
+    RENAMED_PARAMETERS,
     declare_planner_parameters,
     parameter_values,
     planner_settings,
@@ -124,10 +126,27 @@ class Preparation:
 
 def prepared_key(settings) -> tuple:
     """What a plan depends on besides its start, leg state and goal."""
-    return (settings.config, settings.units, settings.library, settings.step_bounds)
+    return (
+        settings.config,
+        settings.units,
+        settings.library,
+        settings.step_bounds,
+        settings.names,
+    )
 
 
 class PlannerNode(LifecycleNode):
+    @property
+    def default_callback_group(self):
+        """One reentrant group for the callbacks given none (the lifecycle
+        services among them): the executor is single-threaded, so nothing runs
+        at once, and a coroutine that awaits the warm-up or a solve does not
+        hold the others back (a mutually exclusive group would keep get_state
+        waiting for a configure)."""
+        if "_one_group" not in self.__dict__:
+            self._one_group = ReentrantCallbackGroup()
+        return self._one_group
+
     def __init__(self):
         super().__init__("aslip_planner")
         self._started = time.monotonic()
@@ -151,6 +170,8 @@ class PlannerNode(LifecycleNode):
         self._answers = 0  # plans answered so far (a preparation is for the latest)
         self._health = Health()
         self._last = {}
+        self._configuring = False  # a configure through change_state awaits its warm-up
+        self._configure_started = None  # (settings, perf_counter) of the configure under way
         # Reentrant, so a request arriving while another awaits its solve is
         # taken (and answered BUSY) instead of waiting for the group.
         group = ReentrantCallbackGroup()
@@ -178,10 +199,40 @@ class PlannerNode(LifecycleNode):
         period = 1.0 / self.get_parameter("diagnostics_rate").value
         self._diagnostics_name = f"{self.get_fully_qualified_name()}: solver"
         self.create_timer(period, self._publish_diagnostics, clock=self._steady)
+        # Configure through the service without blocking the executor: the
+        # stock handler stays for the other transitions.
+        self._stock_change_state = self._service_change_state.callback
+        self._service_change_state.callback = self._on_change_state
         self.get_logger().info("unconfigured: configure and activate it to serve plans")
 
     # -- lifecycle ----------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Configure at once, blocking (autostart, trigger_configure); the
+        change_state service configures in the background instead
+        (_on_change_state)."""
+        started = self._start_configure()
+        if isinstance(started, TransitionCallbackReturn):
+            return started
+        try:
+            out = started.prepared.result(timeout=CONFIGURE_TIMEOUT_S)
+        except Exception as exc:  # the worker's, or TimeoutError
+            out = exc
+        return self._finish_configure(out)
+
+    async def _configure_in_background(self) -> TransitionCallbackReturn:
+        started = self._start_configure()
+        if isinstance(started, TransitionCallbackReturn):
+            return started
+        try:
+            out = await self._wait_for(started.prepared, CONFIGURE_TIMEOUT_S)
+        except Exception as exc:
+            out = exc
+        return self._finish_configure(out)
+
+    def _start_configure(self):
+        """Check the parameters and start the solver process, whose warm-up
+        (the library loaded and checked against the NLP, every solver built)
+        then runs on its own: the worker, or FAILURE."""
         if self._refused_as_duplicate("configure"):
             return TransitionCallbackReturn.FAILURE
         try:
@@ -190,16 +241,22 @@ class PlannerNode(LifecycleNode):
         except ValueError as exc:  # LibraryError too
             self.get_logger().error(f"configure failed: INVALID_PARAMETERS: {exc}")
             return TransitionCallbackReturn.FAILURE
-        # The library is loaded and checked against the NLP here, warm-up or not.
         prepare = {"config": settings.config.to_dict(), "library": settings.library}
         prepare["learn"] = settings.library_learn
         prepare["leg_states"] = settings.plan_from_leg_state
         prepare["warm_recent"] = self._job(settings, None, None, None, None)["warm_recent"]
         prepare["build"] = bool(self.get_parameter("warm_up").value)
-        t0 = time.perf_counter()
+        self._configure_started = (settings, time.perf_counter())
         self._worker = SolverWorker(prepare, on_restart=self.get_logger().warning)
+        return self._worker
+
+    def _finish_configure(self, out) -> TransitionCallbackReturn:
+        """SUCCESS with the warm-up's answer out, or FAILURE (out an
+        exception, or a failure's code) with the solver process ended."""
+        settings, t0 = self._configure_started
         try:
-            out = self._worker.prepared.result(timeout=CONFIGURE_TIMEOUT_S)
+            if isinstance(out, Exception):
+                raise out
             if out.get("code"):
                 raise RuntimeError(f"{out['code']}: {out['reason']}")
             if out.get("warning"):
@@ -211,6 +268,48 @@ class PlannerNode(LifecycleNode):
         self._settings = settings
         self.get_logger().info(f"configured: solvers built in {time.perf_counter() - t0:.1f} s")
         return TransitionCallbackReturn.SUCCESS
+
+    async def _on_change_state(self, request, response):
+        """The change_state service. Configure runs as a coroutine that awaits
+        the warm-up (~10 s), so the executor goes on answering get_state
+        (state 'configuring' meanwhile), parameters and the plan service
+        (INACTIVE); the other transitions are quick and run as rclpy runs
+        them. (The duplicate-name check at its start still blocks, for up to
+        DISCOVERY_S + DUPLICATE_LISTEN_S where the graph holds another node
+        of this name.)"""
+        sm = self._state_machine
+        transition = request.transition.id
+        try:
+            if request.transition.label:
+                transition = sm.get_transition_by_label(request.transition.label)
+        except Exception:  # rclpy's RCLError: no such transition from this state
+            response.success = False
+            return response
+        if self._configuring:
+            self.get_logger().warning("change_state refused: configure is in progress")
+            response.success = False
+            return response
+        if transition != Transition.TRANSITION_CONFIGURE:
+            return self._stock_change_state(request, response)
+        try:
+            sm.trigger_transition_by_id(transition, True)  # to 'configuring', published
+        except Exception:
+            response.success = False
+            return response
+        initial = LifecycleState(state_id=sm.current_state[0], label=sm.current_state[1])
+        self._configuring = True
+        try:
+            result = await self._configure_in_background()
+        except Exception as exc:  # as rclpy takes a callback's exception: ERROR
+            self.get_logger().error(f"configure failed: {type(exc).__name__}: {exc}")
+            result = TransitionCallbackReturn.ERROR
+        finally:
+            self._configuring = False
+        sm.trigger_transition_by_label(result.to_label(), True)
+        if result == TransitionCallbackReturn.ERROR:  # to errorprocessing: on_error
+            sm.trigger_transition_by_label(self.on_error(initial).to_label(), True)
+        response.success = result == TransitionCallbackReturn.SUCCESS
+        return response
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         if self._refused_as_duplicate("activate"):
@@ -289,12 +388,12 @@ class PlannerNode(LifecycleNode):
         """Every update is checked as configure checks it and refused with the
         reason; while configured, only LIVE_PARAMETERS change (and take effect
         at the next request)."""
-        names = PLANNER_PARAMETERS.keys() | ALIAS_PARAMETERS.keys()
+        names = PLANNER_PARAMETERS.keys() | ALIAS_PARAMETERS.keys() | RENAMED_PARAMETERS.keys()
         changed = {p.name: p.value for p in params if p.name in names}
         if not changed:
             return SetParametersResult(successful=True)
-        fixed = sorted(set(changed) - LIVE_PARAMETERS)
-        if self._settings is not None and fixed:
+        fixed = sorted(set(changed) - LIVE_PARAMETERS - RENAMED_PARAMETERS.keys())
+        if (self._settings is not None or self._configuring) and fixed:
             return SetParametersResult(
                 successful=False,
                 reason=f"{', '.join(fixed)}: shapes the problem built at configure; set it "
@@ -432,8 +531,8 @@ class PlannerNode(LifecycleNode):
         if "plan" not in out or out["plan"].get("fallback"):
             return
         plan = Plan.from_dict(out["plan"])
-        setpoint = convert.setpoint_message(plan, settings.units, 0)
-        touchdown = convert.touchdown_message(plan, settings.units, 0)
+        setpoint = convert.setpoint_message(plan, settings.units, 0, settings.names)
+        touchdown = convert.touchdown_message(plan, settings.units, 0, settings.names)
         prep.ready = (plan, setpoint, touchdown)
         executor = self.executor
         if executor is not None and settings.prepare_ahead > 1:
@@ -672,8 +771,8 @@ class PlannerNode(LifecycleNode):
 
     def _publish_plan(self, plan, out, settings, stamp, latency, budget) -> Answer:
         stamp_ns = convert.stamp_to_ns(stamp)
-        setpoint = convert.setpoint_message(plan, settings.units, stamp_ns)
-        touchdown = convert.touchdown_message(plan, settings.units, stamp_ns)
+        setpoint = convert.setpoint_message(plan, settings.units, stamp_ns, settings.names)
+        touchdown = convert.touchdown_message(plan, settings.units, stamp_ns, settings.names)
         self._pub_setpoint.publish(setpoint)
         self._pub_touchdown.publish(touchdown)
         stats = convert.statistics_msg(plan, latency, budget, units=settings.units)

@@ -38,6 +38,7 @@ from ..tools.step_record import StepRecord
 from ..world import terrain
 from ..world.schedule import GoalSchedule
 from . import convert
+from .params import TRAJECTORY_PARAMETERS, trajectory_names
 from .qos import EVENTS_QOS, SERVICE_QOS, STATE_QOS, STREAM_QOS
 from .spinning import StartRefused, run_node
 
@@ -121,6 +122,9 @@ PARAMETERS = {
     "service_timeout": (60.0, "longest wait for the plan service to appear [s]"),
     "summary_path": ("", "if set, write the step results there as JSON"),
     "min_subscribers": (0, "wait for this many apex_state subscribers (e.g. a recorder)"),
+    # The planner's names of its trajectories' joints and its touchdown angle
+    # convention (node.params.TRAJECTORY_PARAMETERS): give both nodes the same.
+    **{name: (default, d.description) for name, (default, d) in TRAJECTORY_PARAMETERS.items()},
 }
 
 
@@ -171,6 +175,7 @@ class SimulatorNode(Node):
         self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
         self.units.validate()
         self.model.validate()
+        self.names = trajectory_names({name: self.p(name) for name in TRAJECTORY_PARAMETERS})
         if self.p("clock") not in CLOCKS:
             raise ValueError(f"clock must be one of {CLOCKS}, got {self.p('clock')!r}")
         rate = self.p("rate_factor")
@@ -360,7 +365,13 @@ class SimulatorNode(Node):
             return None, answer.message
         try:
             plan = convert.plan_from_messages(
-                answer.setpoint, answer.touchdown, self.units, apex, goal, self.model.to_dict()
+                answer.setpoint,
+                answer.touchdown,
+                self.units,
+                apex,
+                goal,
+                self.model.to_dict(),
+                self.names,
             )
         except convert.MessageError as exc:
             return None, f"unusable plan: {exc}"
@@ -468,7 +479,13 @@ class SimulatorNode(Node):
             return self._planning_failed(rec, t_ns, why, answer)
         try:
             plan = convert.plan_from_messages(
-                answer.setpoint, answer.touchdown, self.units, apex, goal, self.model.to_dict()
+                answer.setpoint,
+                answer.touchdown,
+                self.units,
+                apex,
+                goal,
+                self.model.to_dict(),
+                self.names,
             )
         except convert.MessageError as exc:
             return self._planning_failed(rec, t_ns, f"unusable plan: {exc}", answer)
@@ -582,7 +599,8 @@ class SimulatorNode(Node):
             stamp = t_ns + int(round(ts * 1e9))
             x, y, vx, vy = x0 + tr["x"][i], tr["y"][i], tr["vx"][i], tr["vy"][i]
             self.pub_odom.publish(convert.body_odometry(stamp, x, y, vx, vy, u))
-            self.pub_joints.publish(convert.leg_joint_state(stamp, tr["r0"][i], tr["force"][i], u))
+            joint = convert.leg_joint_state(stamp, tr["r0"][i], tr["force"][i], u, self.names)
+            self.pub_joints.publish(joint)
             self.pub_clock.publish(convert.clock_msg(stamp))
 
     def _report(self, rec, res, t_ns, answer):

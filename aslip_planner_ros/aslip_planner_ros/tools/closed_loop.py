@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..core.model import Units
 from .localhost_dds import loopback_env
 from .step_record import read_steps
 
@@ -157,12 +158,13 @@ def cmd_closed_loop(ns) -> int:
         budget = 0.0 if ns.clock == "clocked" else -1.0
     planner = {"method": ns.method, "time_budget": budget, "fallback": ns.fallback}
     planner["prepare_next"] = ns.prepare
-    planner.update(
-        max_leg_force=ns.max_leg_force,
-        min_leg_length=ns.min_leg_length,
-        apex_leg_length=ns.apex_leg_length,
-        case_set=ns.case_set,
-    )
+    # The flags are in leg units; the node takes its gait limits in SI (its
+    # leg_length, mass and gravity are the defaults here).
+    units = Units()
+    planner["gait_limits.max_leg_force"] = units.to_si(ns.max_leg_force, "force")
+    planner["gait_limits.min_leg_length"] = units.to_si(ns.min_leg_length, "length")
+    planner["gait_limits.apex_leg_length"] = units.to_si(ns.apex_leg_length, "length")
+    planner["case_set"] = ns.case_set
     if ns.library:
         planner["library"] = str(Path(ns.library).resolve())
     sim = loop_sim_params(ns)

@@ -375,7 +375,7 @@ def _phase_links(b: NlpBuilder, case: CaseBlock) -> None:
 def _guards_and_paths(b: NlpBuilder, p, case: CaseBlock) -> None:
     d, s = case.phases["descent"], case.phases["stance"]
     cos_t = ca.cos(case.theta)
-    # Touchdown guard (rp = 0 in descending flight, see README), foot above
+    # Touchdown guard (rp = 0 in descending flight, see docs/design.md), foot above
     # ground before it.
     b.equal(mdl.touchdown_guard(d.body[1, -1], d.setpoint[0, -1], 0.0, cos_t), 0.0)
     for j in range(d.n - 1):
