@@ -79,18 +79,20 @@ def test_configs_written_with_offsets_still_read():
 
 
 def test_height_cases_plan_as_before():
-    """The default (rigid, height-only) plan equals the one planned before cases
-    were specs: same iterations, set point and touchdown schedule."""
+    """The rigid, height-only plan seeded case by case (the seed of before)
+    equals the one planned before cases were specs: same iterations, set
+    point and touchdown schedule."""
     ref = json.loads(REFERENCE.read_text())
     start, goal = tuple(ref["start"]), tuple(ref["goal"])
     # The holds change the published profile in flight only (readout.apex_hold,
     # start_hold); without them it is the reference's.
-    plan = plan_step(PlannerConfig(apex_leg_hold=False, start_hold=0.0), start, goal)
+    before = PlannerConfig(robust_seed="cases")
+    plan = plan_step(before.with_(apex_leg_hold=False, start_hold=0.0), start, goal)
     assert plan.solver.iterations == ref["iterations"]
     np.testing.assert_allclose(plan.setpoint.breaks, ref["breaks"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(plan.setpoint.accel_coeffs, ref["coeffs"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(plan.touchdown.angles, ref["angles"], rtol=0, atol=1e-9)
-    held = plan_step(PlannerConfig(), start, goal)
+    held = plan_step(before, start, goal)
     assert held.solver.iterations == ref["iterations"]
     np.testing.assert_allclose(held.touchdown.angles, ref["angles"], rtol=0, atol=1e-9)
     first_touchdown = min(c.t_touchdown for c in held.cases)

@@ -65,7 +65,11 @@ def test_warm_plans_pass_the_same_checks_as_cold_plans(library, start, goal, qua
     cold = plan_step(cfg.with_(cold_hessian=hessian), start, goal)
     assert warm.solver.warm_start and not cold.solver.warm_start
     assert warm.solver.hessian == hessian  # the quick L-BFGS attempt converged
-    assert warm.solver.iterations < cold.solver.iterations
+    if hessian == "lbfgs":
+        # Near a library entry the quick attempt needs a few iterations. (An
+        # exact-Hessian cold solve from the nominal seed can take fewer than
+        # the exact warm start: 11 against 21 on the first pair.)
+        assert warm.solver.iterations < cold.solver.iterations
     assert warm.solver.constraint_violation < cfg.tol
     for plan in (warm, cold):
         results = simulate_many(plan)

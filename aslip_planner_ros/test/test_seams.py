@@ -87,3 +87,27 @@ def test_earlier_option_names_still_work():
     assert config_from({"disturbances": []}) == config_from({})  # an alias not set
     assert ap.parse_args(["experiment", "--disturbances", "all"]).case_set == "all"
     assert ap.parse_args(["closed-loop", "--disturbance", "0.03"]).bump == 0.03
+
+
+def test_robust_cold_seeds_and_the_iteration_cap():
+    """Both robust seeds plan a wide pair that passes the simulation; a capped
+    solve ends as NOT_CONVERGED (not as a TIMEOUT) after its cap, so the next
+    attempt runs; an unknown seed is refused."""
+    from aslip_planner_ros.core.methods.robust import COLD_ATTEMPTS, robust_seed
+    from aslip_planner_ros.core.requests import ErrorCode, failure_code
+    from aslip_planner_ros.core.simulate import simulate_many
+
+    start, goal = (1.1, 0.8), (1.2, 1.3)
+    for seed in ("nominal", "cases"):
+        plan = plan_step(PlannerConfig(robust_seed=seed), start, goal)
+        results = simulate_many(plan)
+        assert all(r.success for r in results), seed
+        assert max(abs(r.apex_height_error) for r in results) < 1e-3, seed
+    cfg = PlannerConfig()
+    x0, params = robust_seed(cfg, start, goal)
+    raw = ipopt.solve(cfg, params, x0, cap=3)
+    assert raw.stats.status == "Maximum_Iterations_Exceeded" and raw.stats.iterations <= 3
+    assert failure_code(raw.stats.status) == ErrorCode.NOT_CONVERGED
+    assert COLD_ATTEMPTS["nominal"][-1][2] is None  # the last attempt is uncapped
+    with pytest.raises(ValueError, match="robust_seed"):
+        PlannerConfig(robust_seed="random").validate()

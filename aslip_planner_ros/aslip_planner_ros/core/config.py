@@ -23,6 +23,9 @@ DEFAULT_OFFSETS = HEIGHT_OFFSETS
 DEFAULT_DISTURBANCES = tuple(CaseSpec(offset=d) for d in DEFAULT_OFFSETS)
 FALLBACKS = ("none", "min_effort", "library")
 HESSIANS = ("lbfgs", "exact")
+# Seeds of a robust cold solve (methods/robust.py): every case from the
+# nominal step's minimum-effort solution, or each case from its own.
+ROBUST_SEEDS = ("nominal", "cases")
 # Version of the NLP's transcription: decision vectors (gait libraries) of
 # another version are not reused. 2: no per-node input variables in the robust
 # problem, limits sampled over the whole profile, braking tail.
@@ -76,6 +79,15 @@ class PlannerConfig:
         the same accuracy, its 95th percentile a third of the exact Hessian's
         (the robust problem has no cost, so the exact Lagrangian Hessian is
         constraint curvature alone, indefinite and costly to factor).
+    robust_seed: how a robust cold solve is seeded (ROBUST_SEEDS): "nominal"
+        (every case starts as the nominal step's minimum-effort solution, the
+        control span from its duration) or "cases" (each case from its own
+        minimum-effort step, the span from the longest). On 40 wide pairs of a
+        sample not tuned on, "nominal" solved 39 and "cases" 38, at a median
+        IPOPT solve of 0.16 s against 0.35 s and a largest of 1.5 s against
+        5.4 s: the cases' own steps each follow an input of their own, which
+        the shared profile must then undo. A cold solve that does not converge
+        is tried again with "cases" (methods/robust.Robust.solve_cold).
     quasi_newton_warm_iter: a robust warm start first runs IPOPT with an
         L-BFGS Hessian for at most this many iterations, then, if that has not
         converged, with the exact Hessian (0: exact Hessian only). The robust
@@ -100,6 +112,7 @@ class PlannerConfig:
     apex_leg_hold: bool = True
     start_hold: float = 0.15
     formulation: int = field(default=FORMULATION, metadata=_NLP)
+    robust_seed: str = "nominal"
     cold_hessian: str = field(default="lbfgs", metadata=_SOLVER)
     quasi_newton_warm_iter: int = field(default=25, metadata=_SOLVER)
     tol: float = field(default=1e-9, metadata=_SOLVER)
@@ -139,6 +152,8 @@ class PlannerConfig:
             raise ValueError(f"start_hold must be in [0, 0.5], got {self.start_hold}")
         if not (math.isfinite(self.tail_brake) and 0.05 <= self.tail_brake <= 1.0):
             raise ValueError(f"tail_brake must be in [0.05, 1], got {self.tail_brake}")
+        if self.robust_seed not in ROBUST_SEEDS:
+            raise ValueError(f"robust_seed must be one of {ROBUST_SEEDS}, got {self.robust_seed!r}")
         if self.cold_hessian not in HESSIANS:
             raise ValueError(f"cold_hessian must be one of {HESSIANS}, got {self.cold_hessian!r}")
         if not self.max_wall_time > 0:

@@ -1,7 +1,7 @@
 """The robust ("disturbance aware") plan: the nominal case and the config's
 disturbance cases under one shared set-point profile in absolute time (its
 control points the decision variables), a pure constraint-satisfaction
-problem, each case seeded by its own minimum-effort step."""
+problem, every case seeded by the nominal step's minimum-effort solution."""
 
 from __future__ import annotations
 
@@ -20,9 +20,29 @@ from ..setpoint import TruncatedPowerBasis, interpolant
 from .base import PlanMethod
 from .min_effort import effort, solve_min_effort
 
-# Control spans tried, in order, when the configured cold solve does not
-# converge: the span fixes where the shared control points sit.
-RETRY_SPAN_MARGINS = (1.5, 1.1)
+# Cold solves tried in order until one converges, by config.robust_seed:
+# (seed, span margin (None: the config's span_margin), iteration cap (None:
+# the config's max_iter)). The span fixes where the shared control points
+# sit, and the iterations a cold solve from the nominal seed needs jump with
+# it (two slow wide pairs: 166 and 111 iterations at 1.25, 32 and 20 at 1.3;
+# another needed 1.35; one converged from no nominal seed but in 14
+# iterations from the cases' own steps), while a solve that converges mostly
+# takes 7-30: so short capped attempts over several spans and both seeds,
+# then one uncapped. "cases" is the order of before (0.9): uncapped, three
+# spans.
+COLD_ATTEMPTS = {
+    "nominal": (
+        ("nominal", None, 40),
+        ("nominal", 1.3, 40),
+        ("nominal", 1.2, 40),
+        ("nominal", 1.35, 40),
+        ("cases", None, 40),
+        ("cases", 1.5, 60),
+        ("cases", 1.1, 60),
+        ("cases", None, None),
+    ),
+    "cases": (("cases", None, None), ("cases", 1.5, None), ("cases", 1.1, None)),
+}
 
 
 class Robust(PlanMethod):
@@ -45,12 +65,14 @@ class Robust(PlanMethod):
         return {}
 
     def solve_cold(self, config, start, goal, deadline, leg):
-        """A cold solve, and again with the other control spans
-        (RETRY_SPAN_MARGINS) while it neither converges nor runs out of time."""
-        margins = [config.span_margin, *(m for m in RETRY_SPAN_MARGINS if m != config.span_margin)]
-        for margin in margins:
-            cfg = config.with_(span_margin=margin)
-            raw = solve_robust_cold(cfg, start, goal, deadline, leg)
+        """Cold solves (COLD_ATTEMPTS) until one converges or the time runs out."""
+        # The caps are for the 5 cases of the default set; larger sets take more
+        # iterations (9 cases: median 20 against 10).
+        scale = max(1.0, len(config.cases) / 5)
+        for seed, margin, cap in COLD_ATTEMPTS[config.robust_seed]:
+            cfg = config.with_(robust_seed=seed, span_margin=margin or config.span_margin)
+            cap = None if cap is None else round(cap * scale)
+            raw = solve_robust_cold(cfg, start, goal, deadline, leg, cap)
             if raw.stats.success or failure_code(raw.stats.status) == ErrorCode.TIMEOUT:
                 break
         return cfg, raw
@@ -177,28 +199,36 @@ def _shared_setpoint(raw, trajectories):
 
 
 # -- seeds and the cold solve -------------------------------------------------------------
-def robust_seed(config, start, goal, deadline=None, leg=None):
-    """(x0, params) of a cold robust solve: each case seeded with its own
-    minimum-effort solution from the nominal leg state (the given one, or the
-    nominal step's free choice)."""
+def _nominal_step(config, start, goal, deadline, leg):
+    """The nominal step's minimum-effort solution (a RawSolution); without it
+    there is no seed, and usually no robust plan: PlanningError."""
     nominal = solve_min_effort(config, start, goal, leg=leg, deadline=deadline)
     if not nominal.stats.success:
-        # Without the nominal step there is no seed, and usually no robust plan.
         raise ipopt.solve_failure(
             nominal.stats,
             "while seeding the robust solve",
             "the nominal step alone did not converge",
         )
-    problem = ipopt.problem_for(config)
-    x0 = problem.zeros()
+    return nominal
+
+
+def robust_seed(config, start, goal, deadline=None, leg=None):
+    """(x0, params) of a cold robust solve (config.robust_seed): every case
+    seeded with the nominal step's minimum-effort solution ("nominal"), or
+    each with its own minimum-effort step from the nominal leg state (the
+    given one, or the nominal step's free choice: "cases"); a soft-ground
+    case deflected statically under its seed's force."""
+    nominal = _nominal_step(config, start, goal, deadline, leg)
     nom_case = nominal.problem.read_case(nominal.x, 0)
     nominal_leg = tuple(nom_case["descent"]["setpoint"][:, 0])  # the given one, if given
+    problem = ipopt.problem_for(config)
+    x0 = problem.zeros()
     durations = []
     # By the start in the case's own frame: cases that start alike (a ground
     # offset and the equal start-height error) share one minimum-effort solve.
     rigid_seeds = {tuple(start): nom_case}
     for c, spec in enumerate(config.cases):
-        case_start = spec.start(start)
+        case_start = spec.start(start) if config.robust_seed == "cases" else tuple(start)
         if case_start not in rigid_seeds:
             seed = solve_min_effort(config, case_start, goal, nominal_leg, nominal.x, deadline)
             ok = seed.stats.success
@@ -254,13 +284,14 @@ def staged_seed(config, start, goal, deadline=None, leg=None):
     return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
 
 
-def solve_robust_cold(config, start, goal, deadline=None, leg=None):
-    """One cold robust solve (a RawSolution): staged where cases share
-    touchdowns, else seeded case by case."""
+def solve_robust_cold(config, start, goal, deadline=None, leg=None, cap=None):
+    """One cold robust solve (a RawSolution), of at most cap iterations:
+    staged where cases share touchdowns, else seeded as config.robust_seed
+    says."""
     seed = None
     if len(own_touchdowns(config.cases)) < len(config.cases):
         seed = staged_seed(config, start, goal, deadline, leg)
     x0, params = seed or robust_seed(config, start, goal, deadline, leg)
-    raw = ipopt.solve(config, params, x0, deadline=deadline)
+    raw = ipopt.solve(config, params, x0, deadline=deadline, cap=cap)
     raw.stats.hessian = config.cold_hessian_used
     return raw

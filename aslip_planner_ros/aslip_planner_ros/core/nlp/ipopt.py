@@ -178,6 +178,7 @@ class _StopAtDeadline(ca.Callback):
     def __init__(self, name: str, nx: int, ng: int, np_: int):
         ca.Callback.__init__(self)
         self.deadline = Deadline()
+        self.cap = None  # iterations this solve may take (None: IPOPT's max_iter)
         self.bounds = (np.full(ng, -np.inf), np.full(ng, np.inf))  # (lbg, ubg), set per solve
         self.iteration = 0
         self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
@@ -199,17 +200,21 @@ class _StopAtDeadline(ca.Callback):
         n = self._sizes[ca.nlpsol_out(i)]
         return ca.Sparsity.dense(n, 1)
 
+    def capped(self) -> bool:
+        return self.cap is not None and self.iteration >= self.cap
+
     def eval(self, args):
         monitor = _MONITOR.get()
         if monitor is None:
-            return [1 if self.deadline.passed() else 0]
+            self.iteration += 1
+            return [1 if self.deadline.passed() or self.capped() else 0]
         if monitor.due():
             g = np.asarray(args[2]).ravel()
             lbg, ubg = self.bounds
             viol = float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0))
             monitor.on_iteration(_SOLVES.get(), self.iteration, float(args[1]), viol)
         self.iteration += 1
-        return [1 if self.deadline.passed() or monitor.stop_requested() else 0]
+        return [1 if self.deadline.passed() or self.capped() or monitor.stop_requested() else 0]
 
 
 def problem_for(config: PlannerConfig) -> Problem:
@@ -252,11 +257,13 @@ class RawSolution:
     lam_g: np.ndarray
 
 
-def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = None):
-    """One IPOPT solve; with multipliers lam = (lam_x, lam_g) it is a warm start."""
+def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = None, cap=None):
+    """One IPOPT solve; with multipliers lam = (lam_x, lam_g) it is a warm
+    start. cap: stop after this many iterations (status
+    Maximum_Iterations_Exceeded), with the same solver object."""
     mode = mode or (COLD if lam is None else WARM)
     problem, solver, stop = solver_for(config, mode)
-    stop.deadline = deadline or Deadline()
+    stop.deadline, stop.cap = deadline or Deadline(), cap
     bnd = problem.bounds
     stop.bounds, stop.iteration = (bnd["lbg"], bnd["ubg"]), 0
     _SOLVES.set(_SOLVES.get() + 1)
@@ -276,9 +283,12 @@ def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = N
         float(np.max(np.maximum(x - bnd["ubx"], 0), initial=0)),
     )
     success = bool(st.get("success", False)) and viol < 1e-6
+    status = st.get("return_status", "unknown")
+    if status == "User_Requested_Stop" and stop.capped() and not stop.deadline.passed():
+        status = "Maximum_Iterations_Exceeded"  # the cap, not the deadline or a cancel
     stats = SolverStats(
         success=success,
-        status=st.get("return_status", "unknown"),
+        status=status,
         iterations=int(st.get("iter_count", -1)),
         wall_time=wall,
         constraint_violation=viol,
