@@ -46,8 +46,9 @@ SCHEMAS = Path(__file__).resolve().parents[1] / "msg_schemas"
 UNITS = Units()  # the node's defaults: l0 = 1 m, m = 1 kg, g = 9.81
 V = math.sqrt(9.81)
 STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
-# A one-step change whose cold robust solve takes about a second or more.
-HARD = (PlannerClient.apex(1.11, 0.605 * V), PlannerClient.apex(1.163, 1.154 * V))
+# A one-step change whose cold robust solve takes two seconds or more (as in
+# test_faults): long enough for a call to arrive, or a cancel, mid-solve.
+HARD = (PlannerClient.apex(1.033, 0.955 * V), PlannerClient.apex(1.183, 1.5 * V))
 
 
 @pytest.fixture(scope="module")
