@@ -357,10 +357,12 @@ class SimulatorNode(Node):
             return None, None
         return future.result(), future.arrived or time.perf_counter()
 
-    def _usable(self, answer, apex, goal):
-        """(plan, "") from a SUCCESS answer, else (None, why)."""
+    def _usable(self, answer, apex, goal, missing="no answer before lift-off"):
+        """(plan, "") from a SUCCESS answer, its goal the apex it plans to
+        (an intermediate one of a split goal: its errors are to it), else
+        (None, why); missing is the why of no answer."""
         if answer is None:
-            return None, "no answer before lift-off"
+            return None, missing
         if answer.error_code != PlanStep.Response.SUCCESS:
             return None, answer.message
         try:
@@ -474,24 +476,9 @@ class SimulatorNode(Node):
         u = self.units
         level, world, bump_m = ground
         rec = self._record(step, bump_m, goal, latency)
-        if answer is None or answer.error_code != PlanStep.Response.SUCCESS:
-            why = answer.message if answer else "no answer from the plan service"
+        plan, why = self._usable(answer, apex, goal, "no answer from the plan service")
+        if plan is None:
             return self._planning_failed(rec, t_ns, why, answer)
-        try:
-            plan = convert.plan_from_messages(
-                answer.setpoint,
-                answer.touchdown,
-                self.units,
-                apex,
-                goal,
-                self.model.to_dict(),
-                self.names,
-            )
-        except convert.MessageError as exc:
-            return self._planning_failed(rec, t_ns, f"unusable plan: {exc}", answer)
-        s = answer.statistics
-        if s.steps_to_goal > 1:  # the plan goes to an intermediate apex: its errors are to it
-            plan.goal = self._nondim((s.step_goal_height, s.step_goal_speed))
 
         ground_here = self._ground(step)
 
