@@ -37,10 +37,10 @@ from .ros_harness import (  # noqa: E402
 
 V = math.sqrt(9.81)
 STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
-# A one-step change whose cold robust solve takes two seconds or more (2.3-2.6
-# s here: the nominal seed fails its four capped attempts, the cases' own
-# seed then converges), long enough to kill or stop the solver mid-solve.
-HARD = (PlannerClient.apex(1.033, 0.955 * V), PlannerClient.apex(1.183, 1.5 * V))
+# A one-step change whose cold robust solve takes well over a second (1.7-1.9
+# s here: the slowest of 160 wide pairs; the nominal seed fails its capped
+# attempts), long enough to kill or stop the solver mid-solve.
+HARD = (PlannerClient.apex(1.004, 0.792 * V), PlannerClient.apex(1.154, 1.392 * V))
 SEGMENT_S = 2.0  # the recorder's default segment: the most a kill may lose
 
 

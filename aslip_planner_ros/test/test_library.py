@@ -215,3 +215,26 @@ def test_a_save_follows_no_planted_link_and_overwrites_no_other_file(library, tm
         lib.save(path)
     assert path.read_bytes() == b"someone else's"
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp.npz") and not p.is_symlink()]
+
+
+def test_warm_attempts_try_the_quick_one_from_every_entry_before_an_exact_one():
+    """An exact-Hessian warm start that fails can take seconds (59 iterations,
+    4.3 s on one wide request): every entry's L-BFGS attempt runs first. Where
+    cases share a touchdown (a slack cost) there is no L-BFGS attempt."""
+    from aslip_planner_ros.core.nlp.ipopt import WARM, WARM_LBFGS
+    from aslip_planner_ros.core.solve.solver import _warm_attempts
+
+    entries = ["nearest", "next"]
+    order = _warm_attempts(PlannerConfig(), entries)
+    assert order == [
+        (WARM_LBFGS, "nearest"),
+        (WARM_LBFGS, "next"),
+        (WARM, "nearest"),
+        (WARM, "next"),
+    ]
+    from aslip_planner_ros.core.cases import case_set
+    from aslip_planner_ros.core.model import ModelParams
+
+    shared = PlannerConfig(disturbances=case_set("height+impedance", ModelParams()))
+    assert not shared.quick_warm_used
+    assert _warm_attempts(shared, entries) == [(WARM, "nearest"), (WARM, "next")]

@@ -46,9 +46,11 @@ SCHEMAS = Path(__file__).resolve().parents[1] / "msg_schemas"
 UNITS = Units()  # the node's defaults: l0 = 1 m, m = 1 kg, g = 9.81
 V = math.sqrt(9.81)
 STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
-# A one-step change whose cold robust solve takes two seconds or more (as in
-# test_faults): long enough for a call to arrive, or a cancel, mid-solve.
-HARD = (PlannerClient.apex(1.033, 0.955 * V), PlannerClient.apex(1.183, 1.5 * V))
+# One-step changes whose cold robust solves take well over a second (as in
+# test_faults; 1.7-1.9 s and 1.2-1.8 s here): long enough for a call to
+# arrive, or a cancel, mid-solve.
+HARD = (PlannerClient.apex(1.004, 0.792 * V), PlannerClient.apex(1.154, 1.392 * V))
+HARD2 = (PlannerClient.apex(1.1, 0.898 * V), PlannerClient.apex(1.25, 1.498 * V))
 
 
 @pytest.fixture(scope="module")
@@ -355,8 +357,8 @@ def test_action_reports_progress_and_can_be_canceled(active):
     # Cancel once IPOPT reports progress: the goal ends CANCELED, nothing published.
     feedback.clear()
     n_before = len(client.setpoints)
-    goal = PlanStepAction.Goal(start=[HARD[0]], goal=[HARD[1]], method="robust")
-    goal.goal[0].speed = 1.2 * V  # another request than the one above
+    # another request than the one above (no answer of before to reuse)
+    goal = PlanStepAction.Goal(start=[HARD2[0]], goal=[HARD2[1]], method="robust")
     handle = client.wait(client.action.send_goal_async(goal, feedback_callback=feedback.append))
     assert wait_until(lambda: feedback, timeout=30)
     t0 = time.perf_counter()

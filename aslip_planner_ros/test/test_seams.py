@@ -89,6 +89,36 @@ def test_earlier_option_names_still_work():
     assert ap.parse_args(["closed-loop", "--disturbance", "0.03"]).bump == 0.03
 
 
+def test_an_nlp_without_cost_stops_at_its_first_feasible_iterate():
+    """The robust problem has no cost, so the solve ends at the first iterate
+    that meets every constraint and bound within tol (FEASIBLE_STOP): checked
+    here by evaluating the constraints again at the returned point, and by
+    the simulation of its plan. A problem with a cost (minimum effort, the
+    robust one with an effort weight) ends by IPOPT's own test."""
+    import casadi as ca
+
+    from aslip_planner_ros.core.methods.robust import robust_seed
+    from aslip_planner_ros.core.simulate import simulate_many
+
+    start, goal = (1.1, 0.8), (1.2, 1.3)
+    cfg = PlannerConfig()
+    assert not ipopt.problem_for(cfg).has_cost
+    assert ipopt.problem_for(cfg.with_(method="min_effort")).has_cost
+    assert ipopt.problem_for(cfg.with_(robust_effort_weight=0.01)).has_cost
+    plan = plan_step(cfg, start, goal)
+    assert plan.solver.status == ipopt.FEASIBLE_STOP and plan.solver.success
+    assert all(r.success for r in simulate_many(plan))
+    x0, params = robust_seed(cfg, start, goal)
+    raw = ipopt.solve(cfg, params, x0)
+    assert raw.stats.status == ipopt.FEASIBLE_STOP and raw.stats.success
+    nlp, bnd = raw.problem.nlp, raw.problem.bounds
+    g = np.asarray(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(raw.x, params)).ravel()
+    assert np.all(g >= bnd["lbg"] - cfg.tol) and np.all(g <= bnd["ubg"] + cfg.tol)
+    assert np.all(raw.x >= bnd["lbx"]) and np.all(raw.x <= bnd["ubx"])
+    effort = plan_step(cfg.with_(method="min_effort"), start, goal)
+    assert effort.solver.status == "Solve_Succeeded"
+
+
 def test_robust_cold_seeds_and_the_iteration_cap():
     """Both robust seeds plan a wide pair that passes the simulation; a capped
     solve ends as NOT_CONVERGED (not as a TIMEOUT) after its cap, so the next

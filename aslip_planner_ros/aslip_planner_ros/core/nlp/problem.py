@@ -33,6 +33,7 @@ CASE_PARAMS for each disturbance case. Problem owns both layouts.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -161,6 +162,13 @@ class Problem:
     bounds: dict
     basis: object  # setpoint.TruncatedPowerBasis of a shared profile, else None
     n_cases: int
+
+    @functools.cached_property
+    def has_cost(self) -> bool:
+        """False where the objective is identically zero (the robust problem
+        without effort weight or slacks): then every feasible point is a
+        solution, with zero multipliers."""
+        return not ca.SX(self.nlp["f"]).is_zero()
 
     def zeros(self) -> np.ndarray:
         """A decision vector of this NLP, all zero."""

@@ -208,10 +208,13 @@ def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=N
 
 
 def _warm_attempts(config: PlannerConfig, entries: list) -> list:
-    """(mode, entry) in the order tried: the quick L-BFGS attempt from the
-    nearest entry, then exact-Hessian starts from each entry."""
-    first = [(WARM_LBFGS, entries[0])] if config.quick_warm_used and entries else []
-    return first + [(WARM, e) for e in entries]
+    """(mode, entry) in the order tried: the quick L-BFGS attempt from each
+    entry, nearest first, then exact-Hessian starts from each. (One request of
+    200 wide ones failed its L-BFGS attempt from the nearest entry; the exact
+    start from there took 59 iterations, 4.3 s, to fail, the next entry's
+    converged in 11.)"""
+    quick = [(WARM_LBFGS, e) for e in entries] if config.quick_warm_used else []
+    return quick + [(WARM, e) for e in entries]
 
 
 def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None, leg=None):
