@@ -86,7 +86,8 @@ def test_height_cases_plan_as_before():
     start, goal = tuple(ref["start"]), tuple(ref["goal"])
     # The holds change the published profile in flight only (readout.apex_hold,
     # start_hold); without them it is the reference's.
-    before = PlannerConfig(robust_seed="cases")
+    # IPOPT's own convergence test, as then (a feasibility stop ends earlier).
+    before = PlannerConfig(robust_seed="cases", stop_when_feasible=False)
     plan = plan_step(before.with_(apex_leg_hold=False, start_hold=0.0), start, goal)
     assert plan.solver.iterations == ref["iterations"]
     np.testing.assert_allclose(plan.setpoint.breaks, ref["breaks"], rtol=0, atol=1e-12)

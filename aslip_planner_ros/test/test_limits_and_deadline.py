@@ -84,8 +84,9 @@ def test_version_1_plan_files_are_still_read(robust_plan):
     assert simulate(plan, 0.0).success
 
 
-# A request whose cold robust solve takes seconds here (a 0.6 sqrt(g l0) speed-up).
-SLOW = ((1.11, 0.605), (1.163, 1.154))
+# A request whose cold robust solve takes well over a second here (1.7-1.9 s: the
+# slowest of 160 wide pairs, as test_faults' HARD).
+SLOW = ((1.004, 0.792), (1.154, 1.392))
 
 
 def test_a_budget_ends_a_cold_robust_solve_with_timeout():
@@ -94,7 +95,7 @@ def test_a_budget_ends_a_cold_robust_solve_with_timeout():
         plan_step(PlannerConfig(), *SLOW, budget_s=0.2)
     took = time.perf_counter() - t0
     assert err.value.code == "TIMEOUT" and err.value.fallback is None
-    assert took < 0.2 + 1.0, took  # the cold solve alone takes several seconds
+    assert took < 0.2 + 1.0, took  # the cold solve alone takes over a second
 
 
 def test_a_timeout_can_carry_a_flagged_min_effort_fallback():

@@ -93,6 +93,12 @@ class PlannerConfig:
         converged, with the exact Hessian (0: exact Hessian only). The robust
         problem has no cost, so its multipliers, and with them the Lagrangian
         Hessian, are near zero at a solution: evaluating it buys little there.
+    stop_when_feasible: a solve of an NLP without cost (the robust problem
+        without effort weight or slacks) ends at its first iterate that meets
+        every constraint and bound within tol: every such point is a solution.
+        False: IPOPT's own test, which also converges the multipliers (on
+        wide cold samples that took the 95th percentile from 0.64-0.72 s to
+        1.0-1.2 s; the plans' apex errors were the same).
     """
 
     method: str = field(default=METHOD_NAMES[0], metadata=_NLP)
@@ -115,6 +121,7 @@ class PlannerConfig:
     robust_seed: str = "nominal"
     cold_hessian: str = field(default="lbfgs", metadata=_SOLVER)
     quasi_newton_warm_iter: int = field(default=25, metadata=_SOLVER)
+    stop_when_feasible: bool = True
     tol: float = field(default=1e-9, metadata=_SOLVER)
     max_iter: int = field(default=500, metadata=_SOLVER)
     max_wall_time: float = field(default=30.0, metadata=_SOLVER)

@@ -306,7 +306,8 @@ def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = N
     bnd = problem.bounds
     stop.bounds, stop.iteration = (bnd["lbg"], bnd["ubg"]), 0
     stop.x_bounds, stop.feasible = (bnd["lbx"], bnd["ubx"]), False
-    stop.feasible_tol = None if problem.has_cost else config.tol
+    feasible_stop = config.stop_when_feasible and not problem.has_cost
+    stop.feasible_tol = config.tol if feasible_stop else None
     _SOLVES.set(_SOLVES.get() + 1)
     args = dict(x0=x0, p=params, **bnd)
     if lam is not None:
