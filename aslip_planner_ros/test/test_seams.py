@@ -141,3 +141,31 @@ def test_robust_cold_seeds_and_the_iteration_cap():
     assert COLD_ATTEMPTS["nominal"][-1][2] is None  # the last attempt is uncapped
     with pytest.raises(ValueError, match="robust_seed"):
         PlannerConfig(robust_seed="random").validate()
+
+
+def test_the_touchdown_spline_keeps_the_errors_between_the_cases_small():
+    """Between the optimised offsets the touchdown angle is interpolated: the
+    not-a-knot spline (default) keeps every apex error of this study pair
+    below 1e-3 at 21 offsets in +-0.1 (pchip, the schedule of before, missed
+    at -0.02 and -0.03), and the same plan with pchip or linear does worse."""
+    import copy
+
+    from aslip_planner_ros.core.plan import TouchdownSchedule
+
+    plan = plan_step(PlannerConfig(), (1.1, 0.9), (1.05, 0.9))
+    assert plan.touchdown.interpolation == "spline"
+
+    def worst(p):
+        results = [simulate(p, d) for d in np.linspace(-0.1, 0.1, 21)]
+        assert all(r.success for r in results)
+        return max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results)
+
+    spline = worst(plan)
+    assert spline < 1e-3
+    td = plan.touchdown
+    for kind in ("pchip", "linear"):
+        other = copy.copy(plan)
+        other.touchdown = TouchdownSchedule(td.times, td.angles, kind)
+        assert worst(other) > 2 * spline, kind
+    with pytest.raises(ValueError, match="touchdown_interpolation"):
+        PlannerConfig(touchdown_interpolation="cubic").validate()

@@ -15,6 +15,7 @@ from .cases import (
 from .gait import GaitLimits
 from .methods import METHOD_NAMES, PlanMethod, method_of
 from .model import ModelParams
+from .plan import TOUCHDOWN_INTERPOLATION
 from .setpoint import LINKING_METHODS
 
 METHODS = METHOD_NAMES  # the plan methods' names (methods.METHODS)
@@ -93,6 +94,13 @@ class PlannerConfig:
         converged, with the exact Hessian (0: exact Hessian only). The robust
         problem has no cost, so its multipliers, and with them the Lagrangian
         Hessian, are near zero at a solution: evaluating it buys little there.
+    touchdown_interpolation: how the robust plan's touchdown schedule goes
+        between the cases' touchdowns (plan.TOUCHDOWN_INTERPOLATION). Cases are
+        few (5 by default), and what the schedule does between them sets the
+        apex errors at the disturbances between the optimised ones. Largest
+        error over 41 offsets in +-0.1, 4 pairs: "spline" (not-a-knot cubic)
+        1.5e-4, 1.4e-5, 1.0e-5, 4.1e-5; "pchip" (before 0.11) 1.24e-3, 5.1e-5,
+        8.0e-5, 4.2e-5; "linear" 1.9e-3, 7.6e-4, 9.4e-4, 1.5e-4.
     stop_when_feasible: a solve of an NLP without cost (the robust problem
         without effort weight or slacks) ends at its first iterate that meets
         every constraint and bound within tol: every such point is a solution.
@@ -122,6 +130,7 @@ class PlannerConfig:
     cold_hessian: str = field(default="lbfgs", metadata=_SOLVER)
     quasi_newton_warm_iter: int = field(default=25, metadata=_SOLVER)
     stop_when_feasible: bool = True
+    touchdown_interpolation: str = "spline"
     tol: float = field(default=1e-9, metadata=_SOLVER)
     max_iter: int = field(default=500, metadata=_SOLVER)
     max_wall_time: float = field(default=30.0, metadata=_SOLVER)
@@ -159,6 +168,11 @@ class PlannerConfig:
             raise ValueError(f"start_hold must be in [0, 0.5], got {self.start_hold}")
         if not (math.isfinite(self.tail_brake) and 0.05 <= self.tail_brake <= 1.0):
             raise ValueError(f"tail_brake must be in [0.05, 1], got {self.tail_brake}")
+        if self.touchdown_interpolation not in TOUCHDOWN_INTERPOLATION:
+            raise ValueError(
+                f"touchdown_interpolation must be one of {TOUCHDOWN_INTERPOLATION}, "
+                f"got {self.touchdown_interpolation!r}"
+            )
         if self.robust_seed not in ROBUST_SEEDS:
             raise ValueError(f"robust_seed must be one of {ROBUST_SEEDS}, got {self.robust_seed!r}")
         if self.cold_hessian not in HESSIANS:

@@ -15,7 +15,7 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, PchipInterpolator, PPoly
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator, PPoly
 
 from .cases import CaseSpec
 from .setpoint import integrate_setpoint
@@ -30,7 +30,9 @@ from .setpoint import integrate_setpoint
 # readout.apex_hold) and at rest just after the start (readout.start_hold).
 FORMAT_VERSION = 4
 READABLE_VERSIONS = (1, 2, 3, 4)
-TOUCHDOWN_INTERPOLATION = ("linear", "pchip")
+# How a touchdown schedule goes between its samples: linear, monotone cubic
+# (pchip) or a cubic spline with not-a-knot ends (spline).
+TOUCHDOWN_INTERPOLATION = ("linear", "pchip", "spline")
 # A set-point acceleration at or below this is rest [g]: what a profile rebuilt
 # from published samples keeps of an exact zero.
 REST_ACCEL = 1e-9
@@ -121,8 +123,8 @@ class SetpointProfile:
 class TouchdownSchedule:
     """Leg angle held at touchdown, as a function of time since the apex.
 
-    Between samples: linear (or pchip) interpolation; outside them the first or
-    last angle is held.
+    Between samples: TOUCHDOWN_INTERPOLATION; outside them the first or last
+    angle is held.
     """
 
     times: list
@@ -130,13 +132,15 @@ class TouchdownSchedule:
     interpolation: str = "linear"
 
     @cached_property
-    def _pchip(self):
+    def _curve(self):
+        if self.interpolation == "spline":
+            return CubicSpline(self.times, self.angles, bc_type="not-a-knot", extrapolate=False)
         return PchipInterpolator(self.times, self.angles, extrapolate=False)
 
     def angle(self, t):
         t = np.clip(np.asarray(t, float), self.times[0], self.times[-1])
-        if self.interpolation == "pchip" and len(self.times) > 1:
-            return self._pchip(t)
+        if self.interpolation != "linear" and len(self.times) > 1:
+            return self._curve(t)
         return np.interp(t, self.times, self.angles)
 
 

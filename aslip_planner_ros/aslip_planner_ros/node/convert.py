@@ -42,7 +42,7 @@ ANGLE_CONVENTIONS = {"foot_ahead": 1.0, "rep103": -1.0}
 SAMPLE_DT = 0.04
 # A smoother-than-linear acceleration is carried by linear pieces: sample finer.
 SAMPLE_DT_CURVED = 0.002
-# Of the pchip schedule, linear between them: with 101 a replay's apex errors
+# Of the interpolated schedule, linear between them: with 101 a replay's apex errors
 # moved by up to 3e-6 from the plan's, with 151 by less than 1e-6.
 TOUCHDOWN_SAMPLES = 151
 

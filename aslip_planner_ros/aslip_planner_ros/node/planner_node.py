@@ -82,9 +82,14 @@ KILL_GRACE_S = 1.0
 # long as its DDS participant's lease (a restart must not be refused for it),
 # but it publishes nothing.
 DUPLICATE_LISTEN_S = 1.5
-# ... after the node has been up this long: the graph holds the other
-# participants only once discovery has found them.
-DISCOVERY_S = 1.0
+# Where the graph holds no other node of this name, it is looked at again
+# (every GRAPH_POLL_S) until this node has been up this long: the graph holds
+# the other participants only once discovery has found them, which took over
+# 1.9 s on a loaded machine (1.0 s was the limit, and a second planner started
+# beside the first). Configure checks after the warm-up, so a warm-up of more
+# than this costs no wait.
+DISCOVERY_S = 4.0
+GRAPH_POLL_S = 0.1
 # Health levels (node.health) as diagnostic_msgs levels.
 LEVELS = {
     health.OK: DiagnosticStatus.OK,
@@ -233,8 +238,6 @@ class PlannerNode(LifecycleNode):
         """Check the parameters and start the solver process, whose warm-up
         (the library loaded and checked against the NLP, every solver built)
         then runs on its own: the worker, or FAILURE."""
-        if self._refused_as_duplicate("configure"):
-            return TransitionCallbackReturn.FAILURE
         try:
             settings = planner_settings(self)
             check_path(settings.library, settings.library_learn)
@@ -254,6 +257,9 @@ class PlannerNode(LifecycleNode):
         """SUCCESS with the warm-up's answer out, or FAILURE (out an
         exception, or a failure's code) with the solver process ended."""
         settings, t0 = self._configure_started
+        if self._refused_as_duplicate("configure"):
+            self._release()
+            return TransitionCallbackReturn.FAILURE
         try:
             if isinstance(out, Exception):
                 raise out
@@ -274,9 +280,9 @@ class PlannerNode(LifecycleNode):
         the warm-up (~10 s), so the executor goes on answering get_state
         (state 'configuring' meanwhile), parameters and the plan service
         (INACTIVE); the other transitions are quick and run as rclpy runs
-        them. (The duplicate-name check at its start still blocks, for up to
-        DISCOVERY_S + DUPLICATE_LISTEN_S where the graph holds another node
-        of this name.)"""
+        them. (The duplicate-name check after the warm-up still blocks: until
+        DISCOVERY_S after the node's start, and DUPLICATE_LISTEN_S more where
+        the graph holds another node of this name.)"""
         sm = self._state_machine
         transition = request.transition.id
         try:
@@ -339,10 +345,11 @@ class PlannerNode(LifecycleNode):
     def _refused_as_duplicate(self, transition: str) -> bool:
         """Whether another live node has this node's name and namespace (both
         would take every request and publish on the same topics); logs why."""
-        time.sleep(max(0.0, self._started + DISCOVERY_S - time.monotonic()))
         me = (self.get_name(), self.get_namespace())
-        if self.get_node_names_and_namespaces().count(me) < 2:
-            return False
+        while self.get_node_names_and_namespaces().count(me) < 2:
+            if time.monotonic() >= self._started + DISCOVERY_S:
+                return False
+            time.sleep(GRAPH_POLL_S)
         deadline = time.monotonic() + DUPLICATE_LISTEN_S
         while (left := deadline - time.monotonic()) > 0:
             heard = {"qos_profile": DIAGNOSTICS_QOS, "time_to_wait": left}

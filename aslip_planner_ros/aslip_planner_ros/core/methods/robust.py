@@ -83,9 +83,8 @@ class Robust(PlanMethod):
         # Cases of equal drop share one touchdown (time and angle): one point.
         own = [trajectories[i] for i in own_touchdowns(config.cases)]
         pts = sorted((t.t_touchdown, t.theta) for t in own)
-        # Cases are few (5 by default): monotone cubic interpolation between them
-        # leaves 10x smaller apex errors at the disturbances in between than linear.
-        return setpoint, TouchdownSchedule([p[0] for p in pts], [p[1] for p in pts], "pchip")
+        times, angles = [p[0] for p in pts], [p[1] for p in pts]
+        return setpoint, TouchdownSchedule(times, angles, config.touchdown_interpolation)
 
 
 # -- the NLP's input: one shared profile ----------------------------------------------
