@@ -191,6 +191,15 @@ def monitored(monitor: Monitor):
         _SOLVES.reset(count)
 
 
+def violation(x, g, lbx, ubx, lbg, ubg) -> float:
+    """The largest violation of a bound or constraint (0 where all hold)."""
+    return max(
+        float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)),
+        float(np.max(np.maximum(lbx - x, x - ubx), initial=0.0)),
+        0.0,
+    )
+
+
 class _StopAtDeadline(ca.Callback):
     """IPOPT iteration callback: asks IPOPT to stop once the current deadline
     passes or the installed Monitor asks, and reports progress to it."""
@@ -229,14 +238,6 @@ class _StopAtDeadline(ca.Callback):
     def capped(self) -> bool:
         return self.cap is not None and self.iteration >= self.cap
 
-    def _violation(self, x, g) -> float:
-        lbg, ubg = self.bounds
-        lbx, ubx = self.x_bounds
-        return max(
-            float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)),
-            float(np.max(np.maximum(lbx - x, x - ubx), initial=0.0)),
-        )
-
     def eval(self, args):
         monitor = _MONITOR.get()
         if monitor is not None and monitor.due():
@@ -247,7 +248,7 @@ class _StopAtDeadline(ca.Callback):
         self.iteration += 1
         if self.feasible_tol is not None:
             x, g = np.asarray(args[0]).ravel(), np.asarray(args[2]).ravel()
-            if self._violation(x, g) <= self.feasible_tol:
+            if violation(x, g, *self.x_bounds, *self.bounds) <= self.feasible_tol:
                 self.feasible = True
                 return [1]
         stop = self.deadline.passed() or self.capped()
@@ -318,12 +319,7 @@ def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = N
     st = solver.stats()
     x = np.asarray(sol["x"]).ravel()
     g = np.asarray(sol["g"]).ravel()
-    viol = max(
-        float(np.max(np.maximum(bnd["lbg"] - g, 0), initial=0)),
-        float(np.max(np.maximum(g - bnd["ubg"], 0), initial=0)),
-        float(np.max(np.maximum(bnd["lbx"] - x, 0), initial=0)),
-        float(np.max(np.maximum(x - bnd["ubx"], 0), initial=0)),
-    )
+    viol = violation(x, g, bnd["lbx"], bnd["ubx"], bnd["lbg"], bnd["ubg"])
     success = bool(st.get("success", False)) and viol < 1e-6
     status = st.get("return_status", "unknown")
     if status == "User_Requested_Stop" and stop.feasible:
