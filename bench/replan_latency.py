@@ -1,14 +1,17 @@
 """Re-planning latency: warm starts from a gait library against cold solves.
 
 Requests: --requests start/goal pairs of the wide envelope
-(`world.samples.wide_pairs`, seed 1, every one-step change drawn uniformly up to
-+-0.6 in speed and +-0.15 in height), so almost never on a grid point; pairs
-outside the library's range are skipped (the count is printed). Each request is planned
-warm (library) and cold, in alternation, in the same run; the time is the
-whole plan_step call (seeds, solve and plan read-out). Warm plans are then
-tested in simulation on 11 ground offsets in [-0.1, 0.1].
+(`world.samples.wide_pairs`, --seed, default 1, every one-step change drawn
+uniformly up to +-0.6 in speed and +-0.15 in height), so almost never on a grid
+point; pairs outside the library's range are skipped (the count is printed).
+Each request is planned four ways, in alternation, in the same run: warm (the
+planner's default: the Newton corrector from the nearest entries, then IPOPT),
+warm by IPOPT alone (newton_warm_steps 0: L-BFGS attempt, then exact Hessian),
+warm with the exact Hessian alone, and cold; the time is the whole plan_step
+call (seeds, solve and plan read-out). Warm plans are then tested in
+simulation on 11 ground offsets in [-0.1, 0.1].
 
-    python bench/replan_latency.py LIBRARY.npz [--requests 200] [--method robust]
+    python bench/replan_latency.py LIBRARY.npz [--requests 200] [--seed 1] [--method robust]
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("library")
     ap.add_argument("--requests", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=1, help="seed of the wide sample")
     ap.add_argument("--method", default="robust", choices=("robust", "min_effort"))
     ap.add_argument("--no-sim", action="store_true", help="skip the simulation check")
     ap.add_argument(
@@ -59,20 +63,23 @@ def main():
     # The library fixes the NLP; the solver settings are the planner's defaults.
     cfg = lib.config.with_(method=ns.method, quasi_newton_warm_iter=ns.quasi_newton_iter)
     lo, hi = lib.bounds
-    pairs = [(*s, *g) for s, g in wide_pairs(ns.requests, seed=1, extreme=False)]
+    pairs = [(*s, *g) for s, g in wide_pairs(ns.requests, seed=ns.seed, extreme=False)]
     pts = [p for p in pairs if np.all(np.asarray(p) >= lo) and np.all(np.asarray(p) <= hi)]
     print(f"{len(pts)} of {len(pairs)} requests inside the library's range")
     ns.requests = len(pts)
-    exact = cfg.with_(quasi_newton_warm_iter=0)
-    for c in (cfg, exact):  # build every solver before timing
+    by_ipopt = cfg.with_(newton_warm_steps=0)
+    exact = by_ipopt.with_(quasi_newton_warm_iter=0)
+    for c in (cfg, by_ipopt, exact):  # build every solver before timing
         prepare(c, lib)
-    # Each request is planned three ways, in alternation, in the same run:
-    # warm (default: L-BFGS attempt, then exact Hessian), warm with the exact
-    # Hessian only, and cold.
-    ways = {"warm": (cfg, lib), "exact": (exact, lib), "cold": (cfg, None)}
+    ways = {
+        "warm": (cfg, lib),
+        "ipopt": (by_ipopt, lib),
+        "exact": (exact, lib),
+        "cold": (cfg, None),
+    }
     times = {k: [] for k in ways}
     solved = dict.fromkeys(ways, 0)
-    fallbacks, quick, plans = 0, 0, []
+    fallbacks, quick, newton, plans = 0, 0, 0, []
     for p in pts:
         start, goal = (p[0], p[1]), (p[2], p[3])
         for name, (c, library) in ways.items():
@@ -84,6 +91,7 @@ def main():
             if name == "warm":
                 fallbacks += not plan.solver.warm_start
                 quick += plan.solver.hessian == "lbfgs"
+                newton += plan.solver.hessian == "none"
                 plans.append(plan)
     print(
         f"{ns.requests} {ns.method} requests inside the library range "
@@ -91,15 +99,18 @@ def main():
     )
     print(
         row("warm", times["warm"], solved["warm"], ns.requests)
-        + f"  (L-BFGS converged: {quick}, cold fallbacks: {fallbacks})"
+        + f"  (Newton corrector: {newton}, L-BFGS: {quick}, cold fallbacks: {fallbacks})"
     )
+    print(row("ipopt", times["ipopt"], solved["ipopt"], ns.requests) + "  (IPOPT only)")
     print(row("exact", times["exact"], solved["exact"], ns.requests) + "  (exact Hessian only)")
     print(row("cold", times["cold"], solved["cold"], ns.requests))
-    for name in ("warm", "exact"):
+    for name in ("warm", "ipopt", "exact"):
         ratio = np.median(times["cold"]) / np.median(times[name])
         print(f"median speed-up {name}/cold: {ratio:.1f}x")
-    ratio = np.median(times["exact"]) / np.median(times["warm"])
-    print(f"median speed-up warm/exact: {ratio:.2f}x")
+    for name in ("ipopt", "exact"):
+        ratio = np.median(times[name]) / np.median(times["warm"])
+        p95 = np.percentile(times[name], 95) / np.percentile(times["warm"], 95)
+        print(f"speed-up warm/{name}: median {ratio:.2f}x, p95 {p95:.2f}x")
     if not ns.no_sim:
         sims = [r for plan in plans for r in simulate_many(plan)]
         fails = sum(not r.success for r in sims)

@@ -16,10 +16,10 @@ string start_leg              # free (the plan chose the leg state at the start 
                               # starts from the request's: continuous) | reset (one was given, no
                               # plan started from it, this one starts from a free leg: a jump)
 bool warm_start               # solved from a gait-library entry
-string hessian                # exact | lbfgs (IPOPT Hessian of the final NLP)
-string solver_status          # IPOPT return status of the final NLP
-uint32 iterations             # IPOPT iterations of the final NLP
-float64 solve_time            # IPOPT wall time of the final NLP [s]
+string hessian                # exact | lbfgs (IPOPT Hessian of the final NLP) | none (Newton corrector)
+string solver_status          # IPOPT return status of the final NLP (a Newton correction: Feasible_Point_Found)
+uint32 iterations             # IPOPT iterations of the final NLP (hessian none: Newton steps)
+float64 solve_time            # wall time of the final NLP's solve (IPOPT or the corrector) [s]
 float64 latency               # the whole call inside the planner node [s]
 float64 time_budget           # budget the call ran under [s]; negative = none
 float64 constraint_violation  # largest constraint violation of the final NLP (nondimensional)

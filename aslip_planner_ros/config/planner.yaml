@@ -45,6 +45,7 @@
     touchdown_angle_convention: foot_ahead  # foot_ahead (+ = foot ahead) | rep103 (+ about y: foot behind)
     diagnostics_rate: 2.0       # [Hz]
     quasi_newton_warm_iter: 25  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
+    newton_warm_steps: 8        # Newton steps correcting a stored solution before IPOPT (robust warm start); 0 = IPOPT only
     warm_up: true               # configure builds every solver (else the first request does)
     autostart: false            # configure and activate at start-up (else: lifecycle transitions)
     plan_from_leg_state: true   # plan from the start apex's leg state when it has one (continuity)

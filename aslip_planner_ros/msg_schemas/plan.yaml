@@ -20,10 +20,10 @@ fields:
   response.statistics.robust: {meaning: "the plan is robust to the ground-height errors it was planned for", units: "-"}
   response.statistics.start_leg: {meaning: "free (the plan chose the leg state at the apex) | given (it starts from the start's leg state: continuous) | reset (one was given but no plan starts from it; this one starts from a free leg, so the set point jumps)", units: "-"}
   response.statistics.warm_start: {meaning: "solved from a gait-library entry", units: "-"}
-  response.statistics.hessian: {meaning: "exact | lbfgs: IPOPT Hessian of the final NLP", units: "-"}
-  response.statistics.solver_status: {meaning: IPOPT return status of the final NLP, units: "-"}
-  response.statistics.iterations: {meaning: IPOPT iterations of the final NLP, units: "-"}
-  response.statistics.solve_time: {meaning: IPOPT wall time of the final NLP, units: s}
+  response.statistics.hessian: {meaning: "exact | lbfgs: IPOPT Hessian of the final NLP; none: the Newton corrector (no IPOPT run)", units: "-"}
+  response.statistics.solver_status: {meaning: "IPOPT return status of the final NLP (a Newton correction: Feasible_Point_Found)", units: "-"}
+  response.statistics.iterations: {meaning: "IPOPT iterations of the final NLP (hessian none: Newton steps)", units: "-"}
+  response.statistics.solve_time: {meaning: "wall time of the final NLP's solve (IPOPT or the Newton corrector)", units: s}
   response.statistics.latency: {meaning: "the whole call inside the node (seeds, solves, read-out)", units: s}
   response.statistics.time_budget: {meaning: "budget the call ran under; negative = none", units: s}
   response.statistics.constraint_violation: {meaning: largest constraint violation of the final NLP, units: "nondimensional"}

@@ -55,17 +55,24 @@ def test_library_reloads_with_every_point(library):
     assert lib.plan("robust", 3).start == tuple(lib.keys[3][:2])
 
 
-@pytest.mark.parametrize("quasi_newton, hessian", [(10, "lbfgs"), (0, "exact")])
+@pytest.mark.parametrize(
+    "newton, quasi_newton, hessian", [(8, 10, "none"), (0, 10, "lbfgs"), (0, 0, "exact")]
+)
 @pytest.mark.parametrize("start, goal", OFF_GRID)
-def test_warm_plans_pass_the_same_checks_as_cold_plans(library, start, goal, quasi_newton, hessian):
+def test_warm_plans_pass_the_same_checks_as_cold_plans(
+    library, start, goal, newton, quasi_newton, hessian
+):
     lib = GaitLibrary.load(library)
-    cfg = PlannerConfig(quasi_newton_warm_iter=quasi_newton)
+    cfg = PlannerConfig(newton_warm_steps=newton, quasi_newton_warm_iter=quasi_newton)
     warm = plan_step(cfg, start, goal, library=lib)
     # The cold reference uses the same kind of Hessian as the warm solve.
-    cold = plan_step(cfg.with_(cold_hessian=hessian), start, goal)
+    cold = plan_step(
+        cfg.with_(cold_hessian="exact" if hessian == "exact" else "lbfgs"), start, goal
+    )
     assert warm.solver.warm_start and not cold.solver.warm_start
-    assert warm.solver.hessian == hessian  # the quick L-BFGS attempt converged
-    if hessian == "lbfgs":
+    # The first attempt converged: the Newton corrector, else the quick L-BFGS one.
+    assert warm.solver.hessian == hessian
+    if hessian != "exact":
         # Near a library entry the quick attempt needs a few iterations. (An
         # exact-Hessian cold solve from the nominal seed can take fewer than
         # the exact warm start: 11 against 21 on the first pair.)

@@ -101,6 +101,13 @@ class PlannerConfig:
         error over 41 offsets in +-0.1, 4 pairs: "spline" (not-a-knot cubic)
         1.5e-4, 1.4e-5, 1.0e-5, 4.1e-5; "pchip" (before 0.11) 1.24e-3, 5.1e-5,
         8.0e-5, 4.2e-5; "linear" 1.9e-3, 7.6e-4, 9.4e-4, 1.5e-4.
+    newton_warm_steps: a warm start of an NLP without cost (the robust
+        problem without effort weight or slacks) first corrects the stored
+        solution by at most this many Newton steps on its constraints
+        (nlp/corrector.py), before any IPOPT run (0: IPOPT only). Any feasible
+        point solves such an NLP, and from a library neighbour 3-4 steps reach
+        one; where they do not (a limit the step would break, a neighbour too
+        far), the IPOPT attempts follow as before.
     stop_when_feasible: a solve of an NLP without cost (the robust problem
         without effort weight or slacks) ends at its first iterate that meets
         every constraint and bound within tol: every such point is a solution.
@@ -129,6 +136,7 @@ class PlannerConfig:
     robust_seed: str = "nominal"
     cold_hessian: str = field(default="lbfgs", metadata=_SOLVER)
     quasi_newton_warm_iter: int = field(default=25, metadata=_SOLVER)
+    newton_warm_steps: int = 8
     stop_when_feasible: bool = True
     touchdown_interpolation: str = "spline"
     tol: float = field(default=1e-9, metadata=_SOLVER)
@@ -162,6 +170,8 @@ class PlannerConfig:
             raise ValueError(
                 f"quasi_newton_warm_iter must be in [0, 1000], got {self.quasi_newton_warm_iter}"
             )
+        if not 0 <= self.newton_warm_steps <= 100:
+            raise ValueError(f"newton_warm_steps must be in [0, 100], got {self.newton_warm_steps}")
         if not 1 <= self.limit_samples <= 50:
             raise ValueError(f"limit_samples must be in [1, 50], got {self.limit_samples}")
         if not (math.isfinite(self.start_hold) and 0.0 <= self.start_hold <= 0.5):

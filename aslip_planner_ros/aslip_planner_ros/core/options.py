@@ -206,6 +206,15 @@ OPTIONS = (
         bounds=(0, 1000),
         group="solver",
     ),
+    Option(
+        "newton_warm_steps",
+        "config.newton_warm_steps",
+        _CONFIG.newton_warm_steps,
+        "Newton steps that correct a stored solution before any IPOPT run on a "
+        "robust warm start (0 = IPOPT only)",
+        bounds=(0, 100),
+        group="solver",
+    ),
 )
 # Earlier names of options, still accepted (docs/design.md, "Names"): old -> new. An
 # alias that is set (not empty) stands for its new name.

@@ -2,9 +2,10 @@
 
 NLPs are built once per structure (PlannerConfig.structure_key) and reused
 with new parameters, since building the robust problem costs far more than
-solving it. Solvers are kept per (PlannerConfig.solver_key, mode). Both live
-in a SolverCache, bounded: the one a planner.Planner owns while its calls
-run (`using`), else the process's shared one (plain solver.plan_step calls).
+solving it. Solvers are kept per (PlannerConfig.solver_key, mode), Newton
+correctors (corrector.py) per structure. All live in a SolverCache, bounded:
+the one a planner.Planner owns while its calls run (`using`), else the
+process's shared one (plain solver.plan_step calls).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ import numpy as np
 
 from ..plan import SolverStats
 from ..requests import ErrorCode, PlanningError, failure_code
-from .problem import Problem, build_problem
+from .corrector import NewtonCorrector
+from .problem import Problem, build_problem, violation
 
 if TYPE_CHECKING:  # the config refers to the methods, which build on this module
     from ..config import PlannerConfig
@@ -77,6 +79,7 @@ class SolverCache:
         self.max_problems, self.max_solvers = max_problems, max_solvers
         self._problems: OrderedDict = OrderedDict()
         self._solvers: OrderedDict = OrderedDict()
+        self._correctors: dict = {}  # structure key -> NewtonCorrector
 
     def problem_for(self, config: PlannerConfig) -> Problem:
         key = config.structure_key()
@@ -86,6 +89,7 @@ class SolverCache:
         problem = self._problems[key] = build_problem(config)
         while len(self._problems) > self.max_problems:
             old, _ = self._problems.popitem(last=False)
+            self._correctors.pop(old, None)
             for skey in [k for k in self._solvers if k[0][: len(old)] == old]:
                 del self._solvers[skey]
         return problem
@@ -108,6 +112,14 @@ class SolverCache:
         solver, stop = self._solvers[key]
         return problem, solver, stop
 
+    def corrector_for(self, config: PlannerConfig) -> NewtonCorrector:
+        """The Newton corrector of config's NLP (one without cost)."""
+        problem = self.problem_for(config)
+        key = config.structure_key()
+        if key not in self._correctors:
+            self._correctors[key] = NewtonCorrector(problem)
+        return self._correctors[key]
+
     def keeps(self, config: PlannerConfig) -> bool:
         """Whether some solver of config's solver key is kept."""
         key = config.solver_key()
@@ -120,6 +132,7 @@ class SolverCache:
     def clear(self) -> None:
         self._problems.clear()
         self._solvers.clear()
+        self._correctors.clear()
 
 
 _CALLBACK_IDS = itertools.count()  # CasADi callbacks need names of their own
@@ -180,6 +193,12 @@ _MONITOR: contextvars.ContextVar = contextvars.ContextVar("ipopt_monitor", defau
 _SOLVES: contextvars.ContextVar = contextvars.ContextVar("ipopt_solves", default=0)
 
 
+def stop_requested() -> bool:
+    """Whether the installed Monitor asks the request's solves to stop."""
+    monitor = _MONITOR.get()
+    return monitor is not None and monitor.stop_requested()
+
+
 @contextlib.contextmanager
 def monitored(monitor: Monitor):
     """Every solve inside the block reports to monitor and stops when it asks."""
@@ -189,15 +208,6 @@ def monitored(monitor: Monitor):
     finally:
         _MONITOR.reset(token)
         _SOLVES.reset(count)
-
-
-def violation(x, g, lbx, ubx, lbg, ubg) -> float:
-    """The largest violation of a bound or constraint (0 where all hold)."""
-    return max(
-        float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)),
-        float(np.max(np.maximum(lbx - x, x - ubx), initial=0.0)),
-        0.0,
-    )
 
 
 class _StopAtDeadline(ca.Callback):
@@ -279,6 +289,11 @@ def _options(config: PlannerConfig, mode: str, has_cost: bool = True) -> dict:
         if not has_cost:
             opts.update(NO_COST_LBFGS_OPTIONS)
     return opts
+
+
+def corrector_for(config: PlannerConfig) -> NewtonCorrector:
+    """The Newton corrector of config's NLP, from the cache in use."""
+    return cache_in_use().corrector_for(config)
 
 
 def solver_for(config: PlannerConfig, mode: str = COLD):

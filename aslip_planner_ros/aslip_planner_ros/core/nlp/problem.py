@@ -463,6 +463,15 @@ def _apex_conditions(b: NlpBuilder, case: CaseBlock, y_start, v_start, y_goal, v
         b.constrain(slack - err, 0.0, np.inf)
 
 
+def violation(x, g, lbx, ubx, lbg, ubg) -> float:
+    """The largest violation of a bound or constraint (0 where all hold)."""
+    return max(
+        float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)),
+        float(np.max(np.maximum(lbx - x, x - ubx), initial=0.0)),
+        0.0,
+    )
+
+
 def sag(accel_max: float, h):
     """How far a function with |f''| <= accel_max can leave the chord over an
     interval of length h: accel_max h^2 / 8. Limits imposed at samples with

@@ -15,9 +15,9 @@ from ..config import FALLBACKS, METHODS, PlannerConfig
 from ..methods.min_effort import MinEffort, solve_min_effort
 from ..model import FREE_LEG
 from ..nlp import ipopt
-from ..nlp.ipopt import WARM, WARM_LBFGS, Deadline, RawSolution, solve_failure
+from ..nlp.ipopt import FEASIBLE_STOP, WARM, WARM_LBFGS, Deadline, RawSolution, solve_failure
 from ..nlp.readout import extract_plan
-from ..plan import Plan
+from ..plan import Plan, SolverStats
 from ..requests import ErrorCode, PlanningError, RequestLimits, check_apex, check_leg
 
 __all__ = [
@@ -31,6 +31,17 @@ __all__ = [
     "solve_failure",
     "solve_min_effort",
 ]
+
+# The warm attempt that corrects a stored solution by Newton steps on the
+# constraints (nlp/corrector.py) instead of running IPOPT, and the status of
+# one that did not reach a solution.
+NEWTON = "newton"
+NEWTON_STOPPED = "Newton_Stopped"
+# Library entries the corrector starts from, nearest first, before any IPOPT
+# run. 200 wide requests, the 361-entry library: the nearest entry's
+# correction solved 173-180, the next five all but none; a correction that
+# fails costs 16-18 ms (median), an IPOPT warm start 45-50.
+NEWTON_ENTRIES = 6
 
 # Time kept back from a request's budget for its fallback plan and read-out [s]:
 # a minimum-effort solve takes 25-65 ms here (the wide sample's large changes).
@@ -60,6 +71,8 @@ def prepare(config: PlannerConfig, library=None, leg_states=False, warm=False) -
         if warm or (library is not None and library.serves(cfg)):
             for mode in (WARM_LBFGS, WARM) if cfg.quick_warm_used else (WARM,):
                 ipopt.solver_for(cfg, mode)
+            if _newton_used(cfg):
+                ipopt.corrector_for(cfg)
 
 
 def check_library(config: PlannerConfig, library) -> None:
@@ -166,7 +179,10 @@ def _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset=True)
 def _solve(config, start, goal, library, deadline, leg=None):
     if library is not None and library.serves(config):
         entries = library.nearest(config.method, start, goal, config=config)
-        for mode, entry in _warm_attempts(config, entries):
+        near = []
+        if _newton_used(config):
+            near = library.nearest(config.method, start, goal, k=NEWTON_ENTRIES, config=config)
+        for mode, entry in _warm_attempts(config, entries, near):
             try:
                 raw = solve_warm(config, start, goal, entry, mode, deadline, leg)
             except RuntimeError:  # an entry CasADi refuses: the cold path still plans
@@ -207,25 +223,62 @@ def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=N
     return plan
 
 
-def _warm_attempts(config: PlannerConfig, entries: list) -> list:
-    """(mode, entry) in the order tried: the quick L-BFGS attempt from each
-    entry, nearest first, then exact-Hessian starts from each. (One request of
-    200 wide ones failed its L-BFGS attempt from the nearest entry; the exact
-    start from there took 59 iterations, 4.3 s, to fail, the next entry's
-    converged in 11.)"""
+def _newton_used(config: PlannerConfig) -> bool:
+    """Whether warm starts begin with the Newton corrector: on an NLP without
+    cost (any feasible point solves it), where config.newton_warm_steps > 0."""
+    return config.newton_warm_steps > 0 and not ipopt.problem_for(config).has_cost
+
+
+def _warm_attempts(config: PlannerConfig, entries: list, near: list = ()) -> list:
+    """(mode, entry) in the order tried: the Newton corrector from each of near
+    (NLPs without cost; the NEWTON_ENTRIES nearest), then from entries the
+    quick L-BFGS attempt from each and exact-Hessian starts from each, nearest
+    first. (One request of 200 wide ones failed its L-BFGS attempt from the
+    nearest entry; the exact start from there took 59 iterations, 4.3 s, to
+    fail, the next entry's converged in 11.)"""
+    newton = [(NEWTON, e) for e in near]
     quick = [(WARM_LBFGS, e) for e in entries] if config.quick_warm_used else []
-    return quick + [(WARM, e) for e in entries]
+    return newton + quick + [(WARM, e) for e in entries]
 
 
 def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None, leg=None):
     """Re-solve from a stored solution: its x, multipliers and control span
-    (a RawSolution); with leg, from that leg state (config.fixed_start_leg)."""
+    (a RawSolution); with leg, from that leg state (config.fixed_start_leg).
+    Mode NEWTON corrects the stored x by Newton steps instead of running IPOPT."""
     params = make_params(config, start, goal, span=entry.span, leg=leg or FREE_LEG)
+    if mode == NEWTON:
+        return _correct(config, params, entry.x, deadline or Deadline())
     lam = (entry.lam_x, entry.lam_g)
     raw = ipopt.solve(config, params, entry.x, lam=lam, mode=mode, deadline=deadline)
     raw.stats.warm_start = True
     raw.stats.hessian = "lbfgs" if mode == WARM_LBFGS else "exact"
     return raw
+
+
+def _correct(config, params, x0, deadline: Deadline) -> RawSolution:
+    """The Newton corrector's result as a RawSolution: an NLP without cost, so
+    a feasible point has objective 0 and zero multipliers."""
+    corrector = ipopt.corrector_for(config)
+    fix = corrector.correct(
+        x0,
+        params,
+        config.tol,
+        config.newton_warm_steps,
+        stop=lambda: deadline.passed() or ipopt.stop_requested(),
+    )
+    stats = SolverStats(
+        success=fix.success,
+        status=FEASIBLE_STOP if fix.success else NEWTON_STOPPED,
+        iterations=fix.steps,
+        wall_time=fix.wall_time,
+        constraint_violation=fix.violation,
+        objective=0.0,
+        warm_start=True,
+        hessian="none",
+    )
+    problem = ipopt.problem_for(config)
+    lam_x, lam_g = np.zeros(len(fix.x)), np.zeros(problem.nlp["g"].numel())
+    return RawSolution(problem, fix.x, np.asarray(params, float), stats, lam_x, lam_g)
 
 
 def finish(config, raw: RawSolution, start, goal) -> Plan:

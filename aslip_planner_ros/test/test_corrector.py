@@ -1,0 +1,121 @@
+"""The Newton corrector of warm starts (core/nlp/corrector.py): what it returns
+as a solution meets every constraint and bound, a limit it cannot hold is no
+solution, and the planner falls back to IPOPT wherever it stops short."""
+
+from types import SimpleNamespace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.nlp import ipopt
+from aslip_planner_ros.core.nlp.corrector import NewtonCorrector
+from aslip_planner_ros.core.simulate import simulate_many
+from aslip_planner_ros.core.solve.library import GaitLibrary
+from aslip_planner_ros.core.solve.solver import (
+    NEWTON,
+    _newton_used,
+    _warm_attempts,
+    plan_step,
+    plan_step_raw,
+)
+
+STORED = ((1.1, 0.9), (1.15, 1.1))  # the stored solution's start and goal
+REQUEST = ((1.12, 0.97), (1.13, 1.18))  # a request near it, off any grid
+
+
+def _toy(with_row_limit: bool, pinned: bool = False):
+    """x0 + x1 = p; x0 <= 0.4 as a constraint row or as a bound; pinned adds
+    x0 - x1 = 0, so that x0 = p / 2 and the limit cannot be held for p > 0.8."""
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
+    rows = [x[0] + x[1] - p] + ([x[0] - x[1]] if pinned else [])
+    lbg, ubg = [0.0] * len(rows), [0.0] * len(rows)
+    ubx = [np.inf, np.inf]
+    if with_row_limit:
+        rows.append(x[0])
+        lbg.append(-np.inf)
+        ubg.append(0.4)
+    else:
+        ubx[0] = 0.4
+    nlp = {"x": x, "p": p, "f": ca.SX(0), "g": ca.vertcat(*rows)}
+    bounds = {"lbx": np.full(2, -np.inf), "ubx": np.array(ubx), "lbg": lbg, "ubg": ubg}
+    return SimpleNamespace(nlp=nlp, bounds=bounds)
+
+
+@pytest.mark.parametrize("with_row_limit", [True, False])
+def test_a_limit_the_newton_step_breaks_is_held_at_that_limit(with_row_limit):
+    corrector = NewtonCorrector(_toy(with_row_limit))
+    # From (0.3, 0.7), solved for p = 1, to p = 2: the minimum-norm step goes
+    # to (0.8, 1.2), past x0 <= 0.4; held there, x1 takes the rest.
+    fix = corrector.correct(np.array([0.3, 0.7]), 2.0, tol=1e-9, max_steps=8)
+    assert fix.success and fix.violation <= 1e-9
+    assert fix.x[0] <= 0.4 + 1e-9 and abs(fix.x.sum() - 2.0) <= 1e-9
+    assert fix.x == pytest.approx([0.4, 1.6], abs=1e-9)
+
+
+def test_a_limit_that_cannot_be_held_is_no_solution():
+    corrector = NewtonCorrector(_toy(True, pinned=True))
+    fix = corrector.correct(np.array([0.3, 0.3]), 2.0, tol=1e-9, max_steps=8)
+    assert not fix.success and fix.violation > 1e-3
+    # Inside the limit the same NLP is corrected (x0 = x1 = p / 2).
+    fix = corrector.correct(np.array([0.3, 0.3]), 0.7, tol=1e-9, max_steps=8)
+    assert fix.success and fix.x == pytest.approx([0.35, 0.35], abs=1e-9)
+
+
+def test_the_corrector_stops_when_asked():
+    corrector = NewtonCorrector(_toy(True))
+    fix = corrector.correct(np.array([0.3, 0.7]), 2.0, tol=1e-9, max_steps=8, stop=lambda: True)
+    assert fix.steps == 0 and not fix.success
+
+
+def _library_of_one(cfg):
+    """A library holding one cold robust solution (STORED)."""
+    plan, raw = plan_step_raw(cfg, *STORED)
+    lib = GaitLibrary.empty(cfg)
+    lib.add("robust", (*STORED[0], *STORED[1]), raw, plan)
+    return lib, raw
+
+
+def test_a_corrected_plan_meets_every_constraint_and_passes_the_simulation():
+    """The corrected point is checked here again with the NLP's own constraint
+    function (not the corrector's), and its plan by the independent forward
+    simulation at 11 ground offsets, like every other plan."""
+    cfg = PlannerConfig()
+    assert _newton_used(cfg)
+    lib, _ = _library_of_one(cfg)
+    plan, raw = plan_step_raw(cfg, *REQUEST, library=lib)
+    s = plan.solver
+    assert s.warm_start and s.hessian == "none" and s.status == ipopt.FEASIBLE_STOP
+    assert 1 <= s.iterations <= 6 and s.constraint_violation <= cfg.tol
+    nlp, bnd = raw.problem.nlp, raw.problem.bounds
+    g = np.asarray(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(raw.x, raw.params)).ravel()
+    assert np.all(g >= bnd["lbg"] - cfg.tol) and np.all(g <= bnd["ubg"] + cfg.tol)
+    assert np.all(raw.x >= bnd["lbx"] - cfg.tol) and np.all(raw.x <= bnd["ubx"] + cfg.tol)
+    assert plan.start == REQUEST[0] and plan.goal == REQUEST[1]
+    results = simulate_many(plan)
+    assert all(r.success for r in results)
+    assert max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results) < 1e-3
+
+
+def test_where_the_corrector_stops_short_ipopt_plans_the_request():
+    cfg = PlannerConfig(newton_warm_steps=1)  # too few to converge from STORED
+    lib, _ = _library_of_one(cfg)
+    plan = plan_step(cfg, *REQUEST, library=lib)
+    assert plan.solver.warm_start and plan.solver.hessian == "lbfgs"
+    assert all(r.success for r in simulate_many(plan, [-0.1, 0.0, 0.1]))
+    off = plan_step(cfg.with_(newton_warm_steps=0), *REQUEST, library=lib)
+    assert off.solver.hessian == "lbfgs"  # 0: IPOPT alone
+
+
+def test_only_nlps_without_cost_are_corrected_and_the_corrector_goes_first():
+    cfg = PlannerConfig()
+    assert _newton_used(cfg) and not _newton_used(cfg.with_(newton_warm_steps=0))
+    assert not _newton_used(cfg.with_(method="min_effort"))  # a cost: its optimum is wanted
+    assert not _newton_used(cfg.with_(robust_effort_weight=0.01))
+    near = ["nearest", "next", "third"]
+    order = _warm_attempts(cfg, near[:2], near)
+    assert order[:3] == [(NEWTON, e) for e in near]
+    assert [m for m, _ in order[3:]] == [ipopt.WARM_LBFGS] * 2 + [ipopt.WARM] * 2
+    with pytest.raises(ValueError, match="newton_warm_steps"):
+        PlannerConfig(newton_warm_steps=-1).validate()
