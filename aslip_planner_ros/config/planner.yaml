@@ -18,7 +18,7 @@
     linking: linear             # linear | cubic
     nodes: [12, 24, 12]         # descending flight, stance, ascending flight
     collocation: hermite_simpson  # stance dynamics: hermite_simpson | trapezoidal
-    control_points: 20
+    control_points: 0           # shared control points; 0 = 4 per case of its own touchdown (at least 20)
     leg_length: 1.0             # l0 [m]
     mass: 1.0                   # [kg]
     gravity: 9.81               # [m/s^2]

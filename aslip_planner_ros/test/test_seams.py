@@ -169,3 +169,25 @@ def test_the_touchdown_spline_keeps_the_errors_between_the_cases_small():
         assert worst(other) > 2 * spline, kind
     with pytest.raises(ValueError, match="touchdown_interpolation"):
         PlannerConfig(touchdown_interpolation="cubic").validate()
+
+
+def test_the_control_points_follow_the_cases_that_own_a_touchdown():
+    """control_points 0 (the default): 4 per case of its own touchdown, at
+    least 20, so the default cases keep the NLP (and libraries) of an explicit
+    20; a number is taken as given."""
+    from aslip_planner_ros.core.cases import case_set
+    from aslip_planner_ros.core.model import ModelParams
+
+    base = PlannerConfig()
+    assert base.control_points == 0 and base.control_points_used == 20
+    assert base.structure_key() == base.with_(control_points=20).structure_key()
+    nine = base.with_(disturbances=(-0.1, -0.075, -0.05, -0.025, 0.025, 0.05, 0.075, 0.1))
+    assert nine.control_points_used == 36
+    assert nine.structure_key() != nine.with_(control_points=20).structure_key()
+    assert nine.with_(control_points=24).control_points_used == 24
+    problem = ipopt.problem_for(base.with_(control_points=12))
+    assert problem.unpack(problem.zeros(), "ctrl_accel").shape == (12, 1)
+    shared = base.with_(disturbances=case_set("all", ModelParams()))
+    assert len(shared.cases) == 9 and shared.control_points_used == 20
+    with pytest.raises(ValueError, match="control_points"):
+        base.with_(control_points=2).validate()

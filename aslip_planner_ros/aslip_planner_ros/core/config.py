@@ -32,9 +32,22 @@ ROBUST_SEEDS = ("nominal", "cases")
 # problem, limits sampled over the whole profile, braking tail.
 FORMULATION = 2
 
+# The automatic number of shared control points (control_points 0): per case
+# of the robust problem, and at least. Each height case adds two goal
+# conditions (apex height and speed) but one free variable of its own (its
+# touchdown angle), so a fixed count leaves larger case sets ever less
+# freedom. 4 per case is the 20 of the 5 default cases. 12 wide pairs
+# (seed 29), cold: 9 cases with 20 solved 7 (median 19.9 s), with 36 solved
+# 11 (median 1.1 s); 13 cases with 20 solved 3 of the 4 sweep pairs (20 s
+# median), with 52 all 4 (at most 1.0 s) and all 12 wide ones.
+CONTROL_POINTS_PER_CASE = 4
+MIN_CONTROL_POINTS = 20
+
 # Field roles, read by structure_key/solver_key: "nlp" fields change the NLP
 # that is built, "solver" fields only the IPOPT options.
 _NLP = {"key": "nlp"}
+# An "nlp" field whose value in the keys is a property's (the count it resolves to).
+_NLP_CONTROL_POINTS = {"key": "nlp", "value": "control_points_used"}
 _SOLVER = {"key": "solver"}
 
 
@@ -51,7 +64,9 @@ class PlannerConfig:
         Hermite-Simpson (flight is ballistic, which the trapezoidal rule
         integrates exactly, so flight always uses it).
     control_points: shared control points of the robust input, evenly spaced
-        from the apex over span_margin times the longest case of the seed.
+        from the apex over span_margin times the longest case of the seed;
+        0 (the default): CONTROL_POINTS_PER_CASE per case (of its own
+        touchdown), at least MIN_CONTROL_POINTS (control_points_used).
     robust_effort_weight: weight of the nominal case's effort in the robust
         problem (the paper uses none: a pure constraint-satisfaction problem).
     control_regularization: weight of the sum of squared shared control values
@@ -121,7 +136,7 @@ class PlannerConfig:
     linking: str = field(default="linear", metadata=_NLP)
     nodes: tuple = field(default=(12, 24, 12), metadata=_NLP)
     collocation: str = field(default="hermite_simpson", metadata=_NLP)
-    control_points: int = field(default=20, metadata=_NLP)
+    control_points: int = field(default=0, metadata=_NLP_CONTROL_POINTS)
     span_margin: float = 1.25
     robust_effort_weight: float = field(default=0.0, metadata=_NLP)
     control_regularization: float = field(default=0.0, metadata=_NLP)
@@ -160,8 +175,10 @@ class PlannerConfig:
             )
         if len(self.nodes) != 3 or any(int(n) != n or n < 3 or n > 400 for n in self.nodes):
             raise ValueError(f"nodes must be three integers in [3, 400], got {self.nodes!r}")
-        if not 3 <= self.control_points <= 200:
-            raise ValueError(f"control_points must be in [3, 200], got {self.control_points}")
+        if not (self.control_points == 0 or 3 <= self.control_points <= 200):
+            raise ValueError(
+                f"control_points must be 0 (automatic) or in [3, 200], got {self.control_points}"
+            )
         for spec in self.disturbances:
             spec.validate()
         if not (math.isfinite(self.span_margin) and 1.0 <= self.span_margin <= 3.0):
@@ -200,6 +217,20 @@ class PlannerConfig:
         """CaseSpecs of all cases the method plans for, nominal first (the
         nominal one alone for min_effort)."""
         return self.plan_method.cases(self)
+
+    @property
+    def control_points_used(self) -> int:
+        """The shared control points of the robust input: control_points, or
+        where it is 0, CONTROL_POINTS_PER_CASE per case of its own touchdown,
+        at least MIN_CONTROL_POINTS. A case that touches down with an earlier
+        one shares that one's leg angle and meets its goal within a slack, so
+        it adds no hard goal condition; and the staged seed of such a set
+        (methods/robust.staged_seed) solves its own-touchdown cases alone
+        with the same count."""
+        if self.control_points:
+            return self.control_points
+        own = len(own_touchdowns(self.cases))
+        return max(MIN_CONTROL_POINTS, CONTROL_POINTS_PER_CASE * own)
 
     @property
     def shares_touchdowns(self) -> bool:
@@ -257,4 +288,8 @@ class PlannerConfig:
 
 
 def _values(config: PlannerConfig, role: str) -> tuple:
-    return tuple(getattr(config, f.name) for f in fields(config) if f.metadata.get("key") == role)
+    return tuple(
+        getattr(config, f.metadata.get("value", f.name))
+        for f in fields(config)
+        if f.metadata.get("key") == role
+    )

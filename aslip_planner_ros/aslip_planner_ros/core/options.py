@@ -130,8 +130,9 @@ OPTIONS = (
         "control_points",
         "config.control_points",
         _CONFIG.control_points,
-        "shared control points of the robust input",
-        bounds=(3, 200),
+        "shared control points of the robust input "
+        "(0 = 4 per case of its own touchdown, at least 20)",
+        bounds=(0, 200),
         group="transcription",
     ),
     Option(

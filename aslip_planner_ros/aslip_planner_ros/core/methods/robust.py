@@ -97,7 +97,7 @@ class ProfileInput(NlpInput):
 
     def __init__(self, b, config, span):
         p = config.model
-        m = config.control_points
+        m = config.control_points_used
         # Knots at fixed fractions of the span; the span is an NLP parameter so
         # the knot times are constants to the solver.
         self.values = b.var("ctrl_accel", (m, 1), -p.accel_max, p.accel_max)
@@ -159,7 +159,7 @@ class ProfileInput(NlpInput):
         limit at the same samples for cubic linking (linear linking never
         exceeds its control values)."""
         p = config.model
-        n = (config.control_points - 1) * config.limit_samples + 1
+        n = (config.control_points_used - 1) * config.limit_samples + 1
         margin = sag(p.accel_max, self.span / (n - 1))
         for f in np.linspace(0.0, 1.0, n):
             acc, _, pos = self.at(f * self.span)
@@ -238,7 +238,7 @@ def robust_seed(config, start, goal, deadline=None, leg=None):
         problem.fill_case(x0, c, case)
         durations.append(sum(case[n]["duration"] for n in PHASES))
     span = config.span_margin * max(durations)
-    knots = np.linspace(0.0, span, config.control_points)
+    knots = np.linspace(0.0, span, config.control_points_used)
     problem.pack(x0, "ctrl_accel", np.interp(knots, *nominal_accel(nom_case))[:, None])
     problem.pack(x0, "ctrl_r0_0", nominal_leg[0])
     problem.pack(x0, "ctrl_dr0_0", nominal_leg[1])
