@@ -39,7 +39,7 @@ NEWTON = "newton"
 NEWTON_STOPPED = "Newton_Stopped"
 # Library entries the corrector starts from, nearest first, before any IPOPT
 # run. 200 wide requests, the 361-entry library: the nearest entry's
-# correction solved 173-180, the next five all but none; a correction that
+# correction solved 173-180 of them, the next five the rest; a correction that
 # fails costs 16-18 ms (median), an IPOPT warm start 45-50.
 NEWTON_ENTRIES = 6
 
