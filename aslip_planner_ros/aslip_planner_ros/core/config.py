@@ -38,7 +38,7 @@ FORMULATION = 2
 # touchdown angle), so a fixed count leaves larger case sets ever less
 # freedom. 4 per case is the 20 of the 5 default cases. 12 wide pairs
 # (seed 29), cold: 9 cases with 20 solved 7 (median 19.9 s), with 36 solved
-# 11 (median 1.1 s); 13 cases with 20 solved 3 of the 4 sweep pairs (20 s
+# 11 (median 0.72 s); 13 cases with 20 solved 3 of the 4 sweep pairs (20 s
 # median), with 52 all 4 (at most 1.0 s) and all 12 wide ones.
 CONTROL_POINTS_PER_CASE = 4
 MIN_CONTROL_POINTS = 20
