@@ -104,19 +104,14 @@ class ProfileInput(NlpInput):
         self.r0_0 = b.var("ctrl_r0_0", (1, 1), p.r0_min, p.r0_max)
         self.dr0_0 = b.var("ctrl_dr0_0", (1, 1), -20.0, 20.0)
         self.basis = TruncatedPowerBasis.build(np.linspace(0.0, 1.0, m), config.linking)
-        # Rescale: a profile on knots span*fractions is the unit profile of
-        # t/span, with each integration bringing one factor of span.
-        self.weights = [ca.mtimes(ca.DM(row).T, self.values) for row in self.basis.coeff]
+        # The truncated-power weights, shared by every node's expression.
+        self.weights = ca.mtimes(ca.DM(self.basis.coeff), self.values)
         self.span = span
+        self._profile = _profile_function(self.basis)
 
     def at(self, t):
         """Shared acceleration, set-point velocity and position at time t."""
-        span, w = self.span, self.weights
-        s = t / span
-        acc = self.basis.evaluate(w, s, 0, ca.fmax)
-        vel = self.dr0_0 + span * self.basis.evaluate(w, s, 1, ca.fmax)
-        pos = self.r0_0 + self.dr0_0 * t + span**2 * self.basis.evaluate(w, s, 2, ca.fmax)
-        return acc, vel, pos
+        return self._profile(t, self.weights, self.r0_0, self.dr0_0, self.span)
 
     def node_accel(self, b, phase):
         return ca.horzcat(*(self.at(t)[0] for t in phase.times()))
@@ -169,6 +164,24 @@ class ProfileInput(NlpInput):
                 b.constrain(acc, -p.accel_max, p.accel_max)
         _, vel, pos = self.at(self.span)
         stop_in_range(b, config, pos, vel)
+
+
+def _profile_function(basis: TruncatedPowerBasis) -> ca.Function:
+    """(t, truncated-power weights, r0, r0' at the apex, span) -> (r0'', r0',
+    r0) at t, as one CasADi function: called on the NLP's symbols it expands
+    in C++ (building each node's expression in Python ops took 5.5 of the 6.3
+    s that the default robust NLP took to build)."""
+    t, span = ca.SX.sym("t"), ca.SX.sym("span")
+    weights = ca.SX.sym("weights", len(basis.terms))
+    r0_0, dr0_0 = ca.SX.sym("r0_0"), ca.SX.sym("dr0_0")
+    # Rescale: a profile on knots span*fractions is the unit profile of
+    # t/span, with each integration bringing one factor of span.
+    w = ca.vertsplit(weights)
+    s = t / span
+    acc = basis.evaluate(w, s, 0, ca.fmax)
+    vel = dr0_0 + span * basis.evaluate(w, s, 1, ca.fmax)
+    pos = r0_0 + dr0_0 * t + span**2 * basis.evaluate(w, s, 2, ca.fmax)
+    return ca.Function("profile", [t, weights, r0_0, dr0_0, span], [acc, vel, pos])
 
 
 # -- reading the shared profile back ----------------------------------------------------
