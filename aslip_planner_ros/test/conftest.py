@@ -1,6 +1,6 @@
 """Shared fixtures: plans are solved once per test session (they take ~0.1-1 s)."""
 
-from aslip_planner_ros.core.solve.threads import one_thread_per_solver
+from aslip_planner_ros.core.nlp.threads import one_thread_per_solver
 
 # Single-threaded linear algebra, as in the planner node's solver worker, so a
 # plan solved here and one solved by a node are the same to the last bit.

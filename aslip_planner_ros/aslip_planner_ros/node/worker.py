@@ -28,8 +28,8 @@ import time
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 
+from ..core.nlp.threads import one_thread_per_solver
 from ..core.requests import ErrorCode
-from ..core.solve.threads import one_thread_per_solver
 
 PROGRESS_PERIOD_S = 0.05  # at most one progress message per this interval
 RESPAWN_WAIT_S = 5.0  # longest wait of a job for the replacement of a dead child

@@ -13,7 +13,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..core.solve.threads import one_thread_per_solver
+from ..core.nlp.threads import one_thread_per_solver
 from .progress import show_progress
 
 # Grid (the paper does not give its values): apex heights 5-25 % above the

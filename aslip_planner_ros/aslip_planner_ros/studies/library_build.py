@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ..core.config import PlannerConfig
+from ..core.nlp.threads import one_thread_per_solver
 from ..core.solve.library import consolidate, save_shard, solve_grid_point
-from ..core.solve.threads import one_thread_per_solver
 from .progress import show_progress
 
 

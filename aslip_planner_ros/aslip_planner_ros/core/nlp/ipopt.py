@@ -25,9 +25,16 @@ from ..plan import SolverStats
 from ..requests import ErrorCode, PlanningError, failure_code
 from .corrector import NewtonCorrector
 from .problem import Problem, build_problem, violation
+from .threads import one_thread_per_solver
 
 if TYPE_CHECKING:  # the config refers to the methods, which build on this module
     from ..config import PlannerConfig
+
+# IPOPT's MUMPS and BLAS read their thread counts when the first solver is
+# built; threaded, a 9-case cold solve spun both cores of this machine (CPU
+# 3.8 s for 1.95 s of wall time) and took another path (7, 13, 14 iterations
+# on three pairs against 7, 12, 7): every process that plans runs one.
+one_thread_per_solver()
 
 # Solver modes: a cold start, a warm start with the exact Hessian, and a warm
 # start with an L-BFGS Hessian capped at config.quasi_newton_warm_iter iterations.
