@@ -10,15 +10,17 @@ minimum-effort plan does not solve are listed apart; the slowest 5 robust
 pairs are listed with their iterations, IPOPT status and Hessian. A --seed
 other than 0 draws a sample of its own (one not tuned on).
 
-Table 2 (--cases): the steady gait and --sweep-pairs pairs of the wide sample,
+Table 2 (--cases): the steady gait and --sweep-pairs pairs of the wide sample
+(with a --seed other than 0: --pairs pairs of that seed's sample instead),
 robust cold with 3, 5, 9 and 13 cases (evenly spaced ground offsets in
-+-0.1): NLP build time, solved, median call time, iterations and time per
-iteration.
++-0.1; control points and goal tolerance automatic): NLP build time, solved,
+median and largest call time, the median against 5 cases', iterations and
+time per iteration; with --simulate, every plan at the 11 ground offsets.
 
 Times are medians on this machine; problem construction is paid before timing.
 
     python bench/solve_times.py [--pairs 48] [--repeats 3] [--seed 0]
-    python bench/solve_times.py --cases [--sweep-pairs 3]
+    python bench/solve_times.py --cases [--sweep-pairs 3 | --seed 47 --pairs 40] [--simulate]
 """
 
 from __future__ import annotations
@@ -120,12 +122,13 @@ def offsets(n_cases):
     return tuple(float(round(d, 12)) for d in grid if abs(d) > 1e-12)
 
 
-def table_cases(pairs):
-    print(f"\nrobust cold over {len(pairs)} pairs (steady gait first), by number of cases")
+def table_cases(pairs, simulate=False):
+    print(f"\nrobust cold over {len(pairs)} pairs, by number of cases")
     print(
-        f"{'cases':>5} {'build [s]':>10} {'solved':>7} {'median [s]':>11} "
-        f"{'iters med':>10} {'ms/iter':>8}"
+        f"{'cases':>5} {'build [s]':>10} {'solved':>7} {'median [s]':>11} {'max [s]':>8} "
+        f"{'x 5 cases':>10} {'iters med':>10} {'ms/iter':>8}"
     )
+    base = None
     for n in (3, 5, 9, 13):
         cfg = PlannerConfig(disturbances=offsets(n))
         t0 = time.perf_counter()
@@ -136,12 +139,23 @@ def table_cases(pairs):
         its = [p.solver.iterations for p, _ in ok]
         per_it = [1e3 * p.solver.wall_time / max(p.solver.iterations, 1) for p, _ in ok]
         med = np.median([t for _, t in ok]) if ok else float("nan")
+        top = max((t for _, t in ok), default=float("nan"))
+        base = med if n == 5 else base
+        ratio = med / base if base else float("nan")
         print(
-            f"{n:>5} {build:10.2f} {len(ok):>3}/{len(pairs):<3} {med:11.3f} "
-            f"{np.median(its) if its else float('nan'):10.0f} "
+            f"{n:>5} {build:10.2f} {len(ok):>3}/{len(pairs):<3} {med:11.3f} {top:8.2f} "
+            f"{ratio:10.2f} {np.median(its) if its else float('nan'):10.0f} "
             f"{np.median(per_it) if per_it else float('nan'):8.1f}",
             flush=True,
         )
+        if simulate:
+            runs = [r for p, _ in ok for r in simulate_many(p)]
+            errors = [
+                max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in runs if r.success
+            ]
+            fails = sum(not r.success for r in runs)
+            worst = max(errors)
+            print(f"      simulated: {fails} failures in {len(runs)}, largest error {worst:.1e}")
 
 
 def main():
@@ -151,9 +165,11 @@ def main():
     ap.add_argument("--seed", type=int, default=0, help="of the wide sample (0: docs/results.md)")
     ap.add_argument("--cases", action="store_true", help="the case-count sweep instead")
     ap.add_argument("--sweep-pairs", type=int, default=3)
+    ap.add_argument("--simulate", action="store_true", help="--cases: simulate every plan")
     ns = ap.parse_args()
     if ns.cases:
-        table_cases([((1.1, 1.0), (1.1, 1.0)), *wide_pairs(ns.sweep_pairs, seed=3)])
+        sweep = [((1.1, 1.0), (1.1, 1.0)), *wide_pairs(ns.sweep_pairs, seed=3)]
+        table_cases(wide_pairs(ns.pairs, seed=ns.seed) if ns.seed else sweep, ns.simulate)
         return
     print(f"wide sample: {ns.pairs} pairs, seed {ns.seed}", flush=True)
     table_wide(wide_pairs(ns.pairs, seed=ns.seed), ns.repeats)

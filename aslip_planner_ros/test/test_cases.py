@@ -208,3 +208,28 @@ def test_a_library_warm_starts_the_combined_case_set():
     assert _err(simulate(warm, 0.1)) < 1e-3
     r = simulate(warm, 0.0, ground=SOFT[1].ground)
     assert abs(r.apex_speed_error - warm.goal_errors()[3][1]) < 2e-3
+
+
+def test_nine_height_cases_meet_their_band_and_the_simulation_agrees():
+    """A 9-case plan (cold, a pair of the wide sample): each disturbance case
+    ends within CASE_GOAL_TOLERANCE of the goal apex in the plan, the nominal
+    case exactly, and an independent simulation of the plan's input at the
+    11 design offsets (the optimised ones among them) reaches the next apex
+    every time, within the band there plus the transcription's error, and
+    within 1e-3 everywhere."""
+    from aslip_planner_ros.core.config import CASE_GOAL_TOLERANCE
+    from aslip_planner_ros.core.simulate import default_offsets, simulate_many
+
+    offsets = (-0.1, -0.075, -0.05, -0.025, 0.025, 0.05, 0.075, 0.1)
+    cfg = PlannerConfig(disturbances=offsets)
+    start, goal = (1.253, 0.921), (1.108, 1.452)  # exactly: 6 s of attempts, here 18 iterations
+    plan = plan_step(cfg, start, goal)
+    assert plan.solver.success
+    errors = [(c.y[-1] - goal[0], c.vx[-1] - goal[1]) for c in plan.cases]
+    assert max(map(abs, errors[0])) < 1e-8
+    assert all(max(map(abs, e)) <= CASE_GOAL_TOLERANCE + 1e-9 for e in errors[1:])
+    sims = simulate_many(plan, sorted({*default_offsets(), *offsets}))
+    assert all(r.success for r in sims), [r.reason for r in sims]
+    worst = {r.offset: max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in sims}
+    assert max(worst.values()) < 1e-3, worst
+    assert all(worst[d] < CASE_GOAL_TOLERANCE + 5e-5 for d in offsets), worst

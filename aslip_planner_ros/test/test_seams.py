@@ -191,3 +191,30 @@ def test_the_control_points_follow_the_cases_that_own_a_touchdown():
     assert len(shared.cases) == 9 and shared.control_points_used == 20
     with pytest.raises(ValueError, match="control_points"):
         base.with_(control_points=2).validate()
+
+
+def test_larger_case_sets_meet_the_goal_within_a_band():
+    """case_goal_tolerance -1 (the default): exactly up to 5 cases of their
+    own touchdown (the default set keeps its NLP), within CASE_GOAL_TOLERANCE
+    beyond; in both apex height and speed, for every disturbance case and
+    never the nominal one; a number is taken as given."""
+    from aslip_planner_ros.core.config import AUTOMATIC, CASE_GOAL_TOLERANCE
+
+    base = PlannerConfig()
+    assert base.case_goal_tolerance == AUTOMATIC and base.case_goal_tolerance_used == 0.0
+    assert base.structure_key() == base.with_(case_goal_tolerance=0.0).structure_key()
+    nine = base.with_(disturbances=(-0.1, -0.075, -0.05, -0.025, 0.025, 0.05, 0.075, 0.1))
+    assert nine.case_goal_tolerance_used == CASE_GOAL_TOLERANCE
+    assert nine.structure_key() != nine.with_(case_goal_tolerance=0.0).structure_key()
+    assert nine.with_(case_goal_tolerance=0.0).case_goal_tolerance_used == 0.0
+
+    def banded_rows(config, tol):
+        bnd = ipopt.problem_for(config).bounds
+        return int(np.sum((bnd["lbg"] == -tol) & (bnd["ubg"] == tol)))
+
+    # Two rows (height, speed) per disturbance case, none for the nominal one.
+    assert banded_rows(base.with_(case_goal_tolerance=1e-3), 1e-3) == 2 * 4
+    assert banded_rows(base, CASE_GOAL_TOLERANCE) == 0
+    for bad in (-0.5, 0.02, math.nan):
+        with pytest.raises(ValueError, match="case_goal_tolerance"):
+            base.with_(case_goal_tolerance=bad).validate()

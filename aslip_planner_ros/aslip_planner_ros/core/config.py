@@ -43,11 +43,29 @@ FORMULATION = 2
 CONTROL_POINTS_PER_CASE = 4
 MIN_CONTROL_POINTS = 20
 
+# The automatic goal tolerance of the disturbance cases (case_goal_tolerance
+# AUTOMATIC): exact up to EXACT_GOAL_CASES cases of their own touchdown (the
+# paper; the 5 default cases), CASE_GOAL_TOLERANCE [l0, sqrt(g l0)] beyond.
+# Why: the cases are nearly redundant, and ever more so as they grow, so
+# their exact goal conditions make a nearly rank-deficient Jacobian: from a
+# seed within 5e-5 of every condition (the 5-case plan, the added cases
+# simulated under it), the minimum-norm Newton step was 0.6-4 and IPOPT
+# took 7-190 iterations. 16 wide pairs (seed 29), 9 cases: exactly, all
+# solved, median 0.61 s, max 30.6 s; within 1e-4, median 0.72 s, max 1.6 s;
+# within 3e-4, median 0.53 s, max 0.95 s. 13 cases within 3e-4: all 16, at
+# most 2.9 s with the simulation; 40 pairs of seed 47: 9 and 13 cases all, at
+# most 1.2 s and 4.1 s. Simulated apex errors (11 offsets): at most the band
+# plus 1e-5.
+AUTOMATIC = -1.0
+EXACT_GOAL_CASES = 5
+CASE_GOAL_TOLERANCE = 3e-4
+
 # Field roles, read by structure_key/solver_key: "nlp" fields change the NLP
 # that is built, "solver" fields only the IPOPT options.
 _NLP = {"key": "nlp"}
 # An "nlp" field whose value in the keys is a property's (the count it resolves to).
 _NLP_CONTROL_POINTS = {"key": "nlp", "value": "control_points_used"}
+_NLP_GOAL_TOLERANCE = {"key": "nlp", "value": "case_goal_tolerance_used"}
 _SOLVER = {"key": "solver"}
 
 
@@ -67,6 +85,12 @@ class PlannerConfig:
         from the apex over span_margin times the longest case of the seed;
         0 (the default): CONTROL_POINTS_PER_CASE per case (of its own
         touchdown), at least MIN_CONTROL_POINTS (control_points_used).
+    case_goal_tolerance: how closely each disturbance case of its own
+        touchdown must meet the goal apex, in height [l0] and speed
+        [sqrt(g l0)] alike (the nominal case meets it exactly); 0 = exactly
+        (the paper), AUTOMATIC (-1, the default): exactly up to
+        EXACT_GOAL_CASES such cases, CASE_GOAL_TOLERANCE beyond
+        (case_goal_tolerance_used).
     robust_effort_weight: weight of the nominal case's effort in the robust
         problem (the paper uses none: a pure constraint-satisfaction problem).
     control_regularization: weight of the sum of squared shared control values
@@ -138,6 +162,7 @@ class PlannerConfig:
     collocation: str = field(default="hermite_simpson", metadata=_NLP)
     control_points: int = field(default=0, metadata=_NLP_CONTROL_POINTS)
     span_margin: float = 1.25
+    case_goal_tolerance: float = field(default=AUTOMATIC, metadata=_NLP_GOAL_TOLERANCE)
     robust_effort_weight: float = field(default=0.0, metadata=_NLP)
     control_regularization: float = field(default=0.0, metadata=_NLP)
     fixed_start_leg: bool = field(default=False, metadata=_NLP)
@@ -178,6 +203,11 @@ class PlannerConfig:
         if not (self.control_points == 0 or 3 <= self.control_points <= 200):
             raise ValueError(
                 f"control_points must be 0 (automatic) or in [3, 200], got {self.control_points}"
+            )
+        tol = self.case_goal_tolerance
+        if not (tol == AUTOMATIC or (math.isfinite(tol) and 0.0 <= tol <= 0.01)):
+            raise ValueError(
+                f"case_goal_tolerance must be -1 (automatic) or in [0, 0.01], got {tol}"
             )
         for spec in self.disturbances:
             spec.validate()
@@ -231,6 +261,17 @@ class PlannerConfig:
             return self.control_points
         own = len(own_touchdowns(self.cases))
         return max(MIN_CONTROL_POINTS, CONTROL_POINTS_PER_CASE * own)
+
+    @property
+    def case_goal_tolerance_used(self) -> float:
+        """How closely the disturbance cases of their own touchdown meet the
+        goal apex: case_goal_tolerance, or where it is AUTOMATIC, 0 up to
+        EXACT_GOAL_CASES of them and CASE_GOAL_TOLERANCE beyond. (A case that
+        touches down with an earlier one meets its goal within a slack.)"""
+        if self.case_goal_tolerance != AUTOMATIC:
+            return self.case_goal_tolerance
+        own = len(own_touchdowns(self.cases))
+        return 0.0 if own <= EXACT_GOAL_CASES else CASE_GOAL_TOLERANCE
 
     @property
     def shares_touchdowns(self) -> bool:

@@ -136,6 +136,16 @@ OPTIONS = (
         group="transcription",
     ),
     Option(
+        "case_goal_tolerance",
+        "config.case_goal_tolerance",
+        _CONFIG.case_goal_tolerance,
+        "how closely each disturbance case of its own touchdown meets the goal apex, "
+        "height [l0] and speed [sqrt(g l0)] (0 = exactly; -1 = exactly up to 5 such "
+        "cases, 3e-4 beyond)",
+        bounds=(-1.0, 0.01),
+        group="transcription",
+    ),
+    Option(
         "stiffness",
         "model.stiffness",
         _MODEL.stiffness,

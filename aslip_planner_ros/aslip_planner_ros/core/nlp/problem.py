@@ -284,7 +284,9 @@ def build_problem(config: PlannerConfig) -> Problem:
         inp.constrain_joins(b, case)
         _guards_and_paths(b, p, case)
         _gait_limits(b, config, case)
-        _case_apexes(b, case, cases[touchdown_twin(specs, case.index)], (h0, v0, h1, v1))
+        twin = cases[touchdown_twin(specs, case.index)]
+        tol = config.case_goal_tolerance_used if case.index else 0.0
+        _case_apexes(b, case, twin, (h0, v0, h1, v1), tol)
         inp.constrain_case(b, case)
 
     nominal = cases[0]
@@ -421,9 +423,10 @@ def _apex_leg_cost(config: PlannerConfig, nominal: CaseBlock):
     return lim.apex_leg_weight * (r0_end - lim.apex_leg_length) ** 2
 
 
-def _case_apexes(b: NlpBuilder, case: CaseBlock, twin: CaseBlock, apexes) -> None:
-    """Start and goal apex of a case in its own frame; a case that touches
-    down with an earlier one (its twin) has its leg angle and a goal slack."""
+def _case_apexes(b: NlpBuilder, case: CaseBlock, twin: CaseBlock, apexes, tol=0.0) -> None:
+    """Start and goal apex of a case in its own frame, the goal within tol
+    (PlannerConfig.case_goal_tolerance_used); a case that touches down with
+    an earlier one (its twin) has its leg angle and a goal slack."""
     h0, v0, h1, v1 = apexes
     sp = case.spec
     slack = None
@@ -431,14 +434,17 @@ def _case_apexes(b: NlpBuilder, case: CaseBlock, twin: CaseBlock, apexes) -> Non
         slack = b.var(f"c{case.index}_goal_slack", (1, 1), 0.0, 1.0)
         b.cost += slack
     y_start, v_start = CaseSpec.start_in_frame(sp, h0, v0)
-    _apex_conditions(b, case, y_start, v_start, h1, v1, slack)
+    _apex_conditions(b, case, y_start, v_start, h1, v1, slack, tol)
     if twin is not case:
         b.equal(case.theta, twin.theta)
 
 
-def _apex_conditions(b: NlpBuilder, case: CaseBlock, y_start, v_start, y_goal, v_goal, slack=None):
-    """Start apex exactly; goal apex exactly, or within +-slack in height and
-    speed. Why a slack: a case that touches down with an earlier one (equal
+def _apex_conditions(
+    b: NlpBuilder, case: CaseBlock, y_start, v_start, y_goal, v_goal, slack=None, tol=0.0
+):
+    """Start apex exactly; goal apex exactly (within +-tol in height and speed
+    where tol > 0: PlannerConfig.case_goal_tolerance), or within +-slack in
+    height and speed. Why a slack: a case that touches down with an earlier one (equal
     drop: a soft-ground or a start-speed-error case) meets the same input at
     the same time with the same leg angle, its stance overlapping its twin's.
     Exactly, IPOPT finds that locally infeasible (start speed +-0.01; the
@@ -455,7 +461,8 @@ def _apex_conditions(b: NlpBuilder, case: CaseBlock, y_start, v_start, y_goal, v
     last = case.phases["ascent"].body[:, -1]
     b.equal(first, ca.vertcat(0.0, y_start, v_start, 0.0))
     if slack is None:
-        b.equal(last[1:], ca.vertcat(y_goal, v_goal, 0.0))
+        band = np.array([tol, tol, 0.0])  # an apex: vertical speed 0 exactly
+        b.constrain(last[1:] - ca.vertcat(y_goal, v_goal, 0.0), -band, band)
         return
     b.equal(last[3], 0.0)
     for err in (last[1] - y_goal, last[2] - v_goal):
