@@ -249,6 +249,11 @@ class PlannerConfig:
         return self.plan_method.cases(self)
 
     @property
+    def own_touchdown_cases(self) -> int:
+        """How many cases touch down at a time of their own (cases.own_touchdowns)."""
+        return len(own_touchdowns(self.cases))
+
+    @property
     def control_points_used(self) -> int:
         """The shared control points of the robust input: control_points, or
         where it is 0, CONTROL_POINTS_PER_CASE per case of its own touchdown,
@@ -259,8 +264,7 @@ class PlannerConfig:
         with the same count."""
         if self.control_points:
             return self.control_points
-        own = len(own_touchdowns(self.cases))
-        return max(MIN_CONTROL_POINTS, CONTROL_POINTS_PER_CASE * own)
+        return max(MIN_CONTROL_POINTS, CONTROL_POINTS_PER_CASE * self.own_touchdown_cases)
 
     @property
     def case_goal_tolerance_used(self) -> float:
@@ -270,14 +274,13 @@ class PlannerConfig:
         touches down with an earlier one meets its goal within a slack.)"""
         if self.case_goal_tolerance != AUTOMATIC:
             return self.case_goal_tolerance
-        own = len(own_touchdowns(self.cases))
-        return 0.0 if own <= EXACT_GOAL_CASES else CASE_GOAL_TOLERANCE
+        return 0.0 if self.own_touchdown_cases <= EXACT_GOAL_CASES else CASE_GOAL_TOLERANCE
 
     @property
     def shares_touchdowns(self) -> bool:
         """Whether some case touches down with an earlier one (and so meets
         its goal within a slack: the problem then has a cost of its own)."""
-        return len(own_touchdowns(self.cases)) < len(self.cases)
+        return self.own_touchdown_cases < len(self.cases)
 
     @property
     def cold_hessian_used(self) -> str:

@@ -442,11 +442,12 @@ def _case_apexes(b: NlpBuilder, case: CaseBlock, twin: CaseBlock, apexes, tol=0.
 def _apex_conditions(
     b: NlpBuilder, case: CaseBlock, y_start, v_start, y_goal, v_goal, slack=None, tol=0.0
 ):
-    """Start apex exactly; goal apex exactly (within +-tol in height and speed
-    where tol > 0: PlannerConfig.case_goal_tolerance), or within +-slack in
-    height and speed. Why a slack: a case that touches down with an earlier one (equal
-    drop: a soft-ground or a start-speed-error case) meets the same input at
-    the same time with the same leg angle, its stance overlapping its twin's.
+    """Start apex exactly; goal apex exactly (within +-tol in height and
+    speed where tol > 0: PlannerConfig.case_goal_tolerance), or within
+    +-slack in height and speed. Why a slack: a case that touches down with
+    an earlier one (equal drop: a soft-ground or a start-speed-error case)
+    meets the same input at the same time with the same leg angle, its stance
+    overlapping its twin's.
     Exactly, IPOPT finds that locally infeasible (start speed +-0.01; the
     height cases with one soft ground at 2-10x the leg's stiffness; even 40
     control points), and where it converged (one soft case alone) the testing
