@@ -37,10 +37,11 @@ from .ros_harness import (  # noqa: E402
 
 V = math.sqrt(9.81)
 STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
-# A one-step change whose cold robust solve takes well over a second (1.7-1.9
-# s here: the slowest of 160 wide pairs; the nominal seed fails its capped
-# attempts), long enough to kill or stop the solver mid-solve.
-HARD = (PlannerClient.apex(1.004, 0.792 * V), PlannerClient.apex(1.154, 1.392 * V))
+# A one-step change whose cold robust solve takes over a second (1.05-1.1 s
+# here: the envelope's corner, lowest height and the largest height and speed
+# changes; five capped attempts fail before the sixth converges), long enough
+# to kill or stop the solver mid-solve. Most wide pairs solve within 0.5 s.
+HARD = (PlannerClient.apex(1.0, 0.9 * V), PlannerClient.apex(1.15, 1.5 * V))
 SEGMENT_S = 2.0  # the recorder's default segment: the most a kill may lose
 
 

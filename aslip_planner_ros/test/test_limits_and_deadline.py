@@ -84,9 +84,9 @@ def test_version_1_plan_files_are_still_read(robust_plan):
     assert simulate(plan, 0.0).success
 
 
-# A request whose cold robust solve takes well over a second here (1.7-1.9 s: the
-# slowest of 160 wide pairs, as test_faults' HARD).
-SLOW = ((1.004, 0.792), (1.154, 1.392))
+# A request whose cold robust solve takes over a second here (1.05-1.1 s, as
+# test_faults' HARD).
+SLOW = ((1.0, 0.9), (1.15, 1.5))
 
 
 def test_a_budget_ends_a_cold_robust_solve_with_timeout():

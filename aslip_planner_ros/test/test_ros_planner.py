@@ -46,11 +46,12 @@ SCHEMAS = Path(__file__).resolve().parents[1] / "msg_schemas"
 UNITS = Units()  # the node's defaults: l0 = 1 m, m = 1 kg, g = 9.81
 V = math.sqrt(9.81)
 STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
-# One-step changes whose cold robust solves take well over a second (as in
-# test_faults; 1.7-1.9 s and 1.2-1.8 s here): long enough for a call to
-# arrive, or a cancel, mid-solve.
-HARD = (PlannerClient.apex(1.004, 0.792 * V), PlannerClient.apex(1.154, 1.392 * V))
-HARD2 = (PlannerClient.apex(1.1, 0.898 * V), PlannerClient.apex(1.25, 1.498 * V))
+# One-step changes whose cold robust solves take over a second (as in
+# test_faults; 1.05-1.1 s and 1.15-1.3 s here: at the envelope's corner, five
+# capped attempts failing first): long enough for a call to arrive, or a
+# cancel, mid-solve.
+HARD = (PlannerClient.apex(1.0, 0.9 * V), PlannerClient.apex(1.15, 1.5 * V))
+HARD2 = (PlannerClient.apex(1.0, 1.0 * V), PlannerClient.apex(1.15, 1.6 * V))
 
 
 @pytest.fixture(scope="module")

@@ -122,8 +122,9 @@ def test_an_nlp_without_cost_stops_at_its_first_feasible_iterate():
 def test_robust_cold_seeds_and_the_iteration_cap():
     """Both robust seeds plan a wide pair that passes the simulation; a capped
     solve ends as NOT_CONVERGED (not as a TIMEOUT) after its cap, so the next
-    attempt runs; an unknown seed is refused."""
-    from aslip_planner_ros.core.methods.robust import COLD_ATTEMPTS, robust_seed
+    attempt runs, and no span is tried twice with as short a cap; an unknown
+    seed is refused."""
+    from aslip_planner_ros.core.methods.robust import COLD_ATTEMPTS, _tried_already, robust_seed
     from aslip_planner_ros.core.requests import ErrorCode, failure_code
     from aslip_planner_ros.core.simulate import simulate_many
 
@@ -139,6 +140,14 @@ def test_robust_cold_seeds_and_the_iteration_cap():
     assert raw.stats.status == "Maximum_Iterations_Exceeded" and raw.stats.iterations <= 3
     assert failure_code(raw.stats.status) == ErrorCode.NOT_CONVERGED
     assert COLD_ATTEMPTS["nominal"][-1][2] is None  # the last attempt is uncapped
+    # A span margin that the list names too is not solved twice with a cap as
+    # short; a longer cap on the same span still runs.
+    tried = {}
+    assert not _tried_already(tried, ("nominal", 1.35), 20)
+    assert _tried_already(tried, ("nominal", 1.35), 20)
+    assert not _tried_already(tried, ("nominal", 1.3), 20)
+    assert not _tried_already(tried, ("nominal", 1.35), None)
+    assert _tried_already(tried, ("nominal", 1.35), 40)
     with pytest.raises(ValueError, match="robust_seed"):
         PlannerConfig(robust_seed="random").validate()
 

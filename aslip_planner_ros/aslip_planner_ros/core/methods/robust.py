@@ -23,19 +23,22 @@ from .min_effort import effort, solve_min_effort
 # Cold solves tried in order until one converges, by config.robust_seed:
 # (seed, span margin (None: the config's span_margin), iteration cap (None:
 # the config's max_iter)). The span fixes where the shared control points
-# sit, and the iterations a cold solve from the nominal seed needs jump with
-# it (two slow wide pairs: 166 and 111 iterations at 1.25, 32 and 20 at 1.3;
-# another needed 1.35; one converged from no nominal seed but in 14
-# iterations from the cases' own steps), while a solve that converges mostly
-# takes 7-30: so short capped attempts over several spans and both seeds,
-# then one uncapped. "cases" is the order of before (0.9): uncapped, three
+# sit, and whether a cold solve from the nominal seed converges, and in how
+# many iterations, changes erratically with it (one wide pair: 14 iterations
+# at 1.25, 19 at 1.35, 6 at 1.3; another fails at 1.15 and 1.25 but needs
+# 12-15 at 1.1, 1.2, 1.3), while a solve that converges mostly takes 5-15
+# (160 wide pairs, every span: 78-89 % converge within 15 iterations, 88-96
+# % within 20; a pair that fails at one span fails at another 14-24 % of
+# the time against 9 %). So short attempts over eight spans first (the order
+# chosen on those pairs), then the cases' own seeds with longer caps, then
+# one uncapped. Against four spans capped at 40 (0.13), on 160
+# other wide pairs: 95th percentile 0.69 -> 0.61 s, slowest 1.32 -> 0.95 s
+# (docs/results.md). "cases" is the order of before (0.9): uncapped, three
 # spans.
+QUICK_CAP = 20
 COLD_ATTEMPTS = {
     "nominal": (
-        ("nominal", None, 40),
-        ("nominal", 1.3, 40),
-        ("nominal", 1.2, 40),
-        ("nominal", 1.35, 40),
+        *(("nominal", m, QUICK_CAP) for m in (None, 1.35, 1.1, 1.3, 1.5, 1.2, 1.15, 1.4)),
         ("cases", None, 40),
         ("cases", 1.5, 60),
         ("cases", 1.1, 60),
@@ -69,10 +72,15 @@ class Robust(PlanMethod):
         # The caps are for the 5 cases of the default set; larger sets take more
         # iterations (9 cases: median 20 against 10).
         scale = max(1.0, len(config.cases) / 5)
+        # Every attempt seeds from the same nominal step: solved once.
+        nominal = _nominal_step(config, start, goal, deadline, leg)
+        tried = {}
         for seed, margin, cap in COLD_ATTEMPTS[config.robust_seed]:
             cfg = config.with_(robust_seed=seed, span_margin=margin or config.span_margin)
             cap = None if cap is None else round(cap * scale)
-            raw = solve_robust_cold(cfg, start, goal, deadline, leg, cap)
+            if _tried_already(tried, (seed, cfg.span_margin), cap):
+                continue  # a span_margin of the config's own that the list names too
+            raw = solve_robust_cold(cfg, start, goal, deadline, leg, cap, nominal)
             if raw.stats.success or failure_code(raw.stats.status) == ErrorCode.TIMEOUT:
                 break
         return cfg, raw
@@ -211,6 +219,15 @@ def _shared_setpoint(raw, trajectories):
 
 
 # -- seeds and the cold solve -------------------------------------------------------------
+def _tried_already(tried: dict, attempt: tuple, cap) -> bool:
+    """Whether attempt (seed, span margin) ran already with a cap at least
+    cap (None: uncapped); records it otherwise."""
+    if attempt in tried and (tried[attempt] is None or (cap is not None and tried[attempt] >= cap)):
+        return True
+    tried[attempt] = cap
+    return False
+
+
 def _nominal_step(config, start, goal, deadline, leg):
     """The nominal step's minimum-effort solution (a RawSolution); without it
     there is no seed, and usually no robust plan: PlanningError."""
@@ -224,13 +241,14 @@ def _nominal_step(config, start, goal, deadline, leg):
     return nominal
 
 
-def robust_seed(config, start, goal, deadline=None, leg=None):
+def robust_seed(config, start, goal, deadline=None, leg=None, nominal=None):
     """(x0, params) of a cold robust solve (config.robust_seed): every case
     seeded with the nominal step's minimum-effort solution ("nominal"), or
     each with its own minimum-effort step from the nominal leg state (the
     given one, or the nominal step's free choice: "cases"); a soft-ground
-    case deflected statically under its seed's force."""
-    nominal = _nominal_step(config, start, goal, deadline, leg)
+    case deflected statically under its seed's force. nominal: the nominal
+    step's RawSolution where the caller has it (solved here otherwise)."""
+    nominal = nominal or _nominal_step(config, start, goal, deadline, leg)
     nom_case = nominal.problem.read_case(nominal.x, 0)
     nominal_leg = tuple(nom_case["descent"]["setpoint"][:, 0])  # the given one, if given
     problem = ipopt.problem_for(config)
@@ -270,7 +288,7 @@ def _soft_ground_seed(config, spec, case: dict) -> dict:
     return {**case, "stance": stance}
 
 
-def staged_seed(config, start, goal, deadline=None, leg=None):
+def staged_seed(config, start, goal, deadline=None, leg=None, nominal=None):
     """(x0, params) for a problem whose cases share touchdowns, from the robust
     plan of its own-touchdown cases alone (a problem without slacks, solved
     as fast as the height cases): each sharing case starts from its twin's
@@ -280,7 +298,7 @@ def staged_seed(config, start, goal, deadline=None, leg=None):
     inner plan does not solve (the caller then seeds case by case)."""
     own = own_touchdowns(config.cases)
     inner = config.with_(disturbances=tuple(config.cases[i] for i in own[1:]))
-    raw = solve_robust_cold(inner, start, goal, deadline, leg)
+    raw = solve_robust_cold(inner, start, goal, deadline, leg, nominal=nominal)
     if not raw.stats.success:
         return None
     problem = ipopt.problem_for(config)
@@ -296,14 +314,14 @@ def staged_seed(config, start, goal, deadline=None, leg=None):
     return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
 
 
-def solve_robust_cold(config, start, goal, deadline=None, leg=None, cap=None):
+def solve_robust_cold(config, start, goal, deadline=None, leg=None, cap=None, nominal=None):
     """One cold robust solve (a RawSolution), of at most cap iterations:
     staged where cases share touchdowns, else seeded as config.robust_seed
-    says."""
+    says (nominal: the nominal step's RawSolution, if solved already)."""
     seed = None
     if len(own_touchdowns(config.cases)) < len(config.cases):
-        seed = staged_seed(config, start, goal, deadline, leg)
-    x0, params = seed or robust_seed(config, start, goal, deadline, leg)
+        seed = staged_seed(config, start, goal, deadline, leg, nominal)
+    x0, params = seed or robust_seed(config, start, goal, deadline, leg, nominal)
     raw = ipopt.solve(config, params, x0, deadline=deadline, cap=cap)
     raw.stats.hessian = config.cold_hessian_used
     return raw
