@@ -29,7 +29,7 @@ import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.methods import robust
-from aslip_planner_ros.core.simulate import simulate_many
+from aslip_planner_ros.core.simulate import default_offsets, simulate_many
 from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
 from aslip_planner_ros.world.samples import wide_pairs
 
@@ -50,8 +50,7 @@ SPAN_MARGINS = (1.1, 1.15, 1.2, 1.25, 1.3, 1.35, 1.4, 1.5)
 def config_for(n_cases: int) -> PlannerConfig:
     if not n_cases:
         return PlannerConfig()
-    grid = np.linspace(-0.1, 0.1, n_cases)
-    return PlannerConfig(disturbances=tuple(float(round(d, 12)) for d in grid if abs(d) > 1e-12))
+    return PlannerConfig(disturbances=tuple(d for d in default_offsets(n_cases) if d != 0.0))
 
 
 def timed(cfg, start, goal, attempts, simulate):

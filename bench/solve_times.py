@@ -32,7 +32,7 @@ import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.nlp import ipopt
-from aslip_planner_ros.core.simulate import simulate_many
+from aslip_planner_ros.core.simulate import default_offsets, simulate_many
 from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
 from aslip_planner_ros.world.samples import wide_pairs
 
@@ -118,8 +118,7 @@ def table_wide(pairs, repeats):
 
 def offsets(n_cases):
     """n_cases - 1 evenly spaced nonzero ground offsets in [-0.1, 0.1]."""
-    grid = np.linspace(-0.1, 0.1, n_cases)
-    return tuple(float(round(d, 12)) for d in grid if abs(d) > 1e-12)
+    return tuple(d for d in default_offsets(n_cases) if d != 0.0)
 
 
 def table_cases(pairs, simulate=False):
