@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 import subprocess
 import time
@@ -14,11 +15,25 @@ def domain_for_tests(salt: int = 0) -> int:
     return 1 + (os.getpid() * 7 + salt) % 100
 
 
+# Every node this test process started: a test that fails before it stops its
+# node would otherwise leave it running, and a later run whose domain matches
+# finds it there (a second planner of the same name refuses to configure).
+_STARTED: list = []
+
+
 def start_node(name: str, params: dict, log_path) -> subprocess.Popen:
     log = open(log_path, "w")
-    return subprocess.Popen(
+    proc = subprocess.Popen(
         node_command(name, params), env=dict(os.environ), stdout=log, stderr=subprocess.STDOUT
     )
+    _STARTED.append(proc)
+    return proc
+
+
+@atexit.register
+def _stop_the_nodes_left_running() -> None:
+    for proc in _STARTED:
+        stop(proc)
 
 
 def stop(proc: subprocess.Popen) -> int:
