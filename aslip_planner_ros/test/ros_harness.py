@@ -224,6 +224,23 @@ class PlannerClient:
     def call_async(self, start=None, goal=None, **fields):
         return self.plan.call_async(self.request(start, goal, **fields))
 
+    def solving(self, start, goal, timeout=60.0, **fields):
+        """Send a plan_step action goal and return once its solve is known to
+        run (its first progress feedback, IPOPT's first iteration in the
+        solver process): (goal handle, result future). A fault injected then
+        strikes mid-solve on a machine of any speed."""
+        from aslip_planner_interfaces.action import PlanStep as PlanStepAction
+
+        assert self.action.wait_for_server(timeout_sec=10)
+        goal_msg = PlanStepAction.Goal(start=[start], goal=[goal], **fields)
+        feedback = []
+        handle = self.wait(self.action.send_goal_async(goal_msg, feedback.append), timeout)
+        assert handle.accepted
+        result = handle.get_result_async()
+        assert wait_until(lambda: feedback or result.done(), timeout), "no feedback"
+        assert not result.done(), f"answered before any progress: {result.result().result}"
+        return handle, result
+
 
 def code_name(response) -> str:
     """The name of a PlanStep response's (or action result's) error code."""

@@ -11,6 +11,7 @@ import json
 import math
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -18,7 +19,9 @@ from aslip_planner_ros.core.cases import NOMINAL, CaseSetOptions, CaseSpec, case
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.model import ModelParams
 from aslip_planner_ros.core.nlp import ipopt
-from aslip_planner_ros.core.plan import Plan, PlanFileError
+from aslip_planner_ros.core.nlp.problem import violation
+from aslip_planner_ros.core.nlp.readout import extract_plan
+from aslip_planner_ros.core.plan import Plan, PlanFileError, SolverStats
 from aslip_planner_ros.core.simulate import simulate
 from aslip_planner_ros.core.solve.library import GaitLibrary
 from aslip_planner_ros.core.solve.solver import plan_step, plan_step_raw
@@ -79,26 +82,61 @@ def test_configs_written_with_offsets_still_read():
 
 
 def test_height_cases_plan_as_before():
-    """The rigid, height-only plan seeded case by case (the seed of before)
-    equals the one planned before cases were specs: same iterations, set
-    point and touchdown schedule."""
+    """The rigid, height-only plan seeded case by case (the seed of before) is
+    the one planned before cases were specs. Held without asking how IPOPT
+    gets there, which depends on the machine's floating point (the same solve
+    takes 80 iterations with OpenBLAS's SkylakeX kernels, 139 with Haswell's,
+    77 with Prescott's): the reference's decision vector solves today's NLP,
+    reads out to the reference's set point and touchdown schedule, and a
+    fresh solve reaches the same plan as far as the robot can tell."""
     ref = json.loads(REFERENCE.read_text())
     start, goal = tuple(ref["start"]), tuple(ref["goal"])
-    # The holds change the published profile in flight only (readout.apex_hold,
-    # start_hold); without them it is the reference's.
     # IPOPT's own convergence test, as then (a feasibility stop ends earlier).
     before = PlannerConfig(robust_seed="cases", stop_when_feasible=False)
-    plan = plan_step(before.with_(apex_leg_hold=False, start_hold=0.0), start, goal)
-    assert plan.solver.iterations == ref["iterations"]
+    # The holds change the published profile in flight only (readout.apex_hold,
+    # start_hold); without them it is the reference's.
+    bare = before.with_(apex_leg_hold=False, start_hold=0.0)
+    problem = ipopt.problem_for(before)
+    assert ipopt.problem_for(bare) is problem  # the holds are no part of the NLP
+    x, params = np.asarray(ref["x"]), np.asarray(ref["params"])
+    nlp, bnd = problem.nlp, problem.bounds
+    g = np.asarray(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(x, params)).ravel()
+    # Every constraint and bound of today's NLP holds at the reference point
+    # within the tolerance its solve met (only function evaluations here:
+    # roundings of 1e-14, on any machine).
+    assert violation(x, g, bnd["lbx"], bnd["ubx"], bnd["lbg"], bnd["ubg"]) <= before.tol
+    stats = SolverStats(True, "Solve_Succeeded", ref["iterations"], 0.0, 0.0, 0.0)
+    raw = ipopt.RawSolution(problem, x, params, stats, np.zeros_like(x), np.zeros_like(g))
+    plan = extract_plan(bare, raw, start, goal)
     np.testing.assert_allclose(plan.setpoint.breaks, ref["breaks"], rtol=0, atol=1e-12)
     np.testing.assert_allclose(plan.setpoint.accel_coeffs, ref["coeffs"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(plan.touchdown.angles, ref["angles"], rtol=0, atol=1e-9)
-    held = plan_step(before, start, goal)
-    assert held.solver.iterations == ref["iterations"]
+    held = extract_plan(before, raw, start, goal)
     np.testing.assert_allclose(held.touchdown.angles, ref["angles"], rtol=0, atol=1e-9)
     first_touchdown = min(c.t_touchdown for c in held.cases)
     t = np.linspace(first_touchdown, held.setpoint.hold_from - 1e-9, 200)
     np.testing.assert_allclose(held.setpoint.evaluate(t), plan.setpoint.evaluate(t), atol=1e-9)
+    # A fresh solve, by whatever path this machine's arithmetic takes. The
+    # robust NLP has no cost: its solutions form a set, and paths of three
+    # BLAS kernels ended 1.1e-4 l0 apart in the set point and 1.1e-5 rad in
+    # the touchdown angles, with simulated apexes equal to 3e-8. The same
+    # plan for a robot: set points within 1e-3 l0 (a millimetre on a 1 m
+    # leg), angles within 1e-4 rad, and the independent simulation's apex
+    # outcomes within 1e-5 of the reference's at optimised and in-between
+    # offsets (a hundredth of the 1e-3 the plan is held to).
+    fresh = plan_step(bare, start, goal)
+    assert fresh.solver.success and fresh.solver.constraint_violation <= before.tol
+    t = np.linspace(0.0, min(plan.setpoint.breaks[-1], fresh.setpoint.breaks[-1]), 400)
+    r0 = np.asarray(fresh.setpoint.evaluate(t))[0] - np.asarray(plan.setpoint.evaluate(t))[0]
+    assert np.max(np.abs(r0)) < 1e-3
+    np.testing.assert_allclose(fresh.touchdown.angles, ref["angles"], rtol=0, atol=1e-4)
+    np.testing.assert_allclose(fresh.touchdown.times, plan.touchdown.times, rtol=0, atol=1e-4)
+    for offset in (-0.1, -0.075, -0.05, 0.0, 0.025, 0.05, 0.1):
+        a, b = simulate(plan, offset), simulate(fresh, offset)
+        assert a.success and b.success
+        assert _err(a) < 1e-3
+        assert abs(a.apex_height_error - b.apex_height_error) < 1e-5
+        assert abs(a.apex_speed_error - b.apex_speed_error) < 1e-5
 
 
 def test_one_soft_ground_case_and_the_simulation_agree():

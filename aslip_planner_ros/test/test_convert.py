@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -114,6 +116,40 @@ def test_apex_frames_are_map_odom_or_none_unless_set_otherwise():
     assert settings_from({**values, "apex_frames": ["map"]}).apex_frames == ("map",)
     with pytest.raises(ValueError, match="at least one frame"):
         settings_from({**values, "apex_frames": []})
+
+
+def test_a_start_stamped_ahead_of_the_node_s_clock_half_a_leg_state_and_a_huge_budget():
+    """Inputs that used to be planned with a wrong meaning (a time origin
+    years ahead, a leg state dropped unsaid) or answered INTERNAL (a budget of
+    1e308 s overflowed a timer) get their codes."""
+    from aslip_planner_ros.core.requests import ErrorCode
+    from aslip_planner_ros.node.params import PLANNER_PARAMETERS, settings_from
+
+    now = 1_800_000_000 * 10**9
+    ahead = int((convert.STAMP_AHEAD_S + 0.5) * 1e9)
+    for stamp, ok in ((now - 10**9, True), (now + ahead - 10**9, True), (now + ahead, False)):
+        msg = convert.apex_msg(1.1, 1.0, UNITS, stamp)
+        if ok:
+            convert.check_header("start", msg, stamped=True, now_ns=now)
+        else:
+            with pytest.raises(convert.HeaderError, match="ahead of the node's clock") as err:
+                convert.check_header("start", msg, stamped=True, now_ns=now)
+            assert err.value.code == ErrorCode.INVALID_STAMP
+    years = convert.apex_msg(1.1, 1.0, UNITS, now + 7 * 365 * 86400 * 10**9)
+    convert.check_header("start", years, stamped=True, now_ns=0)  # sim time before /clock
+    convert.check_header("goal", years, stamped=False, now_ns=now)  # a goal has no time
+    msg = convert.apex_msg(1.1, 1.0, UNITS, now, leg=(0.9, 0.0))
+    assert convert.leg_from_msg(msg, UNITS) == pytest.approx((0.9, 0.0))
+    msg.leg_setpoint_rate = math.nan
+    with pytest.raises(convert.MessageError, match="half a leg state"):
+        convert.leg_from_msg(msg, UNITS)
+    msg.leg_setpoint = math.nan
+    assert convert.leg_from_msg(msg, UNITS) is None
+    settings = settings_from({name: default for name, (default, _) in PLANNER_PARAMETERS.items()})
+    for budget in (1e308, math.inf, math.nan):
+        with pytest.raises(ValueError, match="time_budget must be finite and at most"):
+            settings.budget_s(1.1, budget)
+    assert settings.budget_s(1.1, 2.5) == 2.5 and settings.budget_s(1.1, -1.0) is None
 
 
 def test_joint_names_and_the_rep103_angle_are_parameters(robust_plan):

@@ -37,11 +37,12 @@ from .ros_harness import (  # noqa: E402
 
 V = math.sqrt(9.81)
 STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
-# A one-step change whose cold robust solve takes over a second (1.05-1.1 s
-# here: the envelope's corner, lowest height and the largest height and speed
-# changes; five capped attempts fail before the sixth converges), long enough
-# to kill or stop the solver mid-solve. Most wide pairs solve within 0.5 s.
-HARD = (PlannerClient.apex(1.0, 0.9 * V), PlannerClient.apex(1.15, 1.5 * V))
+# A one-step change no robust plan reaches (the largest height and speed
+# changes at high speed): every cold attempt runs to its cap or its
+# infeasibility test before the answer, 5-6 s here with any of three BLAS
+# kernels, so a fault sent on its first progress feedback strikes mid-solve
+# on a machine of any speed (ros_harness.PlannerClient.solving).
+LONG = (PlannerClient.apex(1.0, 1.5 * V), PlannerClient.apex(1.15, 2.1 * V))
 SEGMENT_S = 2.0  # the recorder's default segment: the most a kill may lose
 
 
@@ -158,10 +159,9 @@ def _killed_solver_process_is_replaced(planner):
     assert code_name(res) == "SUCCESS", res.message
     second = _fresh_diag(client)
     assert int(second["worker_restarts"]) == int(first["worker_restarts"]) + 1
-    pending = client.call_async(*HARD)
-    time.sleep(0.5)
-    os.kill(int(second["worker_pid"]), signal.SIGKILL)  # busy
-    res = client.wait(pending, timeout=10)
+    _, result = client.solving(*LONG)
+    os.kill(int(second["worker_pid"]), signal.SIGKILL)  # busy: its solve is running
+    res = client.wait(result, timeout=10).result
     assert code_name(res) == "INTERNAL" and "solver process ended" in res.message
     res = client.call(*STEADY)
     assert code_name(res) == "SUCCESS", res.message
@@ -171,7 +171,8 @@ def _killed_solver_process_is_replaced(planner):
 # -- 2. bursts -----------------------------------------------------------------------
 def _burst_of_thirty_calls_is_answered(planner):
     """30 calls while a solve runs, from 30 callers and from one: every call
-    is answered (BUSY, or the plan) within a bounded time, none dropped."""
+    is answered (BUSY, or the plan) within a bounded time, none dropped, and
+    the running solve still answers (its cancel)."""
     from aslip_planner_interfaces.srv import PlanStep
 
     from aslip_planner_ros.node.qos import SERVICE_QOS
@@ -195,8 +196,7 @@ def _burst_of_thirty_calls_is_answered(planner):
     for c in [*callers, bursty]:
         assert any(client.wait_done(c.call_async(quick), timeout=5) for _ in range(6))
     for source in ("thirty callers", "one caller"):
-        solving = client.call_async(*HARD)
-        time.sleep(0.3)
+        handle, solving = client.solving(*LONG)
         t0 = time.monotonic()
         if source == "one caller":
             futures = [bursty.call_async(client.request(*STEADY)) for _ in range(30)]
@@ -211,7 +211,8 @@ def _burst_of_thirty_calls_is_answered(planner):
         assert len(codes) == 30 and set(codes) <= {"BUSY", "SUCCESS"}, (source, codes)
         assert codes.count("BUSY") >= 25, (source, codes)
         assert took < 15.0, (source, took)
-        assert code_name(client.wait(solving, timeout=60)) == "SUCCESS"
+        client.wait(handle.cancel_goal_async())  # the running solve, still served
+        assert code_name(client.wait(solving, timeout=30).result) == "CANCELED"
     for c in [*callers, bursty]:
         client.node.destroy_client(c)
     assert proc.poll() is None
@@ -279,41 +280,59 @@ def _parameter_updates_are_checked(planner):
 
 
 def _stopped_solver_process(planner):
-    """SIGSTOP on the solver process, idle and in the middle of a solve: the
-    node answers TIMEOUT within the budget + 0.2 s (its own bound, on the
-    steady clock), kills the stopped process, and a new one serves the next
-    calls. Budgeted calls during the new one's warm-up are answered in time
-    too, and do not get it killed (it is slow, not stopped)."""
+    """SIGSTOP on the solver process, idle and mid-solve (on the solve's first
+    progress feedback), with and without a budget: the worker finds the
+    process stopped and kills it, so the call is answered within 1.5 s whatever
+    its budget (INTERNAL, or TIMEOUT where a short budget ends first); a new
+    process serves the next calls. Budgeted calls during the new one's warm-up
+    are answered in time too, and do not get it killed (it beats: slow, not
+    stopped)."""
     client, proc, log = planner
     assert code_name(client.call(*STEADY)) == "SUCCESS"
-    for case, request, budget in (("idle", STEADY, 0.14), ("mid-solve", HARD, 3.0)):
+    for case, budget in (("idle", None), ("idle", 0.14), ("mid-solve", None), ("mid-solve", 3.0)):
         worker = int(_fresh_diag(client)["worker_pid"])
-        pending = None
-        if case == "idle":
-            os.kill(worker, signal.SIGSTOP)
-        t0 = time.monotonic()
-        pending = client.call_async(*request, time_budget=[budget])
-        if case == "mid-solve":
-            time.sleep(0.5)
-            os.kill(worker, signal.SIGSTOP)
-        res = client.wait(pending, timeout=budget + 30)
-        took = time.monotonic() - t0
-        assert code_name(res) == "TIMEOUT", (case, res.message)
-        assert took < budget + 0.2, (case, took, res.message)
+        fields = {} if budget is None else {"time_budget": [budget]}
+        try:
+            if case == "idle":
+                os.kill(worker, signal.SIGSTOP)
+                t0 = time.monotonic()
+                res = client.call(*STEADY, timeout=30, **fields)
+            else:
+                _, result = client.solving(*LONG, **fields)
+                os.kill(worker, signal.SIGSTOP)
+                t0 = time.monotonic()
+                res = client.wait(result, timeout=30).result
+            took = time.monotonic() - t0
+        finally:
+            _resume(worker)
+        what = (case, budget, took, res.message)
+        assert took < 1.5, what
+        if budget is None or budget > 1.5:  # no budget that ends first: the worker's answer
+            assert code_name(res) == "INTERNAL" and "was stopped" in res.message, what
+        else:
+            assert code_name(res) in ("TIMEOUT", "INTERNAL"), what
         # Diagnostics keep coming (steady clock), and the stopped process goes.
         assert _gone(worker, timeout=10), case
         assert wait_until(lambda w=str(worker): _fresh_diag(client)["worker_pid"] != w, 10), case
-        if case == "idle":  # the new process is warming up: calls on its budget
+        if budget is not None and case == "idle":  # the new process warms up: calls on budget
             fresh = int(_fresh_diag(client)["worker_pid"])
             for _ in range(3):
                 t0 = time.monotonic()
                 res = client.call(*STEADY, time_budget=[0.14])
                 assert time.monotonic() - t0 < 0.34 and code_name(res) in ("TIMEOUT", "SUCCESS")
-            time.sleep(1.5)  # past the kill grace: the warming-up process lives on
+            time.sleep(1.5)  # past the silence limit: the warming-up process lives on
             assert int(_fresh_diag(client)["worker_pid"]) == fresh
         assert wait_until(lambda: code_name(client.call(*STEADY)) == "SUCCESS", 120), case
-    assert "is stopped or silent with an abandoned job" in log.read_text()
+    assert "the solver process was stopped" in log.read_text()
     assert proc.poll() is None
+
+
+def _resume(pid: int) -> None:
+    """Undo a SIGSTOP (the process may be gone: killed, as it should be)."""
+    try:
+        os.kill(pid, signal.SIGCONT)
+    except ProcessLookupError:
+        pass
 
 
 def test_files_and_values_the_node_cannot_use_are_refused(ros, tmp_path):
@@ -476,12 +495,11 @@ def test_sigint_during_a_solve_answers_the_call_and_exits_fast(ros):
     client = ros[0]
     proc, log = _planner(ros, "interrupted")
     children = psutil.Process(proc.pid).children(recursive=True)
-    pending = client.call_async(*HARD)
-    assert wait_until(lambda: _diag(client).get("busy") == "True", timeout=5)
+    _, pending = client.solving(*LONG)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    res = client.wait(pending, timeout=10)
-    assert code_name(res) in ("CANCELED", "SUCCESS"), res.message
+    res = client.wait(pending, timeout=10).result
+    assert code_name(res) == "CANCELED" and "shutting down" in res.message, res.message
     assert proc.wait(timeout=10) == 0, log.read_text()[-2000:]
     assert time.monotonic() - t0 < 5.0
     assert all(_gone(c.pid) for c in children)
@@ -564,19 +582,30 @@ def test_the_simulator_asks_again_when_the_planner_restarts(ros, tmp_path):
 
     client.node.create_subscription(StepResult, "sim/step_result", results.append, STATE_QOS)
     summary = tmp_path / "steps.json"
-    sim_params = {"steps": 9, "summary_path": str(summary), "plan_timeout": 120.0}
+    n_steps = 30  # steps left for the stop, however many passed before this client heard one
+    sim_params = {"steps": n_steps, "summary_path": str(summary), "plan_timeout": 120.0}
     sim_params["reask_after"] = 1.0
     sim = start_node("simulator_node", sim_params, tmp_path / "sim.log")
+
+    def latest() -> int:  # by the step's own index: the first results may go unheard
+        return max((r.step for r in results), default=-1)
+
     t0 = time.monotonic()
     try:
-        assert wait_until(lambda: len(results) >= 2, timeout=60), (tmp_path / "sim.log").read_text()
-        proc.send_signal(signal.SIGKILL)  # between or during step 2's call
+        assert wait_until(lambda: latest() >= 1, timeout=60), (tmp_path / "sim.log").read_text()
+        proc.send_signal(signal.SIGKILL)  # between or during a step's call
         proc.wait(timeout=10)
+        killed_at = latest()
         proc, log = _planner(ros, "second")  # the same node, started again (~10 s warm-up)
-        assert wait_until(lambda: len(results) >= 5, timeout=60), (tmp_path / "sim.log").read_text()
+        assert wait_until(lambda: latest() >= killed_at + 2, timeout=60), (
+            tmp_path / "sim.log"
+        ).read_text()
+        assert latest() < n_steps - 1, "the run ended before the stop"
         proc.send_signal(signal.SIGSTOP)
-        time.sleep(2.5)
-        proc.send_signal(signal.SIGCONT)
+        try:
+            time.sleep(2.5)
+        finally:
+            proc.send_signal(signal.SIGCONT)
         assert sim.wait(timeout=120) == 0, (tmp_path / "sim.log").read_text()[-3000:]
     finally:
         stop(sim)
@@ -586,8 +615,8 @@ def test_the_simulator_asks_again_when_the_planner_restarts(ros, tmp_path):
     assert "asking again" in sim_log or "waiting for it to become active" in sim_log, sim_log
     assert "no answer after 1.0 s: asking again" in sim_log, sim_log
     steps = json.loads(summary.read_text())["steps"]
-    assert len(steps) == 9 and all(s["success"] for s in steps)
-    assert took < 60.0, took  # re-asked on activation, not after plan_timeout (120 s)
+    assert len(steps) == n_steps and all(s["success"] for s in steps)
+    assert took < sim_params["plan_timeout"], took  # re-asked on activation, not after it
 
 
 # -- 8. domains ---------------------------------------------------------------------------

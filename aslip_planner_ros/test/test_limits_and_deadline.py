@@ -84,9 +84,10 @@ def test_version_1_plan_files_are_still_read(robust_plan):
     assert simulate(plan, 0.0).success
 
 
-# A request whose cold robust solve takes over a second here (1.05-1.1 s, as
-# test_faults' HARD).
-SLOW = ((1.0, 0.9), (1.15, 1.5))
+# A request no robust plan reaches (as test_faults' LONG): its cold attempts
+# run for seconds before the answer, so a 0.2 s budget ends them on a machine
+# of any speed; its minimum-effort step exists.
+SLOW = ((1.0, 1.5), (1.15, 2.1))
 
 
 def test_a_budget_ends_a_cold_robust_solve_with_timeout():
@@ -95,7 +96,7 @@ def test_a_budget_ends_a_cold_robust_solve_with_timeout():
         plan_step(PlannerConfig(), *SLOW, budget_s=0.2)
     took = time.perf_counter() - t0
     assert err.value.code == "TIMEOUT" and err.value.fallback is None
-    assert took < 0.2 + 1.0, took  # the cold solve alone takes over a second
+    assert took < 0.2 + 1.0, took
 
 
 def test_a_timeout_can_carry_a_flagged_min_effort_fallback():

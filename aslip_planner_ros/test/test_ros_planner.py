@@ -46,12 +46,13 @@ SCHEMAS = Path(__file__).resolve().parents[1] / "msg_schemas"
 UNITS = Units()  # the node's defaults: l0 = 1 m, m = 1 kg, g = 9.81
 V = math.sqrt(9.81)
 STEADY = (PlannerClient.apex(1.1, V), PlannerClient.apex(1.1, V))
-# One-step changes whose cold robust solves take over a second (as in
-# test_faults; 1.05-1.1 s and 1.15-1.3 s here: at the envelope's corner, five
-# capped attempts failing first): long enough for a call to arrive, or a
-# cancel, mid-solve.
-HARD = (PlannerClient.apex(1.0, 0.9 * V), PlannerClient.apex(1.15, 1.5 * V))
-HARD2 = (PlannerClient.apex(1.0, 1.0 * V), PlannerClient.apex(1.15, 1.6 * V))
+# One-step changes no robust plan reaches (as test_faults' LONG): every cold
+# attempt runs before the answer, seconds on a machine of any speed, so a
+# call or a cancel sent on the first progress feedback arrives mid-solve.
+LONG = (PlannerClient.apex(1.0, 1.5 * V), PlannerClient.apex(1.15, 2.1 * V))
+LONG2 = (PlannerClient.apex(1.05, 1.5 * V), PlannerClient.apex(1.2, 2.1 * V))
+# A wide one-step change that a robust plan reaches.
+WIDE = (PlannerClient.apex(1.0, 0.9 * V), PlannerClient.apex(1.15, 1.5 * V))
 
 
 @pytest.fixture(scope="module")
@@ -183,13 +184,12 @@ def test_every_error_code_and_the_node_keeps_serving(active):
     assert client.set_bool("multi_step", True)
     assert code_name(res) == "INFEASIBLE", res.message
     assert res.statistics.solver_status and res.statistics.latency > 0
-    # Two calls at once: whichever the node takes second is answered BUSY while
-    # the other solves (the order in which they arrive is up to DDS).
-    first = client.call_async(*HARD)
-    time.sleep(0.05)
-    second = client.call(*STEADY)
-    answers = sorted([code_name(client.wait(first)), code_name(second)])
-    assert answers == ["BUSY", "SUCCESS"]
+    # A call while another solves is answered BUSY (no queue), and the solve
+    # it came during goes on (here: canceled by its caller).
+    handle, first = client.solving(*LONG)
+    assert code_name(client.call(*STEADY)) == "BUSY"
+    client.wait(handle.cancel_goal_async())
+    assert code_name(client.wait(first).result) == "CANCELED"
     # Still alive and serving a valid request.
     assert proc.poll() is None
     res = client.call(*STEADY)
@@ -197,19 +197,67 @@ def test_every_error_code_and_the_node_keeps_serving(active):
     assert res.statistics.robust and not res.statistics.fallback
 
 
+def test_every_listed_parameter_answers_a_get(active):
+    """A GetParameters request naming every listed parameter (what `ros2
+    param dump` sends) returns a value for each: one without a value made the
+    request answer none at all. The earlier names hold their "not set" value."""
+    from rcl_interfaces.srv import GetParameters, ListParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    client = active[0]
+    node = client.node
+    listing = node.create_client(ListParameters, "/aslip_planner/list_parameters")
+    getting = node.create_client(GetParameters, "/aslip_planner/get_parameters")
+    try:
+        assert listing.wait_for_service(timeout_sec=10) and getting.wait_for_service(10)
+        names = client.wait(listing.call_async(ListParameters.Request())).result.names
+        assert {"method", "ground_offsets", "disturbances", "min_leg_length"} <= set(names)
+        values = client.wait(getting.call_async(GetParameters.Request(names=names))).values
+        assert len(values) == len(names) > 40
+        got = dict(zip(names, (parameter_value_to_python(v) for v in values)))
+        assert got["method"] == "robust" and got["ground_offsets"] == [0.1, 0.05, -0.05, -0.1]
+        assert math.isnan(got["min_leg_length"]) and math.isnan(got["disturbances"][0])
+    finally:
+        node.destroy_client(listing)
+        node.destroy_client(getting)
+
+
+def test_inputs_with_a_wrong_meaning_get_their_codes(active):
+    """A budget the node cannot keep, half a leg state, a start stamped years
+    ahead of the node's clock: each its code, nothing published, and the node
+    serves on."""
+    client, proc, _ = active
+    n_before = len(client.setpoints)
+    res = client.call(*STEADY, time_budget=[1e308])
+    assert code_name(res) == "INVALID_PARAMETERS" and "time_budget" in res.message, res.message
+    half = client.apex(1.1, V)
+    half.leg_setpoint = 0.9
+    res = client.call(half, STEADY[1])
+    assert code_name(res) == "INVALID_STATE" and "half a leg state" in res.message, res.message
+    now_ns = time.time_ns()  # the node runs on the system clock here
+    late = client.apex(1.1, V, stamp_ns=now_ns + 7 * 365 * 86400 * 10**9)
+    res = client.call(late, STEADY[1])
+    assert code_name(res) == "INVALID_STAMP" and "ahead of the node's clock" in res.message
+    soon = client.apex(1.1, V, stamp_ns=now_ns + int(0.5e9))  # an apex a moment ahead
+    res = client.call(soon, STEADY[1])
+    assert code_name(res) == "SUCCESS", res.message
+    assert wait_until(lambda: len(client.setpoints) == n_before + 1)
+    assert proc.poll() is None
+
+
 def test_time_budget_gives_timeout_or_a_flagged_fallback(active):
-    """A cold robust solve that takes a second or more, asked with a 0.2 s
-    budget: TIMEOUT when no fallback is allowed; with fallback min_effort, a
+    """A cold robust solve that runs for seconds, asked with a 0.2 s budget:
+    TIMEOUT when no fallback is allowed; with fallback min_effort, a
     minimum-effort plan that the answer and the diagnostics flag as not robust."""
     client, proc, _ = active
     t0 = time.perf_counter()
-    res = client.call(*HARD, time_budget=[0.2])
+    res = client.call(*LONG, time_budget=[0.2])
     took = time.perf_counter() - t0
     assert code_name(res) == "TIMEOUT", res.message
     assert took < 0.2 + 1.0, took
     assert res.statistics.time_budget == pytest.approx(0.2)
     n_before = len(client.setpoints)
-    res = client.call(*HARD, time_budget=[0.2], fallback="min_effort")
+    res = client.call(*LONG, time_budget=[0.2], fallback="min_effort")
     assert code_name(res) == "SUCCESS", res.message
     s = res.statistics
     assert s.fallback == "min_effort" and s.method == "min_effort" and not s.robust
@@ -346,22 +394,20 @@ def test_the_example_controller_follows_the_plan_it_is_answered(active):
 def test_action_reports_progress_and_can_be_canceled(active):
     client, proc, _ = active
     assert client.action.wait_for_server(timeout_sec=10)
-    goal = PlanStepAction.Goal(start=[HARD[0]], goal=[HARD[1]])
+    goal = PlanStepAction.Goal(start=[WIDE[0]], goal=[WIDE[1]])
     feedback = []
     handle = client.wait(client.action.send_goal_async(goal, feedback_callback=feedback.append))
     assert handle.accepted
     result = client.wait(handle.get_result_async()).result
     assert code_name(result) == "SUCCESS", result.message
     assert result.setpoint.points and result.statistics.robust
-    assert feedback and max(f.feedback.progress.iteration for f in feedback) > 0
-    assert all(f.feedback.progress.elapsed >= 0 for f in feedback)
+    # IPOPT's first iteration always reports; how many more do is the machine's.
+    progress = [f.feedback.progress for f in feedback]
+    assert progress and all(p.iteration >= 0 and p.elapsed >= 0 for p in progress)
+    assert all(b.elapsed >= a.elapsed for a, b in zip(progress, progress[1:]))
     # Cancel once IPOPT reports progress: the goal ends CANCELED, nothing published.
-    feedback.clear()
     n_before = len(client.setpoints)
-    # another request than the one above (no answer of before to reuse)
-    goal = PlanStepAction.Goal(start=[HARD2[0]], goal=[HARD2[1]], method="robust")
-    handle = client.wait(client.action.send_goal_async(goal, feedback_callback=feedback.append))
-    assert wait_until(lambda: feedback, timeout=30)
+    handle, _ = client.solving(*LONG2, method="robust")
     t0 = time.perf_counter()
     client.wait(handle.cancel_goal_async())
     wrapped = client.wait(handle.get_result_async())

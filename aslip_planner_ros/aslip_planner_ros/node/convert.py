@@ -102,6 +102,10 @@ def duration_to_seconds(d: Duration) -> float:
 # frame, map or odom (REP 105: odom is where a robot's continuous state
 # estimate lives); the planner node's parameter apex_frames sets them.
 APEX_FRAMES = ("map", "odom", "")
+# A start apex may be stamped at most this far ahead of the node's clock: an
+# apex the controller predicts a moment before it happens, not one from another
+# clock (a plan's time origin years ahead would hold the leg until then).
+STAMP_AHEAD_S = 2.0
 
 
 class HeaderError(MessageError):
@@ -112,10 +116,14 @@ class HeaderError(MessageError):
         self.code = code
 
 
-def check_header(name: str, msg: ApexState, stamped: bool, frames=APEX_FRAMES) -> None:
+def check_header(
+    name: str, msg: ApexState, stamped: bool, frames=APEX_FRAMES, now_ns: int = 0
+) -> None:
     """The frame must be one of frames and a stamp normalised (sec >= 0,
     nanosec < 1e9); with stamped, the stamp must be set (it is the plan's
-    time origin: 0 would publish a plan from 1970)."""
+    time origin: 0 would publish a plan from 1970) and, where the node's clock
+    now_ns is set (0: sim time before the first /clock, not judged), at most
+    STAMP_AHEAD_S ahead of it."""
     if msg.header.frame_id not in frames:
         raise HeaderError(
             ErrorCode.INVALID_FRAME,
@@ -126,8 +134,18 @@ def check_header(name: str, msg: ApexState, stamped: bool, frames=APEX_FRAMES) -
     if stamp.sec < 0 or stamp.nanosec >= 1_000_000_000:
         why = f"{name} has header stamp ({stamp.sec}, {stamp.nanosec}): negative or nanosec >= 1e9"
         raise HeaderError(ErrorCode.INVALID_STAMP, why)
-    if stamped and stamp_to_ns(stamp) == 0:
+    if not stamped:
+        return
+    stamp_ns = stamp_to_ns(stamp)
+    if stamp_ns == 0:
         why = f"{name} has header stamp 0; stamp it with the apex time"
+        raise HeaderError(ErrorCode.INVALID_STAMP, why)
+    ahead = (stamp_ns - now_ns) * 1e-9
+    if now_ns > 0 and ahead > STAMP_AHEAD_S:
+        why = (
+            f"{name} is stamped {ahead:.3f} s ahead of the node's clock (at most "
+            f"{STAMP_AHEAD_S:g} s); stamp it with the apex time on the node's clock"
+        )
         raise HeaderError(ErrorCode.INVALID_STAMP, why)
 
 
@@ -143,10 +161,17 @@ def apex_from_msg(msg: ApexState, units: Units, vz_tolerance: float) -> tuple:
 
 def leg_from_msg(msg: ApexState, units: Units):
     """(r0, r0') nondimensional of an ApexState, or None when it carries none
-    (either field NaN: the planner then chooses the leg state)."""
+    (both fields NaN: the planner then chooses the leg state); MessageError
+    for half a leg state (one NaN): a set point without its rate is not the
+    leg's state, and planning as if none were given would drop it unsaid."""
     r0, dr0 = msg.leg_setpoint, msg.leg_setpoint_rate
-    if math.isnan(r0) or math.isnan(dr0):
+    if math.isnan(r0) and math.isnan(dr0):
         return None
+    if math.isnan(r0) or math.isnan(dr0):
+        raise MessageError(
+            f"half a leg state (leg_setpoint={r0}, leg_setpoint_rate={dr0}): give both, "
+            "or NaN in both for none"
+        )
     return units.from_si(r0, "length"), units.from_si(dr0, "speed")
 
 

@@ -7,8 +7,6 @@ import math
 from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
-from rclpy.exceptions import ParameterUninitializedException
-from rclpy.parameter import Parameter
 
 from ..core.clock import timing
 from ..core.clock.prediction import Tolerance
@@ -256,21 +254,25 @@ LIVE_PARAMETERS = frozenset(
 )
 
 
-# Earlier names of parameters (core.options.OPTION_ALIASES), declared without
-# a value: one that is set stands for its new name.
+# Earlier names of parameters (core.options.OPTION_ALIASES), and names the node
+# no longer takes (the gait limits moved to SI under gait_limits.* in 0.10).
+# Each is declared with NaN for "not set" ([NaN] for a list: a params file
+# cannot type an empty list), so that every listed parameter has a value
+# (GetParameters, and so `ros2 param dump`, answers nothing at all when one
+# has none) and a dump loads back. An alias that is set stands for its new
+# name; a renamed one that is set is refused with the name to use.
+NOT_SET = math.nan
 ALIAS_PARAMETERS = {
     old: ParameterDescriptor(
-        description=f"the name of {new} before 0.9 (an alias: set, it stands for {new})",
+        description=f"the name of {new} before 0.9 (an alias: set, it stands for {new}; "
+        "[.nan] = not set)",
         type=ParameterType.PARAMETER_DOUBLE_ARRAY,
     )
     for old, new in OPTION_ALIASES.items()
 }
-# Names the node no longer takes, declared without a value so that one that is
-# set is refused with the name to use (settings_from): the gait limits moved
-# to SI under gait_limits.* in 0.10.
 RENAMED_PARAMETERS = {
     option: ParameterDescriptor(
-        description=f"replaced by {name} (in SI); refused when set",
+        description=f"replaced by {name} (in SI); refused when set (.nan = not set)",
         type=ParameterType.PARAMETER_DOUBLE,
     )
     for option, name in SI_NAMES.items()
@@ -281,9 +283,22 @@ def declare_planner_parameters(node) -> None:
     for name, (default, descriptor) in PLANNER_PARAMETERS.items():
         node.declare_parameter(name, default, descriptor)
     for name, descriptor in ALIAS_PARAMETERS.items():
-        node.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY, descriptor)
+        node.declare_parameter(name, [NOT_SET], descriptor)
     for name, descriptor in RENAMED_PARAMETERS.items():
-        node.declare_parameter(name, Parameter.Type.DOUBLE, descriptor)
+        node.declare_parameter(name, NOT_SET, descriptor)
+
+
+def is_set(value) -> bool:
+    """Whether an alias or renamed parameter's value says anything (not NaN,
+    not a list of NaN alone, not empty)."""
+    if value is None:
+        return False
+    if isinstance(value, float):
+        return not math.isnan(value)
+    try:
+        return any(not (isinstance(v, float) and math.isnan(v)) for v in value)
+    except TypeError:  # any other value is set (and refused where it does not fit)
+        return True
 
 
 def parameter_values(node) -> dict:
@@ -291,10 +306,9 @@ def parameter_values(node) -> dict:
     renamed parameter that is not set is absent)."""
     values = {name: node.get_parameter(name).value for name in PLANNER_PARAMETERS}
     for name in ALIAS_PARAMETERS.keys() | RENAMED_PARAMETERS.keys():
-        try:
-            values[name] = node.get_parameter(name).value
-        except ParameterUninitializedException:
-            pass
+        value = node.get_parameter(name).value
+        if is_set(value):
+            values[name] = value
     return values
 
 
@@ -322,8 +336,7 @@ class PlannerSettings:
         actuator's leg = (r0, r0') (nondimensional, or None); time_budget (the
         request's) in place of the parameter when given."""
         value = self.time_budget if time_budget is None else time_budget
-        if not math.isfinite(value):
-            raise ValueError(f"time_budget must be finite, got {value}")
+        check_time_budget(value)
         if value < 0:
             return None
         if value > 0:
@@ -337,6 +350,21 @@ class PlannerSettings:
         return max(left, timing.MIN_DEADLINE_S)
 
 
+# The longest time budget taken [s]: one step lasts about a second, and a
+# budget far beyond any solve is no budget (a negative value says so).
+MAX_TIME_BUDGET_S = 3600.0
+
+
+def check_time_budget(value: float) -> None:
+    """ValueError unless value is a time budget the node can keep (finite, at
+    most MAX_TIME_BUDGET_S; negative = none)."""
+    if not math.isfinite(value) or value > MAX_TIME_BUDGET_S:
+        raise ValueError(
+            f"time_budget must be finite and at most {MAX_TIME_BUDGET_S:g} s "
+            f"(negative: no limit), got {value}"
+        )
+
+
 def planner_settings(node) -> PlannerSettings:
     """Read the parameters into core settings; ValueError if they do not fit."""
     return settings_from(parameter_values(node))
@@ -345,7 +373,7 @@ def planner_settings(node) -> PlannerSettings:
 def settings_from(g: dict) -> PlannerSettings:
     """Core settings from parameter values by name; ValueError if they do not
     fit (the check of every parameter update and of configure)."""
-    renamed = sorted(name for name in RENAMED_PARAMETERS if g.get(name) is not None)
+    renamed = sorted(name for name in RENAMED_PARAMETERS if is_set(g.get(name)))
     if renamed:
         raise ValueError(
             "; ".join(
@@ -356,7 +384,7 @@ def settings_from(g: dict) -> PlannerSettings:
         )
     units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
     units.validate()
-    options = dict(g)
+    options = {k: v for k, v in g.items() if k not in ALIAS_PARAMETERS or is_set(v)}
     for name, (option, kind, _text) in SI_OPTIONS.items():
         options[option] = units.from_si(float(g[name]), kind)
     config = config_from(options)
@@ -364,6 +392,7 @@ def settings_from(g: dict) -> PlannerSettings:
         # A request may ask for a robust plan whatever the method parameter says,
         # and one without its cases would be the nominal plan alone.
         raise ValueError("the robust case set is empty: give at least one ground offset")
+    check_time_budget(float(g["time_budget"]))
     if g["fallback"] not in FALLBACKS:
         raise ValueError(f"fallback must be one of {FALLBACKS}, got {g['fallback']!r}")
     if g["library_learn"] and not g["library"]:

@@ -71,11 +71,6 @@ PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's prepara
 # the overshoot: up to 50 ms on an idle 2-core machine, 88 ms beside two busy
 # processes).
 ANSWER_MARGIN_S = 0.15
-# A solver process that is stopped (by a signal) this long after a job of it
-# was abandoned, or silent (no progress, no answer) for as long as a call
-# without a budget may take, is killed and replaced; one that is merely slow
-# is left to end the job.
-KILL_GRACE_S = 1.0
 # Configure and activate listen this long for the diagnostics of another live
 # node of this node's name (three periods at the default diagnostics_rate)
 # when the graph holds one: a node killed a moment ago stays in the graph as
@@ -660,7 +655,8 @@ class PlannerNode(LifecycleNode):
             return Answer("NO_GOAL", "NO_GOAL: no goal in the request and no goal message yet")
         try:
             frames = settings.apex_frames
-            convert.check_header("start", start_msg, stamped=True, frames=frames)
+            now_ns = self.get_clock().now().nanoseconds
+            convert.check_header("start", start_msg, stamped=True, frames=frames, now_ns=now_ns)
             convert.check_header("goal", goal_msg, stamped=False, frames=frames)
         except convert.HeaderError as exc:
             return Answer(exc.code, f"{exc.code}: {exc}")
@@ -673,12 +669,14 @@ class PlannerNode(LifecycleNode):
             goal = check_apex("goal", convert.apex_from_msg(goal_msg, units, tol), units=units)
         except (convert.MessageError, PlanningError) as exc:
             return Answer(ErrorCode.INVALID_GOAL, f"INVALID_GOAL: {exc}")
-        leg = convert.leg_from_msg(start_msg, units) if settings.plan_from_leg_state else None
-        if leg is not None:
-            try:
+        leg = None
+        try:
+            if settings.plan_from_leg_state:
+                leg = convert.leg_from_msg(start_msg, units)
+            if leg is not None:
                 leg = check_leg(leg, settings.config.model)
-            except PlanningError as exc:
-                return Answer(ErrorCode.INVALID_STATE, f"INVALID_STATE: {exc}")
+        except (convert.MessageError, PlanningError) as exc:
+            return Answer(ErrorCode.INVALID_STATE, f"INVALID_STATE: {exc}")
         budget = request.time_budget[0] if request.time_budget else None
         try:
             budget = settings.budget_s(start[0], budget, leg)
@@ -747,7 +745,7 @@ class PlannerNode(LifecycleNode):
             future = self._worker.submit("solve", job, on_progress)
             out = await self._wait_for(future, bound)
         except TimeoutError:
-            self._abandon(future, settings, hung=budget is None)
+            self._abandon(future, hung=budget is None)
             why = f"no answer from the solver process within {bound:.2f} s"
             if budget is not None:
                 why += f" (budget {budget:.3f} s + {ANSWER_MARGIN_S} s)"
@@ -822,28 +820,14 @@ class PlannerNode(LifecycleNode):
             "steps_to_goal": stats.steps_to_goal,
         }
 
-    def _abandon(self, future, settings, hung: bool) -> None:
-        """A job whose caller has had its answer: told to stop; its process is
-        killed (and replaced) now when hung (no answer within the bound of a
-        call without a budget), or KILL_GRACE_S later if it is stuck then
-        with the job still pending (SolverWorker.kill_if_stuck). A process
-        that is merely slow (a warm-up, an NLP being built) is not killed:
-        that would only start it again."""
-        worker = self._worker
-        worker.cancel(future)
+    def _abandon(self, future, hung: bool) -> None:
+        """A job whose caller has had its answer: told to stop, and its process
+        killed (and replaced) when hung: it still beats (a stopped or silent
+        one the worker kills by itself, node.worker) but gave no answer within
+        the bound of a call without a budget."""
+        self._worker.cancel(future)
         if hung:
-            worker.kill()
-            return
-
-        def reap():
-            self.destroy_timer(timer)
-            if worker.kill_if_stuck(future, _unbounded_s(settings)):
-                self.get_logger().warning(
-                    "the solver process is stopped or silent with an abandoned job: killed; "
-                    "a new one is starting"
-                )
-
-        timer = self.create_timer(KILL_GRACE_S, reap, clock=self._steady)
+            self._worker.kill("no answer within the bound of a call without a budget: killed")
 
     async def _wait_for(self, future, timeout_s: float):
         """Await a worker future without blocking the executor; TimeoutError

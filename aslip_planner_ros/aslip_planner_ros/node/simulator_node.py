@@ -24,9 +24,7 @@ from aslip_planner_interfaces.srv import PlanStep
 from lifecycle_msgs.msg import State, TransitionEvent
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -38,7 +36,7 @@ from ..tools.step_record import StepRecord
 from ..world import terrain
 from ..world.schedule import GoalSchedule
 from . import convert
-from .params import TRAJECTORY_PARAMETERS, trajectory_names
+from .params import NOT_SET, TRAJECTORY_PARAMETERS, is_set, trajectory_names
 from .qos import EVENTS_QOS, SERVICE_QOS, STATE_QOS, STREAM_QOS
 from .spinning import StartRefused, run_node
 
@@ -51,10 +49,12 @@ CLOCKS = ("waiting", "clocked")
 # parameters declared before it (l0 = leg_length, g = gravity).
 # Names of parameters before 0.9, declared without a value: one that is set
 # stands for its new name (old: (new, type)).
+# Earlier names, each declared with its "not set" value (params.is_set: every
+# listed parameter has a value, so `ros2 param dump` answers).
 ALIASES = {
-    "disturbance_mode": ("bump_mode", Parameter.Type.STRING),
-    "disturbance_list": ("bump_list", Parameter.Type.DOUBLE_ARRAY),
-    "disturbance_range": ("bump_range", Parameter.Type.DOUBLE_ARRAY),
+    "disturbance_mode": ("bump_mode", ""),
+    "disturbance_list": ("bump_list", [NOT_SET]),
+    "disturbance_range": ("bump_range", [NOT_SET]),
 }
 PARAMETERS = {
     "leg_length": (1.0, "l0 [m]"),
@@ -168,9 +168,10 @@ class SimulatorNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=text))
             if name == "gravity":  # the computed defaults need l0 > 0 and g > 0
                 Units(self.p("leg_length"), self.p("mass"), self.p("gravity")).validate()
-        for old, (new, kind) in ALIASES.items():
-            text = f"the name of {new} before 0.9 (an alias: set, it stands for {new})"
-            self.declare_parameter(old, kind, ParameterDescriptor(description=text))
+        for old, (new, unset) in ALIASES.items():
+            text = f"the name of {new} before 0.9 (an alias: set, it stands for {new}; {unset!r}"
+            text += " = not set)"
+            self.declare_parameter(old, unset, ParameterDescriptor(description=text))
         self.units = Units(self.p("leg_length"), self.p("mass"), self.p("gravity"))
         self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
         self.units.validate()
@@ -203,10 +204,9 @@ class SimulatorNode(Node):
     def p(self, name):
         for old, (new, _) in ALIASES.items():
             if new == name and self.has_parameter(old):
-                try:
-                    return self.get_parameter(old).value
-                except ParameterUninitializedException:
-                    pass
+                value = self.get_parameter(old).value
+                if is_set(value):
+                    return value
         return self.get_parameter(name).value
 
     def bumps(self) -> list:

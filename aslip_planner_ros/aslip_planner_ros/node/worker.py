@@ -8,12 +8,16 @@ replaced with its warm-up redone; the pool does none of these, and its
 shutdown at interpreter exit prints "Bad file descriptor" tracebacks.
 
 Protocol: two pipes. The parent sends ("run", job, kind, kwargs) and
-("cancel", job); the child sends ("progress", job, dict) while a job runs and
-("done", job, result dict) when it ends. A reader thread in the parent resolves
-each job's Future; when the pipe breaks (the child died) it fails the pending
-job with WorkerDied and starts a new child, which redoes the warm-up. The
-child exits when the parent's end of its pipe closes (and, on Linux, is killed
-with the parent).
+("cancel", job); the child sends ("progress", job, dict) while a job runs,
+("done", job, result dict) when it ends, and ("alive", 0, None) every
+HEARTBEAT_S whatever it does (a thread of its own: CasADi releases the GIL in
+its builds and solves, so the beat goes on through both). A reader thread in
+the parent resolves each job's Future and watches the child: one that is
+stopped (SIGSTOP, a debugger) or has sent nothing for SILENT_S is killed.
+When the pipe breaks (the child died, or was killed) the reader fails the
+pending job with WorkerDied and starts a new child, which redoes the warm-up.
+The child exits when the parent's end of its pipe closes (and, on Linux, is
+killed with the parent).
 """
 
 from __future__ import annotations
@@ -33,6 +37,16 @@ from ..core.requests import ErrorCode
 
 PROGRESS_PERIOD_S = 0.05  # at most one progress message per this interval
 RESPAWN_WAIT_S = 5.0  # longest wait of a job for the replacement of a dead child
+# Liveness, on the steady clock. A child beats every HEARTBEAT_S; one that has
+# sent nothing for SILENT_S (five beats: a loaded 2-core machine delays a
+# beat by milliseconds, not by half a second) or is seen stopped is killed, so
+# a pending call is answered within SILENT_S + WATCH_S of the stop, whatever
+# its budget. A child that has not yet beaten (Python starting, imports) is
+# given START_S.
+HEARTBEAT_S = 0.1
+SILENT_S = 0.5
+WATCH_S = 0.05
+START_S = 60.0
 
 
 class WorkerDied(RuntimeError):
@@ -57,9 +71,10 @@ class SolverWorker:
     the child ends, so a child started by a short-lived thread would die with it.
     """
 
-    def __init__(self, prepare_kwargs: dict | None = None, on_restart=None):
+    def __init__(self, prepare_kwargs: dict | None = None, on_restart=None, silent_s=SILENT_S):
         self._prepare = prepare_kwargs  # redone by every new child
         self._on_restart = on_restart  # callable(reason), for the node's log
+        self._silent_limit = silent_s  # a beating child silent this long is killed
         self._lock = threading.Lock()
         self._jobs: dict[int, Job] = {}
         self._next = 0
@@ -69,6 +84,8 @@ class SolverWorker:
         self.restarts = 0
         self._failed = ""
         self._heard = time.monotonic()  # when the child last sent anything
+        self._beating = False  # the child has sent its first message
+        self._killed = ""  # why the parent killed the current child, if it did
         self.prepared: Future = Future()  # the latest child's warm-up: its result dict
         if prepare_kwargs is None:
             self.prepared.set_result({})
@@ -105,7 +122,7 @@ class SolverWorker:
                 return None
             process.start()
             self._req, self.process = req_w, process
-            self._heard = time.monotonic()
+            self._heard, self._beating, self._killed = time.monotonic(), False, ""
         req_r.close()
         rep_w.close()
         if self._prepare is not None:
@@ -155,35 +172,35 @@ class SolverWorker:
                 except OSError:
                     pass
 
-    def kill(self) -> None:
+    def kill(self, why: str = "killed by the node") -> None:
         """End the child now (a hung solve); the supervisor starts a new one."""
         with self._lock:
-            if self.process is not None:
+            if self.process is not None and self.process.is_alive():
+                self._killed = self._killed or why
                 self.process.kill()
 
-    def kill_if_stuck(self, future: Future, silent_s: float) -> bool:
-        """End the child if the job of future is still pending in it and the
-        child is stopped (SIGSTOP, a debugger), or has sent nothing (no
-        progress, no answer) for silent_s: it will not end the job. A child
-        that is merely slow is left alone: one warming up, or building an
-        NLP, answers the job (CANCELED) when it gets to it, and killing it
-        would only start the warm-up again. True if it was killed."""
-        with self._lock:
-            pending = any(job.future is future for job in self._jobs.values())
-            process = self.process
-            silent = time.monotonic() - self._heard > silent_s
-            stuck = pending and process is not None and (silent or _stopped(process.pid))
-            if stuck:
-                process.kill()
-        return stuck
+    def silent_s(self) -> float:
+        """Seconds since the child last sent anything (a beat, progress, an answer)."""
+        return time.monotonic() - self._heard
 
     def _read(self, conn) -> None:
+        last_look = time.monotonic()
         while True:
             try:
+                if not conn.poll(WATCH_S):
+                    now = time.monotonic()
+                    if now - last_look > 4 * WATCH_S:  # this process was paused itself:
+                        self._heard = now  # the child's silence meanwhile is not its own
+                    last_look = now
+                    self._watch()
+                    continue
                 what, job_id, payload = conn.recv()
             except (EOFError, OSError):
                 return
-            self._heard = time.monotonic()  # the child is alive and working
+            last_look = self._heard = time.monotonic()  # the child is alive
+            self._beating = True
+            if what == "alive":
+                continue
             with self._lock:
                 job = self._jobs.get(job_id)
                 if what == "done":
@@ -195,6 +212,18 @@ class SolverWorker:
             elif what == "done":
                 job.future.set_result(payload)
 
+    def _watch(self) -> None:
+        """Kill a child that is stopped, or silent past its limit: it will
+        answer nothing, and a robot's call must not wait for it."""
+        process = self.process
+        if process is None or self._killed:
+            return
+        silent = self.silent_s()
+        if _stopped(process.pid):
+            self.kill(f"the solver process was stopped (silent for {silent:.2f} s): killed")
+        elif silent > (self._silent_limit if self._beating else START_S):
+            self.kill(f"the solver process sent nothing for {silent:.2f} s: killed")
+
     def _child_ended(self, conn) -> bool:
         """Fail the pending jobs; True when a new child is to be started."""
         conn.close()
@@ -204,13 +233,14 @@ class SolverWorker:
             pending, self._jobs = self._jobs, {}
             closing = self._closing
             self._req.close()
+        why = self._killed or f"the solver process ended (exit code {code})"
         for job in pending.values():
-            job.future.set_exception(WorkerDied(f"the solver process ended (exit code {code})"))
+            job.future.set_exception(WorkerDied(why))
         if closing:
             return False
         self.restarts += 1
         if self._on_restart is not None:
-            self._on_restart(f"the solver process ended (exit code {code}); starting a new one")
+            self._on_restart(f"{why}; starting a new one")
         return True
 
     def close(self, timeout_s: float = 5.0) -> None:
@@ -241,6 +271,8 @@ def _stopped(pid: int) -> bool:
 # -- child side ---------------------------------------------------------------
 def _serve(req, rep) -> None:
     _die_with_parent()
+    send = _Sender(rep)
+    threading.Thread(target=_beat, args=(send,), daemon=True).start()
     jobs: queue.Queue = queue.Queue()
     cancel = threading.Event()
     current = [None]
@@ -266,13 +298,11 @@ def _serve(req, rep) -> None:
         _, job_id, kind, kwargs = jobs.get()
         if job_id in canceled:  # its caller has had its answer
             canceled.difference_update([i for i in canceled if i <= job_id])  # (ids ascend)
-            rep.send(
-                ("done", job_id, {"code": ErrorCode.CANCELED, "reason": "canceled", "stats": {}})
-            )
+            send(("done", job_id, {"code": ErrorCode.CANCELED, "reason": "canceled", "stats": {}}))
             continue
         current[0] = job_id
         cancel.clear()
-        monitor = _PipeMonitor(rep, job_id, cancel)
+        monitor = _PipeMonitor(send, job_id, cancel)
         try:
             result = _run(state, kind, kwargs, monitor)
         except Exception as exc:  # reported, the child keeps serving
@@ -284,7 +314,29 @@ def _serve(req, rep) -> None:
         if cancel.is_set() and "plan" not in result:
             result = {"code": ErrorCode.CANCELED, "reason": "canceled by the caller", "stats": {}}
         current[0] = None
-        rep.send(("done", job_id, result))
+        send(("done", job_id, result))
+
+
+class _Sender:
+    """The reply pipe's one writer: the beat and the jobs share it, and a
+    Connection's send is not safe from two threads at once."""
+
+    def __init__(self, rep):
+        self._rep, self._lock = rep, threading.Lock()
+
+    def __call__(self, message) -> None:
+        with self._lock:
+            self._rep.send(message)
+
+
+def _beat(send) -> None:
+    """Say every HEARTBEAT_S that this process is alive (steady clock)."""
+    while True:
+        try:
+            send(("alive", 0, None))
+        except OSError:  # the parent is gone
+            os._exit(0)
+        time.sleep(HEARTBEAT_S)
 
 
 def _run(state, kind: str, kwargs: dict, monitor) -> dict:
@@ -301,8 +353,8 @@ def _run(state, kind: str, kwargs: dict, monitor) -> dict:
 class _PipeMonitor:
     """ipopt.Monitor that sends throttled progress over the reply pipe."""
 
-    def __init__(self, rep, job_id: int, cancel: threading.Event):
-        self._rep, self._job, self._cancel = rep, job_id, cancel
+    def __init__(self, send, job_id: int, cancel: threading.Event):
+        self._send, self._job, self._cancel = send, job_id, cancel
         self._t0 = time.perf_counter()
         self._last = 0.0
 
@@ -314,7 +366,7 @@ class _PipeMonitor:
         self._last = now
         progress = dict(solves=solve, iteration=iteration, objective=objective)
         progress.update(constraint_violation=violation, elapsed=now - self._t0)
-        self._rep.send(("progress", self._job, progress))
+        self._send(("progress", self._job, progress))
 
     def stop_requested(self) -> bool:
         return self._cancel.is_set()

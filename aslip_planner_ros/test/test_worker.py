@@ -1,0 +1,80 @@
+"""The planner node's solver process (node.worker) without ROS: its heartbeat
+goes on through CasADi's builds, and one that is stopped or silent is killed
+and replaced, its pending job failed at once."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+
+from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.node.worker import SILENT_S, SolverWorker, WorkerDied
+
+STEADY = {"start": (1.1, 1.0), "goal": (1.1, 1.0)}
+
+
+@pytest.fixture(scope="module")
+def warm_worker():
+    """A worker whose child warmed up for the default config (every solver
+    built: seconds of CasADi work in C++), watched meanwhile."""
+    config = PlannerConfig().to_dict()
+    worker = SolverWorker({"config": config})
+    longest = 0.0
+    while not worker.prepared.done():
+        longest = max(longest, worker.silent_s())
+        time.sleep(0.01)
+    yield worker, config, longest
+    worker.close()
+
+
+def test_the_child_beats_through_its_warm_up(warm_worker):
+    worker, config, longest = warm_worker
+    assert worker.prepared.result() == {} and worker.restarts == 0
+    # The builds hold no GIL the beat waits for: never near the limit.
+    assert longest < SILENT_S / 2, longest
+    out = worker.submit("solve", {"config": config, **STEADY}).result(timeout=60)
+    assert "plan" in out, out
+
+
+def test_a_stopped_child_is_killed_its_job_failed_and_it_is_replaced(warm_worker):
+    worker, config, _ = warm_worker
+    pid = worker.process.pid
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        t0 = time.monotonic()
+        job = worker.submit("solve", {"config": config, **STEADY})
+        with pytest.raises(WorkerDied, match="was stopped"):
+            job.result(timeout=30)
+        assert time.monotonic() - t0 < 1.5
+    finally:
+        try:
+            os.kill(pid, signal.SIGCONT)
+        except ProcessLookupError:
+            pass
+    deadline = time.monotonic() + 10
+    while worker.process.pid == pid and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert worker.process.pid != pid and worker.restarts == 1
+    assert worker.prepared.result(timeout=300) == {}  # the new child warmed up again
+    out = worker.submit("solve", {"config": config, **STEADY}).result(timeout=60)
+    assert "plan" in out, out
+
+
+def test_a_child_silent_past_the_limit_is_killed():
+    """A limit below the beat's period: the first gap between two beats is
+    silence past it (what the watch sees of a child whose beat stopped): the
+    child is killed and replaced, and the restart says why."""
+    reasons = []
+    worker = SolverWorker(None, on_restart=reasons.append, silent_s=0.02)
+    try:
+        first = worker.process.pid
+        deadline = time.monotonic() + 30
+        while not reasons and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert reasons and "sent nothing for" in reasons[0], reasons
+        assert worker.restarts >= 1 and worker.process.pid != first
+    finally:
+        worker.close()
