@@ -72,8 +72,8 @@ def test_a_child_silent_past_the_limit_is_killed():
     try:
         first = worker.process.pid
         deadline = time.monotonic() + 30
-        while not reasons and time.monotonic() < deadline:
-            time.sleep(0.01)
+        while (not reasons or worker.process.pid == first) and time.monotonic() < deadline:
+            time.sleep(0.01)  # the restart is said before the new child starts
         assert reasons and "sent nothing for" in reasons[0], reasons
         assert worker.restarts >= 1 and worker.process.pid != first
     finally:
