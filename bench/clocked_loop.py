@@ -10,6 +10,9 @@ speed cycling 0.6 -> 1.4 -> 0.6 -> 1.0 sqrt(g l0) every 25 steps), per mode:
     prepared      prepare_next (each step solved a step ahead)
     prepared+lib  both
 each of them once per --hog value (busy processes loading the machine).
+--goals random replaces the soak's goal cycle with a new goal after every 1-3
+steps (heights 1.02-1.25 l0, speeds 0.6-1.4 sqrt(g l0), from --seed; the
+simulator's goal_mode random), sent in each request as a controller would.
 
 Prints per mode: late steps, steps without a new plan, falls, the latency at
 the apex (median / p95 / max, the simulator's call), answers by source, the
@@ -20,7 +23,7 @@ The planner's time_budget is its default (the touchdown deadline), its
 fallback none.
 
     python bench/clocked_loop.py [--steps 1000] [--modes cold prepared ...] [--hog 0 2]
-        [--out /tmp/aslip_clocked] [--library /tmp/aslip_soak_library.npz]
+        [--goals soak|random] [--out /tmp/aslip_clocked] [--library /tmp/aslip_soak_library.npz]
 """
 
 from __future__ import annotations
@@ -42,8 +45,12 @@ MODES = {  # name: (prepare_next, use the library)
 }
 
 
-def run_mode(out: Path, steps: int, prepare: bool, library: str, hog: int, seed: int) -> dict:
+def run_mode(
+    out: Path, steps: int, prepare: bool, library: str, hog: int, seed: int, goals: str = "soak"
+) -> dict:
     sim = {**sim_params(out, steps, seed), "clock": "clocked"}
+    if goals == "random":
+        sim.update(goal_mode="random")
     planner = {"prepare_next": prepare, "time_budget": 0.0}
     if library:
         planner["library"] = library
@@ -76,6 +83,7 @@ def main():
     ap.add_argument("--out", default="/tmp/aslip_clocked")
     ap.add_argument("--library", default="/tmp/aslip_soak_library.npz")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--goals", choices=("soak", "random"), default="soak")
     ns = ap.parse_args()
     out = Path(ns.out)
     lib = ""
@@ -96,7 +104,7 @@ def main():
         if where.exists():
             raise SystemExit(f"{where} exists: choose a new --out")
         where.mkdir(parents=True)
-        c = run_mode(where, ns.steps, prepare, lib if use_lib else "", hog, ns.seed)
+        c = run_mode(where, ns.steps, prepare, lib if use_lib else "", hog, ns.seed, ns.goals)
         results[name] = c
         print(line(name, c), flush=True)
     (out / "clocked_loop.json").write_text(json.dumps(results, indent=1))

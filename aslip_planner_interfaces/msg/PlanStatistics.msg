@@ -6,7 +6,10 @@ bool robust                   # method is robust and the plan is not a fallback
 # Where the answer came from (parameter prepare_next): prepared (the plan prepared a step
 # ahead, from the apex and leg state the previous plan predicted: answered at once) |
 # replanned (a prediction existed but the request missed it: solved for the request, warm
-# from the latest solution) | planned (no prediction: solved for the request) | fallback
+# from the latest solution) | planned (no prediction: solved for the request) | interim (the
+# step prepared a step ahead, answered because no plan for the request was ready in time: a
+# new goal, or an apex estimate off the prediction; step_goal_* say which goal it reaches,
+# steps_to_goal is then at least 2) | fallback
 string source
 # The request's start minus the prediction (NaN = no prediction, or no leg state given):
 float64 prediction_height_error   # [m]

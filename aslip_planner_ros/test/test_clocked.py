@@ -11,7 +11,7 @@ import pytest
 
 from aslip_planner_ros.core import simulate as simulate_module
 from aslip_planner_ros.core.clock.handover import handed_over, jump
-from aslip_planner_ros.core.clock.prediction import Prediction, Tolerance
+from aslip_planner_ros.core.clock.prediction import INTERIM_TOLERANCE, Prediction, Tolerance
 from aslip_planner_ros.core.clock.timing import earliest_touchdown
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.model import ModelParams
@@ -152,3 +152,24 @@ def test_the_next_step_warm_starts_from_the_last_solution(plans):
     far = (GOAL[0] - 0.12, GOAL[1])
     _, raw = plan_step_raw(cfg, GOAL, far, recent, leg=held.setpoint.held_leg)
     assert raw.stats.success and not raw.stats.warm_start
+
+
+def test_a_prepared_step_is_safe_from_any_start_within_the_interim_tolerance():
+    """The interim answer's tolerance, checked on wide pairs other than the
+    ones it was chosen on: from every corner of INTERIM_TOLERANCE around the
+    planned start, on ground offsets across +-0.08, the independent
+    simulation reaches an apex (no fall); and a start-height error alone
+    within 0.02 is a ground offset the cases cover (apex errors below 1e-3)."""
+    cfg = PlannerConfig()
+    tol = INTERIM_TOLERANCE
+    for start, goal in wide_pairs(3, seed=91):
+        plan = plan_step(cfg, start, goal, leg=(0.95, 0.0))
+        for dh in (-tol.height, 0.0, tol.height):
+            for dv in (-tol.speed, 0.0, tol.speed):
+                for offset in (-0.08, 0.0, 0.08):
+                    r = simulate(plan, offset, start_error=(dh, dv))
+                    assert r.success, (start, goal, dh, dv, offset, r.reason)
+        for dh in (-0.02, 0.02):
+            for offset in (-0.08, 0.08):
+                r = simulate(plan, offset, start_error=(dh, 0.0))
+                assert r.success and max(abs(r.apex_height_error), abs(r.apex_speed_error)) < 1e-3

@@ -14,7 +14,7 @@ from aslip_planner_ros.core.solve import sequence
 from aslip_planner_ros.core.solve.sequence import StepBounds, end_leg, plan_sequence, steps_needed
 from aslip_planner_ros.core.solve.solver import plan_step
 from aslip_planner_ros.world import terrain
-from aslip_planner_ros.world.schedule import GoalSchedule, ScheduleError
+from aslip_planner_ros.world.schedule import GoalSchedule, ScheduleError, random_schedule
 
 from .conftest import STEADY
 
@@ -206,3 +206,19 @@ def test_goal_schedules():
     for bad in ([1, 2], [0, 1.1, 2.0], [1.5, 1.1, 2.0], [1, math.nan, 2.0]):
         with pytest.raises(ScheduleError):
             GoalSchedule.from_flat(bad)
+
+
+def test_random_goal_schedules_hold_each_goal_one_to_three_steps_in_range():
+    sch = random_schedule(200, (1, 3), (1.02, 1.25), (0.6, 1.4), seed=3)
+    assert sch.mode == "schedule" and sch.length >= 200
+    holds = [int(n) for n, _, _ in sch.segments]
+    assert set(holds) == {1, 2, 3}  # every hold drawn, none other
+    goals = [sch.at(k) for k in range(200)]
+    assert all(1.02 <= h <= 1.25 and 0.6 <= v <= 1.4 for h, v in goals)
+    changes = sum(a != b for a, b in zip(goals, goals[1:]))
+    assert 200 / 3 - 1 <= changes <= 200 - 1
+    assert random_schedule(200, (1, 3), (1.02, 1.25), (0.6, 1.4), seed=3) == sch
+    assert random_schedule(200, (1, 3), (1.02, 1.25), (0.6, 1.4), seed=4) != sch
+    for hold, heights in (((0, 3), (1.0, 1.2)), ((3, 1), (1.0, 1.2)), ((1, 3), (1.2, 1.0))):
+        with pytest.raises(ScheduleError):
+            random_schedule(10, hold, heights, (0.6, 1.4))

@@ -10,9 +10,10 @@ import pytest
 
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.model import ModelParams
+from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.plan import Plan
 from aslip_planner_ros.core.simulate import simulate, simulate_many
-from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solve.solver import PlanningError, finish, plan_step, plan_step_raw
 from aslip_planner_ros.world.samples import wide_pairs
 
 P = ModelParams()
@@ -97,6 +98,36 @@ def test_a_budget_ends_a_cold_robust_solve_with_timeout():
     took = time.perf_counter() - t0
     assert err.value.code == "TIMEOUT" and err.value.fallback is None
     assert took < 0.2 + 1.0, took
+
+
+def test_a_deadline_keeps_a_feasible_iterate_of_the_robust_nlp():
+    """The robust NLP has no cost: an iterate that meets every constraint and
+    bound as a solve's success asks (ipopt.SOLVED_VIOLATION) when the deadline
+    stops IPOPT is a solution, answered as one (it used to be a TIMEOUT);
+    one that does not is still a TIMEOUT. The deadline here has passed before
+    the solve starts, so IPOPT stops at its first iterate, the start given."""
+    cfg = PlannerConfig()
+    start, goal = (1.1, 1.0), (1.15, 1.1)
+    _, solved = plan_step_raw(cfg, start, goal)
+    rng = np.random.default_rng(5)
+    noise = rng.standard_normal(solved.x.size)
+    lam = (np.zeros_like(solved.lam_x), np.zeros_like(solved.lam_g))
+    for scale, kept in ((1e-8, True), (1e-3, False)):
+        passed = ipopt.Deadline(1e-9)
+        time.sleep(0.001)
+        x0 = solved.x + scale * noise
+        raw = ipopt.solve(cfg, solved.params, x0, lam=lam, mode=ipopt.WARM, deadline=passed)
+        assert raw.stats.success is kept, raw.stats
+        if not kept:
+            assert raw.stats.status == "User_Requested_Stop"
+            assert ipopt.solve_failure(raw.stats, "", "").code == "TIMEOUT"
+            continue
+        assert raw.stats.status == ipopt.FEASIBLE_AT_DEADLINE
+        assert cfg.tol < raw.stats.constraint_violation < ipopt.SOLVED_VIOLATION
+        plan = finish(cfg, raw, start, goal)
+        for offset in (-0.1, -0.05, 0.0, 0.05, 0.1):
+            r = simulate(plan, offset)
+            assert r.success and max(abs(r.apex_height_error), abs(r.apex_speed_error)) < 1e-3
 
 
 def test_a_timeout_can_carry_a_flagged_min_effort_fallback():

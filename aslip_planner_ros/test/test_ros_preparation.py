@@ -146,3 +146,70 @@ def test_two_steps_are_kept_prepared(planner):
     finally:
         assert client.set_param("prepare_ahead", 2)[0]
     assert proc.poll() is None
+
+
+def test_a_request_not_planned_in_time_gets_the_step_prepared_for_its_apex(planner):
+    """A robot near the apex the last plan predicts asks for a goal whose plan
+    is not ready within the budget (here one that no robust plan reaches, so
+    on any machine): it is answered the robust step prepared towards the goal
+    before (source interim, the goal it plans to in step_goal_*), not
+    TIMEOUT, and not a minimum-effort stand-in although the call allows one;
+    also where the goal came as a message first, and where the apex estimate
+    is off the prediction within the interim tolerance, not beyond it."""
+    client, proc, log = planner
+    goal = PlannerClient.apex(1.0, 1.5 * V)
+    first = client.call(_apex(1.0, 1.5 * V, 13_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
+    assert code_name(first) == "SUCCESS", first.message
+    assert wait_until(lambda: _prepared_steps(client) >= 1, timeout=30), log.read_text()[-2000:]
+    s = first.statistics
+    start = _apex(s.step_goal_height, s.step_goal_speed, 14_000_000_000, _held_leg(first))
+    far = PlannerClient.apex(1.15, 2.1 * V)  # test_faults' LONG: no robust step reaches it
+    n_before = len(client.setpoints)
+    t0 = time.perf_counter()
+    res = client.call(start, far, time_budget=[0.3], fallback="min_effort")
+    took = time.perf_counter() - t0
+    assert code_name(res) == "SUCCESS", res.message
+    st = res.statistics
+    assert st.source == "interim" and "interim" in res.message and "TIMEOUT" in res.message
+    assert st.robust and not st.fallback and st.method == "robust"
+    assert st.step_goal_height == pytest.approx(1.0, abs=1e-6)
+    assert st.step_goal_speed == pytest.approx(1.5 * V, abs=1e-6)
+    assert st.steps_to_goal >= 2
+    assert abs(st.prediction_height_error) < 1e-4 and abs(st.prediction_leg_error) < 1e-9
+    assert res.setpoint.points[0].positions[0] == pytest.approx(_held_leg(first)[0], abs=1e-9)
+    assert res.apex_stamp.sec == 14 and took < 0.3 + 0.5, took
+    assert wait_until(lambda: len(client.setpoints) > n_before)  # published as any answer
+    # The goal published before the apex: the step is prepared again towards
+    # it, and the one towards the goal before is kept for the request.
+    second = client.call(_apex(1.0, 1.5 * V, 15_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
+    assert code_name(second) == "SUCCESS", second.message
+    assert wait_until(lambda: _prepared_steps(client) >= 1, timeout=30), log.read_text()[-2000:]
+    client.pub_goal.publish(far)
+    time.sleep(0.5)  # the goal message reaches the node before the request
+    s = second.statistics
+    start = _apex(s.step_goal_height, s.step_goal_speed, 16_000_000_000, _held_leg(second))
+    res = client.call(start, far, time_budget=[0.3])
+    assert code_name(res) == "SUCCESS" and res.statistics.source == "interim", res.message
+    assert res.statistics.step_goal_speed == pytest.approx(1.5 * V, abs=1e-6)
+    # An apex estimate off the prediction (1 cm, 5 cm/s: noise, not the 5 mm /
+    # 1 mm/s a prepared answer takes), the leg state as held: still interim.
+    third = client.call(_apex(1.0, 1.5 * V, 17_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
+    assert code_name(third) == "SUCCESS", third.message
+    assert wait_until(lambda: _prepared_steps(client) >= 1, timeout=30), log.read_text()[-2000:]
+    s = third.statistics
+    noisy = _apex(
+        s.step_goal_height + 0.01, s.step_goal_speed - 0.05, 18_000_000_000, _held_leg(third)
+    )
+    res = client.call(noisy, far, time_budget=[0.3])
+    assert code_name(res) == "SUCCESS" and res.statistics.source == "interim", res.message
+    assert res.statistics.prediction_height_error == pytest.approx(0.01, abs=1e-4)
+    assert res.statistics.prediction_speed_error == pytest.approx(-0.05, abs=1e-4)
+    # Beyond the interim tolerance (10 cm): no interim, the failure as it is.
+    fourth = client.call(_apex(1.0, 1.5 * V, 19_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
+    assert code_name(fourth) == "SUCCESS", fourth.message
+    assert wait_until(lambda: _prepared_steps(client) >= 1, timeout=30), log.read_text()[-2000:]
+    s = fourth.statistics
+    off = _apex(s.step_goal_height + 0.1, s.step_goal_speed, 20_000_000_000, _held_leg(fourth))
+    res = client.call(off, far, time_budget=[0.3])
+    assert code_name(res) == "TIMEOUT", res.message
+    assert proc.poll() is None

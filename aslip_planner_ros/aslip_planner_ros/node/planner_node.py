@@ -42,7 +42,7 @@ from rclpy.wait_for_message import wait_for_message
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.clock import timing
-from ..core.clock.prediction import KEEP_FRACTION, Prediction
+from ..core.clock.prediction import INTERIM_TOLERANCE, KEEP_FRACTION, Prediction
 from ..core.config import FALLBACKS, METHODS
 from ..core.plan import Plan
 from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
@@ -85,6 +85,17 @@ DUPLICATE_LISTEN_S = 1.5
 # than this costs no wait.
 DISCOVERY_S = 4.0
 GRAPH_POLL_S = 0.1
+# Answers to a request after which a solved step prepared a step ahead is
+# answered instead (source interim): no plan for the request in time, or none
+# at all; the prepared step is robust, and safe from a start within
+# INTERIM_TOLERANCE of its own (its leg state as prediction_tolerance says).
+INTERIM_CODES = (
+    ErrorCode.TIMEOUT,
+    ErrorCode.INFEASIBLE,
+    ErrorCode.NOT_CONVERGED,
+    ErrorCode.INTERNAL,
+)
+SPARES = 4  # solved steps kept for interim answers (the chain of prepare_ahead 3, a stand-by)
 # Health levels (node.health) as diagnostic_msgs levels.
 LEVELS = {
     health.OK: DiagnosticStatus.OK,
@@ -167,6 +178,11 @@ class PlannerNode(LifecycleNode):
         # A prepared step kept for its request while it is prepared again
         # from a better prediction (see _prepare_soon).
         self._standby: Preparation | None = None
+        # Solved steps of a chain a request missed, kept as its and the next
+        # requests' interim answers (_interim_for) until a plan is answered
+        # again: after a solver process crash its replacement warms up for
+        # seconds, and these are the plans the node still holds.
+        self._spares: list[Preparation] = []
         self._answers = 0  # plans answered so far (a preparation is for the latest)
         self._health = Health()
         self._last = {}
@@ -322,6 +338,7 @@ class PlannerNode(LifecycleNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._active = False
         self._drop_preparation()
+        self._spares = []
         self.get_logger().info("inactive: requests are answered INACTIVE; solvers kept")
         return super().on_deactivate(state)
 
@@ -377,6 +394,7 @@ class PlannerNode(LifecycleNode):
         self._active = False
         self._settings = None
         self._drop_preparation()
+        self._spares = []
         if self._worker is not None:
             self._worker.close()
             self._worker = None
@@ -415,7 +433,8 @@ class PlannerNode(LifecycleNode):
 
     def _on_goal(self, msg: ApexState):
         """A new goal invalidates the step prepared towards another one: it is
-        prepared again (after the answer, when a request is being served)."""
+        prepared again (after the answer, when a request is being served), the
+        solved one kept on stand-by as the interim answer (_interim_for)."""
         self._goal = msg
         self._goal_seq += 1
         if not self._preparations or self._busy.locked() or not self._active:
@@ -430,6 +449,8 @@ class PlannerNode(LifecycleNode):
             return  # a request with this goal is answered INVALID_GOAL
         if goal != prep.prediction.goal:
             self._prepare(settings, replace(prep.prediction, goal=goal))
+            if prep.ready is not None:  # the interim answer while the new goal's is not ready
+                self._standby = prep
 
     @staticmethod
     def _goal_from(msg: ApexState, settings) -> tuple:
@@ -570,6 +591,7 @@ class PlannerNode(LifecycleNode):
         if prep.ready is None:
             return None
         errors = prep.prediction.errors(start, leg)
+        self._spares = []  # a plan for the request: the steps of a branch left are obsolete
         # Used once; the other preparation for this step, if any, is obsolete.
         if prep is self._standby:
             self._drop_preparation()
@@ -690,22 +712,88 @@ class PlannerNode(LifecycleNode):
         if standby is not None and (prep is None or not prep.future.done()):
             if standby.prediction.holds(start, leg, goal, tol):
                 prep = standby  # solved, where the better one is not yet
-        source, errors = "planned", None
+        source, errors, spent = "planned", None, False
+        t_request = time.perf_counter()
         if prep is not None:
             if prep.key == prepared_key(settings):
-                t0 = time.perf_counter()
                 answer = await self._answer_prepared(prep, settings, request, stamp, budget, seq)
                 if answer is not None:
                     return answer
                 if budget is not None:  # what the wait for it left of the budget
-                    budget = max(budget - (time.perf_counter() - t0), timing.MIN_DEADLINE_S)
+                    left = budget - (time.perf_counter() - t_request)
+                    spent = left < timing.MIN_DEADLINE_S
+                    budget = max(left, timing.MIN_DEADLINE_S)
             errors = prep.prediction.errors(start, leg)
-            self._drop_preparation()
             source = "replanned"
-        answer = await self._solve(settings, request, stamp, budget, on_progress, seq)
+        self._spares = self._solved_steps()
+        interim = self._interim_for(start, leg, settings)
+        self._drop_preparation()
+        args = (settings, request, stamp, budget, seq, t_request)
+        if interim is not None and spent:  # the wait for the prepared step took the budget
+            return self._answer_interim(interim, *args, "the step prepared was not ready in time")
+        # A robust step prepared a step ahead comes before any stand-in: the
+        # request's own solve is asked for no fallback where one is held.
+        solving, margin = settings, ANSWER_MARGIN_S
+        if interim is not None:  # answered at the budget, not the budget's margin later
+            solving, margin = replace(settings, fallback="none"), 0.0
+        answer = await self._solve(solving, request, stamp, budget, on_progress, seq, margin)
+        if interim is not None and answer.code in INTERIM_CODES:
+            return self._answer_interim(interim, *args, answer.message)
         convert.mark_source(answer.statistics, source, errors, settings.units)
         self._last["source"] = answer.statistics.source
         return answer
+
+    def _solved_steps(self) -> list:
+        """The solved steps the node holds (the chain, its stand-by, the spares
+        kept before), each once, at most SPARES."""
+        held = []
+        for prep in (*self._preparations, self._standby, *self._spares):
+            if prep is not None and prep.ready is not None and all(p is not prep for p in held):
+                held.append(prep)
+        return held[:SPARES]
+
+    def _interim_for(self, start, leg, settings) -> Preparation | None:
+        """A solved preparation of this node's settings that starts from the
+        request's leg state, and from its apex within INTERIM_TOLERANCE (a goal
+        changed, or an estimate missed the prediction): the answer when no
+        plan for the request is ready in time."""
+        tol = settings.prediction_tolerance
+        tol = replace(
+            tol,
+            height=max(tol.height, INTERIM_TOLERANCE.height),
+            speed=max(tol.speed, INTERIM_TOLERANCE.speed),
+        )
+        for prep in self._spares:
+            if prep.key == prepared_key(settings):
+                if prep.prediction.holds(start, leg, prep.prediction.goal, tol):
+                    return prep
+        return None
+
+    def _answer_interim(self, prep, settings, request, stamp, budget, seq, t0, why: str):
+        """The interim plan (source interim) as the answer to request, made at
+        t0 (perf_counter), which has no plan of its own (why); the next step
+        is prepared from where it ends towards the request's goal."""
+        latency = time.perf_counter() - t0
+        start, goal, leg = request
+        self._spares = [p for p in self._spares if p is not prep]  # answered once
+        plan, setpoint, touchdown = prep.ready
+        setpoint.header.stamp = touchdown.header.stamp = stamp
+        stats = convert.statistics_msg(plan, latency, budget, units=settings.units)
+        convert.mark_source(stats, "interim", prep.prediction.errors(start, leg), settings.units)
+        stats.steps_to_goal = max(2, stats.steps_to_goal + 1)  # at least one more step
+        self._note(stats, latency)
+        self._prepare_soon(settings, (plan, start, tuple(goal)), seq, (setpoint, touchdown))
+        units = settings.units
+        message = (
+            f"SUCCESS: interim {plan.method} plan prepared a step ahead (towards apex "
+            f"{units.to_si(plan.goal[0], 'length'):.3f} m, "
+            f"{units.to_si(plan.goal[1], 'speed'):.3f} m/s, from the predicted apex "
+            f"{stats.prediction_height_error:+.4f} m, {stats.prediction_speed_error:+.4f} m/s "
+            f"off); the next step is prepared towards the goal asked for, whose own plan was "
+            f"not ready: {why}"
+        )
+        self.get_logger().warning(message)
+        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats)
 
     def _request_settings(self, request):
         """The node's settings with the request's method and fallback, if given."""
@@ -731,16 +819,20 @@ class PlannerNode(LifecycleNode):
         job["warm_recent"] = settings.prepare_next and not settings.library_learn
         return job
 
-    async def _solve(self, settings, request, stamp, budget, on_progress, goal_seq) -> Answer:
+    async def _solve(
+        self, settings, request, stamp, budget, on_progress, goal_seq, margin=ANSWER_MARGIN_S
+    ) -> Answer:
         t0 = time.perf_counter()
         start, goal, leg = request
         job = self._job(settings, start, goal, leg, budget)
         # The node's own bound on the answer, on the steady clock from here:
         # the budget counts in the solver process only once it starts the job.
+        # margin: what the answer may come after the budget (0 where an
+        # interim answer is in hand: it is answered at the budget instead).
         if budget is None:
             bound = _unbounded_s(settings)
         else:
-            bound = budget + ANSWER_MARGIN_S
+            bound = budget + margin
         try:
             future = self._worker.submit("solve", job, on_progress)
             out = await self._wait_for(future, bound)
@@ -775,6 +867,7 @@ class PlannerNode(LifecycleNode):
         return tuple(goal)
 
     def _publish_plan(self, plan, out, settings, stamp, latency, budget) -> Answer:
+        self._spares = []  # a plan for the request: the steps of a branch left are obsolete
         stamp_ns = convert.stamp_to_ns(stamp)
         setpoint = convert.setpoint_message(plan, settings.units, stamp_ns, settings.names)
         touchdown = convert.touchdown_message(plan, settings.units, stamp_ns, settings.names)

@@ -34,7 +34,7 @@ from ..core.model import Ground, ModelParams, Units
 from ..core.simulate import simulate
 from ..tools.step_record import StepRecord
 from ..world import terrain
-from ..world.schedule import GoalSchedule
+from ..world.schedule import GoalSchedule, random_schedule
 from . import convert
 from .params import NOT_SET, TRAJECTORY_PARAMETERS, is_set, trajectory_names
 from .qos import EVENTS_QOS, SERVICE_QOS, STATE_QOS, STREAM_QOS
@@ -71,12 +71,27 @@ PARAMETERS = {
         "slope ([0.0]: the defaults 0.07, 4, 3 / 0.02, 12 / 0.07, 4, 0.02)",
     ),
     "terrain_file": ("", "terrain 'profile': text file of rows x [m], height [m]"),
-    "seed": (0, "random seed of mode 'uniform'"),
+    "seed": (0, "random seed of bump mode 'uniform' and goal mode 'random'"),
     "start_height": (lambda l0, g: 1.1 * l0, "first apex height above the ground [m] (1.1 l0)"),
     "start_speed": (lambda l0, g: math.sqrt(g * l0), "first apex speed [m/s] (sqrt(g l0))"),
     "goal_height": (lambda l0, g: 1.1 * l0, "goal apex height [m] (1.1 l0)"),
     "goal_speed": (lambda l0, g: math.sqrt(g * l0), "goal apex speed [m/s] (sqrt(g l0))"),
-    "goal_mode": ("fixed", "fixed (goal_height/speed) | schedule (goal_schedule) | ramp"),
+    "goal_mode": (
+        "fixed",
+        "fixed (goal_height/speed) | schedule (goal_schedule) | ramp | random (goal_random)",
+    ),
+    "goal_random": (
+        lambda l0, g: [
+            1.0,
+            3.0,
+            1.02 * l0,
+            1.25 * l0,
+            0.6 * math.sqrt(g * l0),
+            1.4 * math.sqrt(g * l0),
+        ],
+        "mode random: fewest and most steps a goal holds, heights [m] low high, speeds [m/s] "
+        "low high (drawn uniformly, seed: seed)",
+    ),
     "goal_schedule": (
         lambda l0, g: _speed_change(l0, g),
         "mode schedule: triples steps, height [m], speed [m/s], each goal held for its steps "
@@ -126,6 +141,13 @@ PARAMETERS = {
     # convention (node.params.TRAJECTORY_PARAMETERS): give both nodes the same.
     **{name: (default, d.description) for name, (default, d) in TRAJECTORY_PARAMETERS.items()},
 }
+
+
+def _random_goals(l0: float, g: float) -> list:
+    """The default random goals: held 1-3 steps, heights 1.02-1.25 l0, speeds
+    0.6-1.4 sqrt(g l0)."""
+    v = math.sqrt(g * l0)
+    return [1.0, 3.0, 1.02 * l0, 1.25 * l0, 0.6 * v, 1.4 * v]
 
 
 def _speed_change(l0: float, g: float) -> list:
@@ -440,6 +462,12 @@ class SimulatorNode(Node):
         mode, goal = self.p("goal_mode"), (self.p("goal_height"), self.p("goal_speed"))
         if mode == "schedule":
             return GoalSchedule.from_flat(self.p("goal_schedule"), goal)
+        if mode == "random":
+            values = [float(v) for v in self.p("goal_random")]
+            if len(values) != 6:
+                raise ValueError(f"goal_random needs 6 numbers, got {len(values)}")
+            hold, heights, speeds = values[:2], values[2:4], values[4:]
+            return random_schedule(self.p("steps"), hold, heights, speeds, self.p("seed"))
         start = (self.p("start_height"), self.p("start_speed"))
         return GoalSchedule(mode, goal, rate=tuple(self.p("goal_rate")), start=start)
 

@@ -22,6 +22,7 @@ killed with the parent).
 
 from __future__ import annotations
 
+import faulthandler
 import multiprocessing
 import os
 import queue
@@ -271,6 +272,7 @@ def _stopped(pid: int) -> bool:
 # -- child side ---------------------------------------------------------------
 def _serve(req, rep) -> None:
     _die_with_parent()
+    faulthandler.enable()  # a crash in CasADi or IPOPT prints where it was (the node's log)
     send = _Sender(rep)
     threading.Thread(target=_beat, args=(send,), daemon=True).start()
     jobs: queue.Queue = queue.Queue()

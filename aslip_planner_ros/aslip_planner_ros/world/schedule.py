@@ -6,6 +6,9 @@ Units are the caller's (the simulator node uses SI: m and m/s). Three kinds:
               of steps, the last one held after the end
     ramp      a target approached from the first apex by at most a rate per
               step in height and in speed (then held)
+random_schedule draws a schedule: a new goal, uniform in given ranges, after
+every 1-3 steps (say), as an operator or a higher planner changes it at any
+apex.
 A goal far from the apex is the planner's to split into steps
 (core.solve.sequence); a ramp does the splitting in the schedule instead.
 """
@@ -75,3 +78,25 @@ class GoalSchedule:
 
 def _towards(value: float, target: float, most: float) -> float:
     return value + max(-most, min(most, target - value))
+
+
+def random_schedule(steps: int, hold, heights, speeds, seed: int = 0) -> GoalSchedule:
+    """A schedule of goals drawn uniformly from heights = (low, high) and
+    speeds = (low, high), each held for a whole number of steps drawn
+    uniformly from hold = (fewest, most), spelling out at least steps steps
+    (the same for the same seed)."""
+    fewest, most = (int(v) for v in hold)
+    if not 1 <= fewest <= most:
+        raise ScheduleError(f"goal hold must be 1 <= fewest <= most steps, got {tuple(hold)}")
+    for name, (lo, hi) in (("heights", heights), ("speeds", speeds)):
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise ScheduleError(f"goal {name} range must be finite, low <= high: {(lo, hi)}")
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    segments, total = [], 0
+    while total < steps:
+        n = int(rng.integers(fewest, most + 1))
+        segments.append((n, float(rng.uniform(*heights)), float(rng.uniform(*speeds))))
+        total += n
+    return GoalSchedule("schedule", segments[0][1:], segments=tuple(segments))

@@ -38,6 +38,18 @@ class Tolerance:
         return Tolerance(*(factor * getattr(self, f.name) for f in fields(self)))
 
 
+# How far a request's apex may lie from a prepared step's start for that step
+# to be its interim answer, when no plan for the request is ready in time
+# [l0, sqrt(g l0)] (the leg state as the node's Tolerance says). A start-height
+# error is a ground offset of the other sign, which the robust cases cover:
+# within 0.02 of the default +-0.1 the plan keeps every apex error near 1e-5
+# at ground offsets of +-0.08. A speed error is passed on, about twice over,
+# to the next apex. Over 8 wide pairs with height and speed errors of +-0.05
+# each, at ground offsets of -0.08, 0 and 0.08: no fall in 216 simulations,
+# apex errors of at most 0.16, against a fall for no answer at all.
+INTERIM_TOLERANCE = Tolerance(height=0.05, speed=0.05)
+
+
 @dataclass(frozen=True)
 class Prediction:
     """The next step's start as a plan predicts it, and the goal its prepared

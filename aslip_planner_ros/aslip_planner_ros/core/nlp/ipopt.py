@@ -43,6 +43,15 @@ COLD, WARM, WARM_LBFGS = "cold", "warm", "warm_lbfgs"
 # The status of a solve that the iteration callback ended at a feasible
 # iterate of an NLP without cost (_StopAtDeadline.feasible_tol).
 FEASIBLE_STOP = "Feasible_Point_Found"
+# The status of a solve of an NLP without cost that the deadline stopped at an
+# iterate meeting every constraint and bound within SOLVED_VIOLATION: a
+# solution all the same (the check every solve's success passes), where
+# before it was thrown away as a TIMEOUT (one answered "IPOPT stopped after
+# 5 iterations (max constraint violation 3.71e-08)" left a robot without a
+# plan). Its dynamics defects of at most 1e-6 move the apexes by as much,
+# a thousandth of the 1e-3 the plans are held to.
+FEASIBLE_AT_DEADLINE = "Feasible_At_Deadline"
+SOLVED_VIOLATION = 1e-6
 
 # IPOPT options of a warm start: start from the given primal-dual point and
 # keep it interior (push it off the bounds as little as possible).
@@ -342,12 +351,15 @@ def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = N
     x = np.asarray(sol["x"]).ravel()
     g = np.asarray(sol["g"]).ravel()
     viol = violation(x, g, bnd["lbx"], bnd["ubx"], bnd["lbg"], bnd["ubg"])
-    success = bool(st.get("success", False)) and viol < 1e-6
+    success = bool(st.get("success", False)) and viol < SOLVED_VIOLATION
     status = st.get("return_status", "unknown")
     if status == "User_Requested_Stop" and stop.feasible:
         # Stopped by the callback at a feasible iterate of an NLP without cost:
         # a solution, as checked again here on what IPOPT returned.
         status, success = FEASIBLE_STOP, viol <= config.tol
+    elif status == "User_Requested_Stop" and stop.deadline.passed() and feasible_stop:
+        if viol < SOLVED_VIOLATION:  # a solution at hand when the time ran out
+            status, success = FEASIBLE_AT_DEADLINE, True
     elif status == "User_Requested_Stop" and stop.capped() and not stop.deadline.passed():
         status = "Maximum_Iterations_Exceeded"  # the cap, not the deadline or a cancel
     stats = SolverStats(

@@ -15,7 +15,16 @@ from ..config import FALLBACKS, METHODS, PlannerConfig
 from ..methods.min_effort import MinEffort, solve_min_effort
 from ..model import FREE_LEG
 from ..nlp import ipopt
-from ..nlp.ipopt import FEASIBLE_STOP, WARM, WARM_LBFGS, Deadline, RawSolution, solve_failure
+from ..nlp.ipopt import (
+    FEASIBLE_AT_DEADLINE,
+    FEASIBLE_STOP,
+    SOLVED_VIOLATION,
+    WARM,
+    WARM_LBFGS,
+    Deadline,
+    RawSolution,
+    solve_failure,
+)
 from ..nlp.readout import extract_plan
 from ..plan import Plan, SolverStats
 from ..requests import ErrorCode, PlanningError, RequestLimits, check_apex, check_leg
@@ -266,9 +275,13 @@ def _correct(config, params, x0, deadline: Deadline) -> RawSolution:
         config.newton_warm_steps,
         stop=lambda: deadline.passed() or ipopt.stop_requested(),
     )
+    # Stopped by the deadline at a point that meets every constraint as a
+    # solve's success asks: a solution all the same (ipopt.FEASIBLE_AT_DEADLINE).
+    at_deadline = not fix.success and deadline.passed() and fix.violation < SOLVED_VIOLATION
+    status = FEASIBLE_STOP if fix.success else NEWTON_STOPPED
     stats = SolverStats(
-        success=fix.success,
-        status=FEASIBLE_STOP if fix.success else NEWTON_STOPPED,
+        success=fix.success or at_deadline,
+        status=FEASIBLE_AT_DEADLINE if at_deadline else status,
         iterations=fix.steps,
         wall_time=fix.wall_time,
         constraint_violation=fix.violation,
