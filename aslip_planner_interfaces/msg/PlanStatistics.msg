@@ -18,10 +18,11 @@ float64 prediction_leg_error      # leg set point [m]
 string start_leg              # free (the plan chose the leg state at the start apex) | given (it
                               # starts from the request's: continuous) | reset (one was given, no
                               # plan started from it, this one starts from a free leg: a jump)
-bool warm_start               # solved from a gait-library entry
-string hessian                # exact | lbfgs (IPOPT Hessian of the final NLP) | none (Newton corrector)
-string solver_status          # IPOPT return status of the final NLP (a Newton correction: Feasible_Point_Found)
-uint32 iterations             # IPOPT iterations of the final NLP (hessian none: Newton steps)
+bool warm_start               # solved from a stored solution (a gait-library entry, the last step's, a prepared step's)
+string hessian                # exact | lbfgs (IPOPT Hessian of the final NLP) | none (Newton corrector, chord steps)
+string solver_status          # IPOPT return status of the final NLP (a Newton correction: Feasible_Point_Found;
+                              # chord steps from a prepared step's factorised matrix: Chord_Solved)
+uint32 iterations             # IPOPT iterations of the final NLP (hessian none: Newton or chord steps)
 float64 solve_time            # wall time of the final NLP's solve (IPOPT or the corrector) [s]
 float64 latency               # the whole call inside the planner node [s]
 float64 time_budget           # budget the call ran under [s]; negative = none

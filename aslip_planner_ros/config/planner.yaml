@@ -47,6 +47,7 @@
     diagnostics_rate: 2.0       # [Hz]
     quasi_newton_warm_iter: 25  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
     newton_warm_steps: 8        # Newton steps correcting a stored solution before IPOPT (robust warm start); 0 = IPOPT only
+    chord_steps: 16             # chord steps from a prepared step's factorised KKT matrix for a request near its start; 0 = none
     warm_up: true               # configure builds every solver (else the first request does)
     autostart: false            # configure and activate at start-up (else: lifecycle transitions)
     plan_from_leg_state: true   # plan from the start apex's leg state when it has one (continuity)

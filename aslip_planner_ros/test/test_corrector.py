@@ -1,6 +1,7 @@
-"""The Newton corrector of warm starts (core/nlp/corrector.py): what it returns
-as a solution meets every constraint and bound, a limit it cannot hold is no
-solution, and the planner falls back to IPOPT wherever it stops short."""
+"""The Newton corrector of warm starts and the chord steps of a prepared step
+(core/nlp/corrector.py): what they return as a solution meets every
+constraint and bound, a limit they cannot hold is no solution, and the
+planner falls back to IPOPT wherever they stop short."""
 
 from types import SimpleNamespace
 
@@ -11,9 +12,12 @@ import pytest
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.nlp.corrector import NewtonCorrector
-from aslip_planner_ros.core.simulate import simulate_many
+from aslip_planner_ros.core.simulate import default_offsets, simulate_many
 from aslip_planner_ros.core.solve.library import GaitLibrary
+from aslip_planner_ros.core.solve.planner import Planner
+from aslip_planner_ros.core.solve.recent import CHORD_NEAR, FACTORISED, RecentSolutions
 from aslip_planner_ros.core.solve.solver import (
+    CHORD_SOLVED,
     NEWTON,
     _newton_used,
     _warm_attempts,
@@ -119,3 +123,91 @@ def test_only_nlps_without_cost_are_corrected_and_the_corrector_goes_first():
     assert [m for m, _ in order[3:]] == [ipopt.WARM_LBFGS] * 2 + [ipopt.WARM] * 2
     with pytest.raises(ValueError, match="newton_warm_steps"):
         PlannerConfig(newton_warm_steps=-1).validate()
+
+
+def _nonlinear_toy():
+    """x0^2 + x1 = p, x0 <= 0.9 as a bound: a curved constraint for chord steps."""
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
+    nlp = {"x": x, "p": p, "f": ca.SX(0), "g": x[0] ** 2 + x[1] - p}
+    bounds = {"lbx": np.full(2, -np.inf), "ubx": np.array([0.9, np.inf]), "lbg": [0], "ubg": [0]}
+    return SimpleNamespace(nlp=nlp, bounds=bounds)
+
+
+def test_chord_steps_with_the_held_matrix_reach_a_nearby_solution():
+    corrector = NewtonCorrector(_nonlinear_toy())
+    x0 = np.array([0.5, 0.75])  # solves p = 1
+    chord = corrector.factorise(x0, 1.0)
+    fix = chord.correct(1.05, tol=1e-12)
+    assert fix.success and fix.violation <= 1e-12
+    assert fix.x[0] ** 2 + fix.x[1] == pytest.approx(1.05, abs=1e-12)
+    assert fix.steps >= 2  # curved: the tangent step alone leaves a residual
+    # The held matrix is that of x0: the same chord serves another request.
+    again = chord.correct(0.97, tol=1e-12)
+    assert again.success and again.x[0] ** 2 + again.x[1] == pytest.approx(0.97, abs=1e-12)
+    assert np.array_equal(chord.x0, x0)
+
+
+def test_chord_steps_hold_a_bound_they_break_and_fail_on_one_that_cannot_be_held():
+    corrector = NewtonCorrector(_nonlinear_toy())
+    chord = corrector.factorise(np.array([0.88, 0.2256]), 1.0)  # 0.88^2 + 0.2256 = 1
+    # The minimum-norm steps to p = 1.1 push x0 past its bound of 0.9 (to
+    # 0.92); held there (bordering the factorised matrix), x1 takes the rest.
+    fix = chord.correct(1.1, tol=1e-12, max_steps=20)
+    assert fix.success and fix.x == pytest.approx([0.9, 1.1 - 0.81], abs=1e-12)
+    stopped = chord.correct(1.05, tol=1e-9, stop=lambda: True)
+    assert stopped.steps == 0 and not stopped.success
+    for with_row_limit in (True, False):  # x0 = x1 = p / 2 cannot hold x0 <= 0.4 at p = 2
+        pinned = NewtonCorrector(_toy(with_row_limit, pinned=True))
+        fix = pinned.factorise(np.array([0.3, 0.3]), 0.6).correct(2.0, tol=1e-9)
+        assert not fix.success and fix.violation > 1e-3
+        inside = pinned.factorise(np.array([0.3, 0.3]), 0.6).correct(0.7, tol=1e-12)
+        assert inside.success and inside.x == pytest.approx([0.35, 0.35], abs=1e-12)
+
+
+def test_a_request_near_a_factorised_step_is_solved_by_chord_steps():
+    """A step kept factorised (as a prepared one is) answers a request near its
+    start by chord steps; the point meets the NLP's own constraints and its
+    plan passes the independent simulation at 21 ground offsets like a cold
+    re-plan of the same request."""
+    cfg = PlannerConfig()
+    planner = Planner(cfg)
+    plan, raw = planner.plan_raw(*STORED)
+    planner.recent.remember(raw, plan.start, plan.goal)
+    assert planner.factorise(raw, plan.start, plan.goal) > 0.0
+    noisy = ((1.104, 0.907), STORED[1])  # estimate errors of 4 mm, 0.007
+    got, graw = planner.plan_raw(*noisy, library=planner.recent)
+    s = got.solver
+    assert s.status == CHORD_SOLVED and s.warm_start and s.constraint_violation <= cfg.tol
+    nlp, bnd = graw.problem.nlp, graw.problem.bounds
+    g = np.asarray(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(graw.x, graw.params)).ravel()
+    assert np.all(g >= bnd["lbg"] - cfg.tol) and np.all(g <= bnd["ubg"] + cfg.tol)
+    assert np.all(graw.x >= bnd["lbx"] - cfg.tol) and np.all(graw.x <= bnd["ubx"] + cfg.tol)
+    assert got.start == noisy[0] and got.goal == noisy[1]
+    offsets = default_offsets(21)
+    chord_res = simulate_many(got, offsets)
+    cold_res = simulate_many(plan_step(cfg, *noisy), offsets)
+    assert all(r.success for r in chord_res + cold_res)
+    worst = max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in chord_res)
+    assert worst < 1e-3
+    # Without chord steps the same request goes to the Newton corrector.
+    off, _ = planner.plan_raw(*noisy, config=cfg.with_(chord_steps=0), library=planner.recent)
+    assert off.solver.status == ipopt.FEASIBLE_STOP
+
+
+def test_a_factorised_step_serves_only_near_requests_of_its_own_nlp():
+    recent = RecentSolutions()
+    cfg = PlannerConfig()
+    problem = SimpleNamespace(config=cfg, param=lambda params, name: 1.0)
+    raw = SimpleNamespace(problem=problem, params=None)
+    recent.keep_factorised(raw, (1.1, 1.0), (1.1, 1.0), chord="kept")
+    near = recent.factorised_for(cfg, (1.1 + CHORD_NEAR[0] * 0.9, 1.0), (1.1, 1.0))
+    assert near is not None and near.chord == "kept"
+    assert recent.factorised_for(cfg, (1.1 + CHORD_NEAR[0] * 1.1, 1.0), (1.1, 1.0)) is None
+    assert recent.factorised_for(cfg, (1.1, 1.0), (1.1, 1.0 + CHORD_NEAR[1] * 1.1)) is None
+    other = cfg.with_(fixed_start_leg=True)  # another NLP (the start leg's rows)
+    assert recent.factorised_for(other, (1.1, 1.0), (1.1, 1.0)) is None
+    for k in range(FACTORISED + 2):  # bounded: the latest kept, the nearest of them served
+        recent.keep_factorised(raw, (1.1 - 0.001 * k, 1.0), (1.1, 1.0), chord=k)
+    assert recent.factorised_for(cfg, (1.1, 1.0), (1.1, 1.0)).chord == 2  # 0 and 1 dropped
+    with pytest.raises(ValueError, match="chord_steps"):
+        PlannerConfig(chord_steps=-1).validate()

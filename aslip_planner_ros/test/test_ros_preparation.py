@@ -100,6 +100,17 @@ def test_the_next_step_is_prepared_and_answered_at_once(planner):
     t = third.statistics
     assert t.source == "replanned" and t.warm_start, third.message
     assert t.prediction_height_error == pytest.approx(0.02, abs=1e-3)
+    # An estimate 4 mm and 0.02 m/s off the prediction (estimate noise): the
+    # step prepared meanwhile, with its matrix factorised, answers it by chord
+    # steps (a solution to tol, as any other).
+    time.sleep(3.0)
+    h, v = t.step_goal_height + 0.004, t.step_goal_speed + 0.02
+    noisy = client.call(_apex(h, v, 7_500_000_000, _held_leg(third)), goal, time_budget=[-1.0])
+    assert code_name(noisy) == "SUCCESS", noisy.message
+    n = noisy.statistics
+    assert n.source == "replanned" and n.solver_status == "Chord_Solved", noisy.message
+    assert n.prediction_speed_error == pytest.approx(0.02, abs=1e-3) and n.robust
+    third, t = noisy, n  # the goal change below goes on from this step
     # A new goal after the answer: the step is prepared towards it.
     new_goal = PlannerClient.apex(1.1, 1.2 * V)
     client.pub_goal.publish(new_goal)

@@ -147,6 +147,13 @@ class PlannerConfig:
         point solves such an NLP, and from a library neighbour 3-4 steps reach
         one; where they do not (a limit the step would break, a neighbour too
         far), the IPOPT attempts follow as before.
+    chord_steps: a step solved a step ahead (the node's prepare_next) keeps
+        the KKT matrix of its constraints factorised at its solution; a
+        request near its start (estimate noise, a missed prediction) is then
+        answered by at most this many chord steps with that matrix
+        (nlp/corrector.py, ChordCorrector), before any Newton step or IPOPT
+        run (0: none). A result is a solution only where every constraint and
+        bound holds within tol, as for every other path.
     stop_when_feasible: a solve of an NLP without cost (the robust problem
         without effort weight or slacks) ends at its first iterate that meets
         every constraint and bound within tol: every such point is a solution.
@@ -177,6 +184,7 @@ class PlannerConfig:
     cold_hessian: str = field(default="lbfgs", metadata=_SOLVER)
     quasi_newton_warm_iter: int = field(default=25, metadata=_SOLVER)
     newton_warm_steps: int = 8
+    chord_steps: int = 16
     stop_when_feasible: bool = True
     touchdown_interpolation: str = "spline"
     tol: float = field(default=1e-9, metadata=_SOLVER)
@@ -219,6 +227,8 @@ class PlannerConfig:
             )
         if not 0 <= self.newton_warm_steps <= 100:
             raise ValueError(f"newton_warm_steps must be in [0, 100], got {self.newton_warm_steps}")
+        if not 0 <= self.chord_steps <= 100:
+            raise ValueError(f"chord_steps must be in [0, 100], got {self.chord_steps}")
         if not 1 <= self.limit_samples <= 50:
             raise ValueError(f"limit_samples must be in [1, 50], got {self.limit_samples}")
         if not (math.isfinite(self.start_hold) and 0.0 <= self.start_hold <= 0.5):

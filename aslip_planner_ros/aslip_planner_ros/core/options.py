@@ -226,6 +226,15 @@ OPTIONS = (
         bounds=(0, 100),
         group="solver",
     ),
+    Option(
+        "chord_steps",
+        "config.chord_steps",
+        _CONFIG.chord_steps,
+        "chord steps with a prepared step's factorised KKT matrix that answer a "
+        "request near its start, before any Newton step or IPOPT run (0 = none)",
+        bounds=(0, 100),
+        group="solver",
+    ),
 )
 # Earlier names of options, still accepted (docs/design.md, "Names"): old -> new. An
 # alias that is set (not empty) stands for its new name.

@@ -8,6 +8,7 @@ the case; x in the world frame with the starting apex at x = 0.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -238,7 +239,7 @@ class Plan:
             "goal": _apex(self.goal),
             "setpoint": _public(self.setpoint),
             "touchdown": _public(self.touchdown),
-            "cases": [asdict(c) for c in self.cases],
+            "cases": [_case_dict(c) for c in self.cases],
             "solver": asdict(self.solver) if self.solver else None,
             "config": self.config,
             "fallback": self.fallback,
@@ -324,6 +325,20 @@ def _apex(apex) -> dict:
 
 def _read_apex(d: dict) -> tuple:
     return float(d["height"]), float(d["speed"])
+
+
+def _case_dict(case: CaseTrajectory) -> dict:
+    """asdict(case), with its lists copied one level down: dataclasses.asdict
+    walks every number (2.4 of the 2.7 ms of a 5-case plan's to_dict, which
+    every answer from the solver process pays)."""
+    d = {}
+    for k, v in case.__dict__.items():
+        if isinstance(v, list):
+            v = list(v)
+        elif isinstance(v, dict):
+            v = copy.deepcopy(v)
+        d[k] = v
+    return d
 
 
 def _public(obj) -> dict:

@@ -326,16 +326,28 @@ def setpoint_message(
     msg = JointTrajectory()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.joint_names = [names.setpoint_joint]
-    for ti, ri, vi, ai in zip(t, r, v, a):
-        msg.points.append(
-            JointTrajectoryPoint(
-                positions=[float(units.to_si(ri, "length"))],
-                velocities=[float(units.to_si(vi, "speed"))],
-                accelerations=[float(units.to_si(ai, "accel"))],
-                time_from_start=seconds_to_duration(units.to_si(ti, "time")),
-            )
+    # Scaled as arrays, then as Python floats: the answer's own path (per-point
+    # conversion took 2.4 ms of a 100-point message).
+    columns = (
+        _si_list(units, t, "time"),
+        _si_list(units, r, "length"),
+        _si_list(units, v, "speed"),
+        _si_list(units, a, "accel"),
+    )
+    msg.points = [
+        JointTrajectoryPoint(
+            positions=[ri],
+            velocities=[vi],
+            accelerations=[ai],
+            time_from_start=seconds_to_duration(ti),
         )
+        for ti, ri, vi, ai in zip(*columns)
+    ]
     return msg
+
+
+def _si_list(units: Units, values, kind: str) -> list:
+    return units.to_si(np.asarray(values, float), kind).tolist()
 
 
 def touchdown_times(plan: Plan) -> np.ndarray:
@@ -353,13 +365,11 @@ def touchdown_message(
     msg = JointTrajectory()
     msg.header.stamp = ns_to_stamp(stamp_ns)
     msg.joint_names = [names.touchdown_joint]
-    for ti, th in zip(t, plan.touchdown.angle(t)):
-        msg.points.append(
-            JointTrajectoryPoint(
-                positions=[float(names.angle_sign * th)],
-                time_from_start=seconds_to_duration(units.to_si(ti, "time")),
-            )
-        )
+    angles = (names.angle_sign * np.asarray(plan.touchdown.angle(t), float)).tolist()
+    msg.points = [
+        JointTrajectoryPoint(positions=[th], time_from_start=seconds_to_duration(ti))
+        for ti, th in zip(_si_list(units, t, "time"), angles)
+    ]
     return msg
 
 

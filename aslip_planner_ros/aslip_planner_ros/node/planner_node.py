@@ -471,6 +471,7 @@ class PlannerNode(LifecycleNode):
         if self._worker is None or not self._active or self._shutting_down:
             return
         job = self._job(settings, prediction.start, prediction.goal, prediction.leg, None)
+        job["factorise"] = job["warm_recent"]  # spare time: the chord steps' matrix
         try:
             future = self._worker.submit("solve", job)
         except WorkerDied:
@@ -852,8 +853,10 @@ class PlannerNode(LifecycleNode):
             stats = convert.statistics_msg(None, latency, budget, out["stats"], settings.units)
             return Answer(out["code"], f"{out['code']}: {out['reason']}", stamp, statistics=stats)
         plan = Plan.from_dict(out["plan"])
-        answer = self._publish_plan(plan, out, settings, stamp, latency, budget)
-        self._prepare_soon(settings, (plan, start, tuple(goal)), goal_seq)
+        answer = self._answer_plan(plan, out, settings, stamp, latency, budget)
+        # The latched topics get the plan right after the answer has gone out.
+        publish = (answer.setpoint, answer.touchdown)
+        self._prepare_soon(settings, (plan, start, tuple(goal)), goal_seq, publish)
         return answer
 
     def _next_goal(self, goal, goal_seq: int, settings) -> tuple:
@@ -866,13 +869,12 @@ class PlannerNode(LifecycleNode):
                 pass
         return tuple(goal)
 
-    def _publish_plan(self, plan, out, settings, stamp, latency, budget) -> Answer:
+    def _answer_plan(self, plan, out, settings, stamp, latency, budget) -> Answer:
+        """The answer of a plan the solver process sent (out: its reply)."""
         self._spares = []  # a plan for the request: the steps of a branch left are obsolete
         stamp_ns = convert.stamp_to_ns(stamp)
         setpoint = convert.setpoint_message(plan, settings.units, stamp_ns, settings.names)
         touchdown = convert.touchdown_message(plan, settings.units, stamp_ns, settings.names)
-        self._pub_setpoint.publish(setpoint)
-        self._pub_touchdown.publish(touchdown)
         stats = convert.statistics_msg(plan, latency, budget, units=settings.units)
         self._note(stats, latency)
         message = (

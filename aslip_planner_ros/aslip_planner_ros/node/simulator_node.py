@@ -127,6 +127,18 @@ PARAMETERS = {
     "ground_damping": (0.0, "true ground damping, nondimensional [m sqrt(g / l0)]"),
     "stiffness": (ModelParams.stiffness, "true leg stiffness, nondimensional"),
     "damping": (ModelParams.damping, "true leg damping, nondimensional"),
+    "goal_ahead": (
+        True,
+        "clock clocked: publish each step's goal on goal as soon as the step before it has "
+        "its answer (the planner prepares towards it); false: the goal only in each request, "
+        "at its apex (a controller that knows no goal ahead)",
+    ),
+    "estimate_noise": (
+        [0.0, 0.0],
+        "std of the apex estimate's error, height [m] and speed [m/s]: each apex the robot "
+        "reports (apex_state, requests) is the true one plus normal noise (seed: seed + 1); "
+        "the simulation runs on from the true one",
+    ),
     "plan_timeout": (60.0, "longest wait for a plan answer [s]"),
     "reask_after": (
         30.0,
@@ -195,6 +207,7 @@ class SimulatorNode(Node):
             text += " = not set)"
             self.declare_parameter(old, unset, ParameterDescriptor(description=text))
         self.units = Units(self.p("leg_length"), self.p("mass"), self.p("gravity"))
+        self._noise = np.random.default_rng(self.p("seed") + 1)
         self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
         self.units.validate()
         self.model.validate()
@@ -204,6 +217,9 @@ class SimulatorNode(Node):
         rate = self.p("rate_factor")
         if not (math.isfinite(rate) and 0.01 <= rate <= 100.0):
             raise ValueError(f"rate_factor must be in [0.01, 100], got {rate}")
+        noise = self.p("estimate_noise")
+        if len(noise) != 2 or not all(math.isfinite(v) and v >= 0.0 for v in noise):
+            raise ValueError(f"estimate_noise must be two stds >= 0 [m, m/s], got {list(noise)}")
         self.schedule = self._goal_schedule()  # SI
         self.terrain = self._terrain()
         for k in range(len(self.p("ground_stiffness"))):
@@ -312,7 +328,8 @@ class SimulatorNode(Node):
                 latency = (got_at - request_at) if got_at is not None else math.nan
                 if answer is not None:
                     arrived = u.from_si((got_at - wall_apex) * rate, "time")
-            self._publish_next_goal(step)
+            if self.p("goal_ahead"):
+                self._publish_next_goal(step)
             new, why = self._usable(answer, apex, goal)
             rec = self._record(step, bump_m, goal, latency, clock="clocked")
             if new is not None:
@@ -353,11 +370,22 @@ class SimulatorNode(Node):
                 wall_apex = time.perf_counter()
         return EXIT_OK
 
+    def _estimate(self, apex) -> tuple:
+        """The apex as the robot reports it: the true one (nondimensional)
+        plus estimate_noise."""
+        std_h, std_v = (float(v) for v in self.p("estimate_noise"))
+        if std_h == 0.0 and std_v == 0.0:
+            return apex
+        u = self.units
+        dh = self._noise.normal(0.0, u.from_si(std_h, "length"))
+        dv = self._noise.normal(0.0, u.from_si(std_v, "speed"))
+        return apex[0] + dh, apex[1] + dv
+
     def _request(self, apex, goal, t_ns, leg):
         """Send the plan request for this apex; a Future of the answer with
         the wall time it came (future.arrived)."""
         goal_msg = convert.apex_msg(*goal, self.units, t_ns)
-        apex_msg = convert.apex_msg(*apex, self.units, t_ns, leg=leg)
+        apex_msg = convert.apex_msg(*self._estimate(apex), self.units, t_ns, leg=leg)
         self.pub_apex.publish(apex_msg)
         self.pub_clock.publish(convert.clock_msg(t_ns))
         future = self.client.call_async(convert.plan_request(apex_msg, goal_msg, self.p("method")))
@@ -533,7 +561,7 @@ class SimulatorNode(Node):
         """The planner's answer for this apex (with the actuator's leg state)
         and goal, both in the request, so the answer cannot belong to another apex."""
         goal_msg = convert.apex_msg(*goal, self.units, t_ns)
-        apex_msg = convert.apex_msg(*apex, self.units, t_ns, leg=leg)
+        apex_msg = convert.apex_msg(*self._estimate(apex), self.units, t_ns, leg=leg)
         self.pub_goal.publish(goal_msg)
         self.pub_apex.publish(apex_msg)
         self.pub_clock.publish(convert.clock_msg(t_ns))

@@ -415,13 +415,16 @@ def solve(
     leg=None,
     step_bounds=None,
     warm_recent=False,
+    factorise=False,
 ) -> dict:
     """A plan dict (with the reason when it is a fallback) or an error dict.
     With step_bounds (height, speed), goals beyond them are planned towards
     through intermediate apexes (core.solve.sequence). With warm_recent, the latest
     solution of the same NLP layout (kept in this process: a prepared step,
     or the step before) is tried as a warm start before the library's
-    entries, and this solve's is kept in turn. With learn, a plan solved
+    entries, and this solve's is kept in turn; with factorise too (a step
+    prepared a step ahead), kept with its KKT matrix factorised, so that a
+    request near its start is answered by chord steps. With learn, a plan solved
     cold is added to the library, whose file a background thread then
     rewrites (atomically), after the answer."""
     from ..core.config import PlannerConfig
@@ -449,6 +452,8 @@ def solve(
         return out
     if warm_recent:
         planner.recent.remember(raw, plan.start, plan.goal)
+        if factorise:
+            planner.factorise(raw, plan.start, plan.goal)
     if learn and not raw.stats.warm_start and lib.serves(cfg):
         lib.add(cfg.method, (*plan.start, *plan.goal), raw, plan)
         state.save_later(lib, library)

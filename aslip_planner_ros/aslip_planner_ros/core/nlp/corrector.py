@@ -24,6 +24,17 @@ far below the square of J's smallest singular value (about 1e-5 on the robust
 problem), so the step is Newton's. Each step is one CasADi call (Jacobian, KKT
 matrix, factorisation, solve, 2-3 ms) where an IPOPT iteration costs 10-13
 ms; from the nearest of a 361-entry library, 3-4 steps (bench/replan_latency.py).
+
+A step prepared a step ahead is answered at its apex, but the apex a robot
+measures is never the one predicted. Preparation also factorises that KKT
+matrix at the prepared solution (NewtonCorrector.factorise, in spare time);
+the request is then answered by chord steps (ChordCorrector: Newton's steps
+with that matrix held, so each is one constraint evaluation and one
+back-substitution). The first chord step from the prepared point with the
+measured apex's parameters is the tangent predictor of parametric
+sensitivity, dx = -J_x^+ J_p dp; the ones after it correct what the
+linearisation left, to the same tol and limits as every other solution
+(acados' real-time iteration splits preparation from feedback the same way).
 """
 
 from __future__ import annotations
@@ -33,6 +44,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import scipy.sparse.linalg as sla
 
 from .problem import violation
 
@@ -54,6 +66,34 @@ MAX_STEP = 1.0
 # Times the inequalities and bounds that a corrected point breaks are added
 # to the held rows (at the limit broken) and the correction goes on.
 ACTIVE_SET_ROUNDS = 1
+# A chord step must shrink the equality residual (max norm) by at least this
+# factor, or the chord corrector gives up (the caller then runs Newton's
+# steps and IPOPT): the contraction rate of chord steps is the distance from
+# the point the matrix was factorised at, so a slow one means a request too
+# far from it for the held matrix to be worth it.
+CHORD_CONTRACTION = 0.5
+# Chord steps at most (PlannerConfig.chord_steps, the same default), about
+# 1 ms each: 100 requests with estimate noise of 5 mm / 0.01 sqrt(g l0) about
+# 10 wide prepared steps mostly took 3-5 to reach tol = 1e-9; the ones that
+# contracted slowly (0.2-0.35 a step, from a residual of 1e-2) ran out of 8
+# steps at 1e-7, where Newton's steps (about 3 ms each) took 4-5.
+CHORD_STEPS = 16
+# Rounds in which the chord steps hold what they broke (an inequality or a
+# bound, at the limit broken): the prepared step's requests that broke one
+# broke 1-2 near-active limits (a ground-force or clearance row of a case).
+CHORD_ROUNDS = 2
+# Relative singular-value cut of the least-squares solve of the held rows'
+# Schur complement (B K^-1 B' + eI, e = REGULARISATION): redundant rows give
+# eigenvalues near e, far below the others' (of order 1).
+SCHUR_RCOND = 1e-10
+# SuperLU's ordering and pivot threshold for the held KKT matrix (symmetric
+# in structure): minimum degree on J'+J with threshold pivoting that prefers
+# the diagonal had a third of the fill of the default column ordering with
+# partial pivoting (1.7e5 against 4.9e5 nonzeros), 12 against 20 ms to
+# factorise, 0.23 against 0.44 ms a solve, the same residuals; no pivoting at
+# all (threshold 0) was unstable on the 1e-14 block.
+CHORD_ORDERING = "MMD_AT_PLUS_A"
+CHORD_PIVOT_THRESHOLD = 0.1
 
 
 @dataclass
@@ -102,6 +142,20 @@ class NewtonCorrector:
             free=free,
         )
         self._g = ca.Function("newton_g", [x, p], [g])
+        self._eq = np.flatnonzero(self.equality)
+        self._kkt_eq = _kkt(x, p, g[eq], [], regularisation, "newton_eq_kkt")
+        self._jac_g = ca.Function("newton_jac_g", [x, p], [ca.jacobian(g, x)])
+        self._n, self.regularisation = n, regularisation
+
+    def factorise(self, x, params) -> ChordCorrector:
+        """The chord corrector of the point x (a solution for params): the
+        KKT matrix of the equality rows, evaluated and factorised there."""
+        t0 = time.perf_counter()
+        kkt = self._kkt_eq(x, params).sparse().tocsc()
+        lu = sla.splu(kkt, permc_spec=CHORD_ORDERING, diag_pivot_thresh=CHORD_PIVOT_THRESHOLD)
+        jac = self._jac_g(x, params).sparse().tocsr()  # every row: the border of held limits
+        x0 = np.asarray(x, float).copy()
+        return ChordCorrector(self, x0, lu, jac, time.perf_counter() - t0)
 
     def violation(self, x, g) -> float:
         return violation(x, g, self.lbx, self.ubx, self.lbg, self.ubg)
@@ -157,6 +211,120 @@ class NewtonCorrector:
     def _result(self, x, g, steps, t0, tol) -> Correction:
         viol = self.violation(x, g)
         return Correction(x, viol <= tol, steps, viol, time.perf_counter() - t0)
+
+
+class ChordCorrector:
+    """Chord steps from a solution x0 with the KKT matrix factorised there
+    (NewtonCorrector.factorise): the feedback phase of a prepared step.
+
+    An inequality or bound that the steps break is then held at the limit it
+    broke, as the Newton corrector holds it, without a new factorisation: the
+    held rows A (their Jacobian rows at x0, unit rows for bounds) border the
+    factorised matrix K, and the bordered system [[K, B'], [B, -eI]] (B = [A,
+    0]) is solved through K and the small Schur complement B K^-1 B' + eI (one
+    solve with K per held row, once per round)."""
+
+    def __init__(self, newton: NewtonCorrector, x0: np.ndarray, lu, jac, factorise_s: float):
+        self.newton, self.x0, self._lu, self._jac = newton, x0, lu, jac
+        self.factorise_s = factorise_s  # preparation time [s]
+
+    def correct(self, params, tol: float, max_steps: int = CHORD_STEPS, stop=None) -> Correction:
+        """Chord steps from x0 for params until every constraint and bound
+        holds within tol (success), a step shrinks the residual of the held
+        rows by less than CHORD_CONTRACTION, max_steps, or stop() says so; an
+        inequality or bound broken when the held rows hold is held at its
+        limit from there (CHORD_ROUNDS times at most)."""
+        t0 = time.perf_counter()
+        nw = self.newton
+        x = self.x0.copy()
+        g = np.asarray(nw._g(x, params)).ravel()
+        steps = 0
+        rows, cols = np.zeros(0, int), np.zeros(0, int)  # held inequality rows, bounds
+        row_target, col_target = np.zeros(0), np.zeros(0)
+        border = None
+        for held_round in range(CHORD_ROUNDS + 1):
+            res = _held_residual(nw, x, g, rows, row_target, cols, col_target)
+            size = float(np.max(np.abs(res), initial=0.0))
+            while size > tol and steps < max_steps and not (stop is not None and stop()):
+                dx = self._step(res, border)
+                steps += 1
+                if not np.max(np.abs(dx), initial=0.0) <= MAX_STEP:
+                    return self._result(x, g, steps, t0, tol)
+                x_t = x + dx
+                g_t = np.asarray(nw._g(x_t, params)).ravel()
+                res_t = _held_residual(nw, x_t, g_t, rows, row_target, cols, col_target)
+                size_t = float(np.max(np.abs(res_t), initial=0.0))
+                if not size_t <= CHORD_CONTRACTION * size:
+                    if size_t < size:  # keep the better point, then give up
+                        x, g = x_t, g_t
+                    return self._result(x, g, steps, t0, tol)
+                x, g, res, size = x_t, g_t, res_t, size_t
+            if size > tol or nw.violation(x, g) <= tol or held_round == CHORD_ROUNDS:
+                break
+            # Hold what the point breaks at the limit it breaks.
+            low, high = g < nw.lbg - tol, g > nw.ubg + tol
+            broke = np.flatnonzero(low | high)
+            rows = np.concatenate([rows, broke])
+            row_target = np.concatenate([row_target, np.where(low, nw.lbg, nw.ubg)[broke]])
+            below, above = x < nw.lbx - tol, x > nw.ubx + tol
+            out = np.flatnonzero(below | above)
+            cols = np.concatenate([cols, out])
+            col_target = np.concatenate([col_target, np.where(below, nw.lbx, nw.ubx)[out]])
+            border = self._border(rows, cols)
+            if border is None:
+                break
+        return self._result(x, g, steps, t0, tol)
+
+    def _step(self, res, border):
+        """The chord step for the held rows' residual res (the equality rows
+        first, then the border's rows)."""
+        n, m_eq = self.newton._n, len(self.newton._eq)
+        rhs = np.concatenate([np.zeros(n), -res[:m_eq]])
+        w = self._lu.solve(rhs)
+        if border is not None:
+            a, k_inv_bt, schur = border
+            # Held rows are often redundant (the profile's set point held at its
+            # bound in each case that samples it): a least-squares solve of the
+            # complement takes the consistent part; an inconsistent one does
+            # not contract, and the steps give up.
+            v = np.linalg.lstsq(schur, a @ w[:n] + res[m_eq:], rcond=SCHUR_RCOND)[0]
+            w = w - k_inv_bt @ v
+        return w[:n]
+
+    def _border(self, rows, cols):
+        """(A, K^-1 B', Schur complement) of the held rows, or None when the
+        complement is not finite."""
+        n, m_eq = self.newton._n, len(self.newton._eq)
+        a = np.zeros((len(rows) + len(cols), n))
+        if len(rows):
+            a[: len(rows)] = self._jac[rows].toarray()
+        a[np.arange(len(rows), len(rows) + len(cols)), cols] = 1.0
+        bt = np.vstack([a.T, np.zeros((m_eq, a.shape[0]))])
+        k_inv_bt = self._lu.solve(bt)
+        schur = a @ k_inv_bt[:n] + self.newton.regularisation * np.eye(a.shape[0])
+        if not np.isfinite(schur).all():
+            return None
+        return a, k_inv_bt, schur
+
+    def _result(self, x, g, steps, t0, tol) -> Correction:
+        viol = self.newton.violation(x, g)
+        return Correction(x, viol <= tol, steps, viol, time.perf_counter() - t0)
+
+
+def _held_residual(nw, x, g, rows, row_target, cols, col_target) -> np.ndarray:
+    """The residual of the equality rows, then of the held inequality rows
+    and bounds (value minus the limit held)."""
+    return np.concatenate([g[nw._eq] - nw.lbg[nw._eq], g[rows] - row_target, x[cols] - col_target])
+
+
+def _kkt(x, p, residual, extra, regularisation, name):
+    """An SX function (x, p) -> the quasi-definite KKT matrix of the
+    minimum-norm Newton step on residual (module docstring)."""
+    n, m = x.numel(), residual.numel()
+    jac = ca.jacobian(residual, x)
+    hold = regularisation * ca.DM.ones(m)
+    kkt = ca.blockcat([[ca.SX.eye(n), jac.T], [jac, -ca.diag(hold)]])
+    return ca.Function(name, [x, p, *extra], [kkt])
 
 
 def _direction(x, p, residual, extra, P, regularisation, name, rows=None, free=None):

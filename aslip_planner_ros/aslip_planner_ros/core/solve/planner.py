@@ -69,6 +69,18 @@ class Planner:
         with ipopt.using(self.solvers):
             solver.prepare(config, library, leg_states, warm)
 
+    def factorise(self, raw, start, goal) -> float:
+        """Keep raw (a solution of an NLP without cost, of a step from start
+        to goal) with its KKT matrix factorised, for the chord steps that
+        answer requests near it (recent.RecentSolutions.factorised_for); the
+        seconds it took (0 where the NLP has a cost: no chord steps there)."""
+        if raw.problem.has_cost or raw.problem.config.chord_steps == 0:
+            return 0.0
+        with ipopt.using(self.solvers):
+            chord = ipopt.corrector_for(raw.problem.config).factorise(raw.x, raw.params)
+        self.recent.keep_factorised(raw, start, goal, chord)
+        return chord.factorise_s
+
     def prepare_once(self, config=None) -> None:
         """prepare, unless this planner has done it for config's solvers (and
         kept them)."""

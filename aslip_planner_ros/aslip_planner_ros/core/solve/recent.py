@@ -9,6 +9,8 @@ either does).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from ..config import PlannerConfig
 from .library import LibraryEntry
 
@@ -18,10 +20,29 @@ from .library import LibraryEntry
 # apex error of 0.19 l0 (soft ground, height-only cases) ran IPOPT for over a
 # minute where a cold solve from the case-by-case seed converged at once.
 NEAR = (0.1, 0.45)
+# A factorised step (Factorised) answers a request whose start and goal lie
+# this close to its own, per component (height [l0], speed [sqrt(g l0)]):
+# estimate noise and the errors a plan passes on are within it; chord steps
+# from farther contract too slowly to beat Newton's (corrector.CHORD_CONTRACTION
+# ends them where they do).
+CHORD_NEAR = (0.05, 0.1)
+# Factorised steps kept (the chain prepared ahead, and a stand-by).
+FACTORISED = 4
 
 
 def _near(a, b) -> bool:
     return all(abs(x - y) <= lim for x, y, lim in zip(a, b, NEAR + NEAR))
+
+
+@dataclass
+class Factorised:
+    """A solution with the KKT matrix of its equality rows factorised there
+    (corrector.ChordCorrector): the feedback phase of a prepared step."""
+
+    structure: tuple  # PlannerConfig.structure_key() of its NLP
+    key: tuple  # (start height, speed, goal height, speed)
+    span: float  # its control span (an NLP parameter)
+    chord: object  # corrector.ChordCorrector
 
 
 def _layout(config: PlannerConfig) -> tuple:
@@ -33,6 +54,7 @@ class RecentSolutions:
     def __init__(self, library=None):
         self.library = library  # a GaitLibrary, or None
         self._last: dict = {}  # layout -> LibraryEntry (key: its start and goal)
+        self._factorised: list = []  # Factorised, latest first, at most FACTORISED
 
     def __len__(self) -> int:
         return len(self._last)
@@ -44,6 +66,25 @@ class RecentSolutions:
         span = float(raw.problem.param(raw.params, "span"))
         key = (*start, *goal)
         self._last[_layout(config)] = LibraryEntry(key, raw.x, raw.lam_x, raw.lam_g, span)
+
+    def keep_factorised(self, raw, start, goal, chord) -> None:
+        """Keep chord (raw's ChordCorrector) for requests near start, goal."""
+        config = raw.problem.config
+        span = float(raw.problem.param(raw.params, "span"))
+        entry = Factorised(config.structure_key(), (*start, *goal), span, chord)
+        self._factorised = [entry, *self._factorised][:FACTORISED]
+
+    def factorised_for(self, config: PlannerConfig, start, goal) -> Factorised | None:
+        """The kept factorised step of config's NLP nearest to (start, goal),
+        within CHORD_NEAR; None when there is none."""
+        key, structure = (*start, *goal), config.structure_key()
+        near = [
+            f
+            for f in self._factorised
+            if f.structure == structure
+            and all(abs(a - b) <= lim for a, b, lim in zip(f.key, key, CHORD_NEAR + CHORD_NEAR))
+        ]
+        return min(near, key=lambda f: max(abs(a - b) for a, b in zip(f.key, key)), default=None)
 
     def serves(self, config: PlannerConfig) -> bool:
         own = _layout(config) in self._last

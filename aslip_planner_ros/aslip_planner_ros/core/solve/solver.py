@@ -46,6 +46,8 @@ __all__ = [
 # one that did not reach a solution.
 NEWTON = "newton"
 NEWTON_STOPPED = "Newton_Stopped"
+# Status of a request solved by chord steps from a factorised prepared step.
+CHORD_SOLVED = "Chord_Solved"
 # Library entries the corrector starts from, nearest first, before any IPOPT
 # run. 200 wide requests, the 361-entry library: the nearest entry's
 # correction solved 173-180 of them, the next five the rest; a correction that
@@ -186,6 +188,9 @@ def _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset=True)
 
 
 def _solve(config, start, goal, library, deadline, leg=None):
+    raw = _chord_solve(config, start, goal, library, deadline, leg)
+    if raw is not None:
+        return finish(config, raw, start, goal), raw
     if library is not None and library.serves(config):
         entries = library.nearest(config.method, start, goal, config=config)
         near = []
@@ -264,9 +269,27 @@ def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None, leg=
     return raw
 
 
+def _chord_solve(config, start, goal, library, deadline, leg=None) -> RawSolution | None:
+    """The request's solution by chord steps from a factorised step near it
+    (Planner.factorise; the feedback phase of a step prepared a step ahead),
+    or None: none kept, config.chord_steps 0, or the steps found no solution
+    (the caller's warm starts follow, on what is left of the deadline)."""
+    factorised_for = getattr(library, "factorised_for", None)
+    if config.chord_steps == 0 or factorised_for is None:
+        return None
+    near = factorised_for(config, start, goal)
+    if near is None:
+        return None
+    params = make_params(config, start, goal, span=near.span, leg=leg or FREE_LEG)
+    stop = lambda: deadline.passed() or ipopt.stop_requested()  # noqa: E731
+    fix = near.chord.correct(params, config.tol, config.chord_steps, stop=stop)
+    if not fix.success:
+        return None
+    return _corrected(config, params, fix, True, CHORD_SOLVED)
+
+
 def _correct(config, params, x0, deadline: Deadline) -> RawSolution:
-    """The Newton corrector's result as a RawSolution: an NLP without cost, so
-    a feasible point has objective 0 and zero multipliers."""
+    """The Newton corrector's result as a RawSolution."""
     corrector = ipopt.corrector_for(config)
     fix = corrector.correct(
         x0,
@@ -279,9 +302,16 @@ def _correct(config, params, x0, deadline: Deadline) -> RawSolution:
     # solve's success asks: a solution all the same (ipopt.FEASIBLE_AT_DEADLINE).
     at_deadline = not fix.success and deadline.passed() and fix.violation < SOLVED_VIOLATION
     status = FEASIBLE_STOP if fix.success else NEWTON_STOPPED
+    status = FEASIBLE_AT_DEADLINE if at_deadline else status
+    return _corrected(config, params, fix, fix.success or at_deadline, status)
+
+
+def _corrected(config, params, fix, success: bool, status: str) -> RawSolution:
+    """A corrector's result (corrector.Correction) as a RawSolution: an NLP
+    without cost, so a feasible point has objective 0 and zero multipliers."""
     stats = SolverStats(
-        success=fix.success or at_deadline,
-        status=FEASIBLE_AT_DEADLINE if at_deadline else status,
+        success=success,
+        status=status,
         iterations=fix.steps,
         wall_time=fix.wall_time,
         constraint_violation=fix.violation,
