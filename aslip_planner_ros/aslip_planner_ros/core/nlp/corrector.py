@@ -143,7 +143,9 @@ class NewtonCorrector:
         )
         self._g = ca.Function("newton_g", [x, p], [g])
         self._eq = np.flatnonzero(self.equality)
-        self._kkt_eq = _kkt(x, p, g[eq], [], regularisation, "newton_eq_kkt")
+        jac_eq = ca.jacobian(g[eq], x)
+        hold_eq = regularisation * ca.DM.ones(len(eq))
+        self._kkt_eq = ca.Function("newton_eq_kkt", [x, p], [_kkt_matrix(jac_eq, hold_eq)])
         self._jac_g = ca.Function("newton_jac_g", [x, p], [ca.jacobian(g, x)])
         self._n, self.regularisation = n, regularisation
 
@@ -317,14 +319,10 @@ def _held_residual(nw, x, g, rows, row_target, cols, col_target) -> np.ndarray:
     return np.concatenate([g[nw._eq] - nw.lbg[nw._eq], g[rows] - row_target, x[cols] - col_target])
 
 
-def _kkt(x, p, residual, extra, regularisation, name):
-    """An SX function (x, p) -> the quasi-definite KKT matrix of the
-    minimum-norm Newton step on residual (module docstring)."""
-    n, m = x.numel(), residual.numel()
-    jac = ca.jacobian(residual, x)
-    hold = regularisation * ca.DM.ones(m)
-    kkt = ca.blockcat([[ca.SX.eye(n), jac.T], [jac, -ca.diag(hold)]])
-    return ca.Function(name, [x, p, *extra], [kkt])
+def _kkt_matrix(jac, hold):
+    """The quasi-definite KKT matrix [[I, J'], [J, -diag(hold)]] of the
+    minimum-norm Newton step (module docstring)."""
+    return ca.blockcat([[ca.SX.eye(jac.size2()), jac.T], [jac, -ca.diag(hold)]])
 
 
 def _direction(x, p, residual, extra, P, regularisation, name, rows=None, free=None):
@@ -337,8 +335,7 @@ def _direction(x, p, residual, extra, P, regularisation, name, rows=None, free=N
     if free is not None:
         jac = jac @ ca.diag(free)
         hold = regularisation * rows + (1 - rows)  # a row left out gets y = 0
-    kkt = ca.blockcat([[ca.SX.eye(n), jac.T], [jac, -ca.diag(hold)]])
-    kkt_fun = ca.Function(f"{name}_kkt", [x, p, *extra], [residual, kkt])
+    kkt_fun = ca.Function(f"{name}_kkt", [x, p, *extra], [residual, _kkt_matrix(jac, hold)])
     X = ca.MX.sym("x", n)
     E = [ca.MX.sym(f"e{i}", e.numel()) for i, e in enumerate(extra)]
     res, K = kkt_fun(X, P, *E)
