@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlanStatistics.msg"
   "msg/PlanFeedback.msg"
   "msg/StepResult.msg"
+  "msg/PreparedStep.msg"
   "srv/PlanStep.srv"
   "action/PlanStep.action"
   DEPENDENCIES builtin_interfaces std_msgs trajectory_msgs action_msgs

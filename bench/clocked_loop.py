@@ -18,9 +18,12 @@ true one plus normal errors of std H [m] and V [m/s] (the simulator's
 estimate_noise; l0 = 1 m, g = 9.81, so 0.01 m/s is 0.0032 sqrt(g l0)); one run
 per pair given, e.g. --noise 0 0 0.005 0.0313. --set and --sim set planner
 and simulator parameters of every run (e.g. --set chord_steps=0, --sim
-goal_ahead=false: each goal only in its request, none published ahead).
+goal_ahead=false: each goal only in its request, none published ahead;
+--sim answer_loss=0.2 run_prepared=false: a fifth of the answers lost, and no
+prepared step run in their place).
 
-Prints per mode: late steps, steps without a new plan, falls, the latency at
+Prints per mode: late steps, steps without a new plan (and of those, the
+steps that ran the planner's prepared step from the apex: run_prepared), falls, the latency at
 the apex (median / p95 / max, the simulator's call), answers by source, the
 largest set-point jump at a handover (all, and of prepared answers in force
 while their set point still rested), prepared answers in force only after
@@ -84,7 +87,8 @@ def run_mode(
 def line(name: str, c: dict) -> str:
     sources = " ".join(f"{k}={v}" for k, v in sorted(c["sources"].items()))
     return (
-        f"{name:<30} {c['steps']:>5} {c['late']:>4} {c['no_plan']:>7} {c['falls']:>5} "
+        f"{name:<30} {c['steps']:>5} {c['late']:>4} {c['no_plan']:>7} "
+        f"{c.get('no_plan_prepared', 0):>8} {c['falls']:>5} "
         f"{1e3 * c['latency_median_s']:>8.1f} {1e3 * c['latency_p95_s']:>8.1f} "
         f"{1e3 * c['latency_max_s']:>8.1f} {c['largest_jump_m']:>9.1e} "
         f"{c['largest_unflagged_jump_m']:>9.1e} {c['prepared_after_rest']:>5} "
@@ -141,7 +145,7 @@ def main():
     params, sim_set = _assignments(ns.set, "--set"), _assignments(ns.sim, "--sim")
     runs = [(m, hog, nz) for nz in noises for hog in ns.hog for m in ns.modes]
     print(
-        f"{'mode':<30} {'steps':>5} {'late':>4} {'no plan':>7} {'falls':>5} "
+        f"{'mode':<30} {'steps':>5} {'late':>4} {'no plan':>7} {'ran prep':>8} {'falls':>5} "
         f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'jump':>9} {'jump prep':>9} "
         f"{'moved':>5} {'height e':>9} {'speed e':>9}  answers   (ms, m, m/s)",
         flush=True,

@@ -22,6 +22,7 @@ float64 max_compression       # largest spring compression [m]
 float64 latency               # simulator: plan call until both trajectories arrived [s]
 # Clocked runs (simulator parameter clock: clocked), robot time since the apex [s]:
 bool late                     # no new plan was in force at touchdown
+bool ran_prepared             # no answer in force at the apex: the step ran the planner's prepared_step from it
 float64 plan_arrival          # when the answer was in force (NaN: it never was in this step)
 float64 plan_rest_until       # the new plan's set point rests at its start state until then (NaN: none)
 float64 deadline              # the touchdown that happened

@@ -12,8 +12,13 @@ its rate [m/s]) at `rate` Hz. Only rclpy and the generated message types are
 used, as in a controller of another package.
 
 What it does with each error code follows the README's table "Errors: what
-a caller does": it keeps following the plan it has (the planner's plans end
-in a braking tail and a held leg) and asks again at the next apex.
+a caller does": it keeps following the plan it has and asks again at the next
+apex. An answer that has not come by the next apex (late, or lost on the way)
+does not leave the leg on the held set point: the planner publishes the step
+it prepared after each answer on `prepared_step` (latched), and at an apex
+the controller starts that step when it follows the plan in force (`follows`
+is that plan's apex stamp) and the apex is within its tolerances of its
+`start`; the answer, when it comes, takes over.
 """
 
 from __future__ import annotations
@@ -22,10 +27,10 @@ import bisect
 import math
 
 import rclpy
-from aslip_planner_interfaces.msg import ApexState
+from aslip_planner_interfaces.msg import ApexState, PreparedStep
 from aslip_planner_interfaces.srv import PlanStep
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -92,11 +97,21 @@ class LegController(Node):
         self.plan = self.create_client(PlanStep, "plan")
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(ApexState, "apex_state", self.on_apex, reliable)
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.prepared: PreparedStep | None = None
+        self.create_subscription(PreparedStep, "prepared_step", self.on_prepared, latched)
         self.command = self.create_publisher(JointState, "leg_command", 10)
         self.follower: SetpointFollower | None = None
         self.origin: Time | None = None  # the plan's apex stamp
         self.last_code = ""  # the name of the last answer's error code
         self.create_timer(1.0 / rate, self.on_tick)
+
+    def on_prepared(self, msg: PreparedStep) -> None:
+        self.prepared = msg
 
     def on_apex(self, apex: ApexState) -> None:
         request = PlanStep.Request()
@@ -107,6 +122,17 @@ class LegController(Node):
         # The leg state commanded now, so the plan continues it (NaN: none yet,
         # the planner chooses the first set point).
         start.leg_setpoint, start.leg_setpoint_rate = self.leg_now(apex.header.stamp)
+        # Run the step prepared after the plan in force from this apex until
+        # the answer comes: it starts at rest where that plan holds the leg.
+        prepared = self.prepared
+        if prepared is not None and self.origin is not None:
+            near = (
+                abs(apex.height - prepared.start.height) <= prepared.height_tolerance
+                and abs(apex.speed - prepared.start.speed) <= prepared.speed_tolerance
+            )
+            if near and Time.from_msg(prepared.follows) == self.origin:
+                self.follower = SetpointFollower(prepared.setpoint)
+                self.origin = Time.from_msg(apex.header.stamp)
         goal = ApexState()
         goal.header.frame_id = apex.header.frame_id
         goal.height, goal.speed = self.goal_height, self.goal_speed
@@ -123,8 +149,11 @@ class LegController(Node):
         response = future.result()
         self.last_code = CODE_NAMES.get(response.error_code, str(response.error_code))
         if response.error_code == PlanStep.Response.SUCCESS:
+            stamp = Time.from_msg(response.apex_stamp)
+            if self.origin is not None and stamp < self.origin:
+                return  # the answer for an apex already passed: a newer plan runs
             self.follower = SetpointFollower(response.setpoint)
-            self.origin = Time.from_msg(response.apex_stamp)
+            self.origin = stamp
         elif self.last_code in RETRY_NEXT_APEX:
             self.get_logger().warning(f"{response.message}: following the plan in force")
         else:

@@ -23,6 +23,7 @@ fields:
   max_compression: {meaning: largest spring compression of the simulated stance, units: m}
   latency: {meaning: the plan call as the simulator saw it, units: s}
   late: {meaning: "clocked runs: no new plan was in force at this step's touchdown", units: "-"}
+  ran_prepared: {meaning: "clocked runs: no answer was in force at the apex, and the step ran the planner's prepared_step (the step prepared after the plan in force) from it (simulator parameter run_prepared)", units: "-"}
   plan_arrival: {meaning: "clocked runs: robot time since the apex at which the answer took over (NaN: it never did in this step)", units: s}
   plan_rest_until: {meaning: "clocked runs: robot time since the apex until which the new plan's set point rests at its start state; an answer in force by then takes over without a jump (NaN: none, or it never moves)", units: s}
   deadline: {meaning: "clocked runs: robot time since the apex of the touchdown that happened", units: s}

@@ -72,7 +72,7 @@ class PlannerClient:
     def __init__(self, name="aslip_test_client"):
         import rclpy
         from aslip_planner_interfaces.action import PlanStep as PlanStepAction
-        from aslip_planner_interfaces.msg import ApexState
+        from aslip_planner_interfaces.msg import ApexState, PreparedStep
         from aslip_planner_interfaces.srv import PlanStep
         from diagnostic_msgs.msg import DiagnosticArray
         from lifecycle_msgs.srv import ChangeState, GetState
@@ -104,6 +104,8 @@ class PlannerClient:
         self.node.create_subscription(
             JointTrajectory, "touchdown_schedule", self.touchdowns.append, latched
         )
+        self.prepared = []  # prepared_step messages
+        self.node.create_subscription(PreparedStep, "prepared_step", self.prepared.append, latched)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)

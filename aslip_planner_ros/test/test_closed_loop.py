@@ -83,6 +83,9 @@ def test_bag_has_every_topic_and_its_plans_are_the_core_plans(loops):
     res = loops["robust"]
     contents = read_bag(res.bag)
     for topic in TOPICS:
+        if topic == "/prepared_step":  # prepare_next false here: nothing is prepared
+            assert contents.topics.get(topic, 0) == 0
+            continue
         assert contents.topics.get(topic, 0) > 0, topic
     # One plan per apex, stamped with it.
     apex_stamps = {stamp for stamp, _ in contents.apex_states}
@@ -247,6 +250,46 @@ def test_combined_cases_on_mixed_ground_with_soft_patches(tmp_path):
     assert combined["planning_failures"] == 0 and combined["soft_steps"] == 3
     assert height["falls"] > 0 or combined["soft_median"] < height["soft_median"], got
     assert combined["rigid_max"] < 1e-2, combined
+
+
+def test_a_robot_whose_answers_are_lost_runs_the_steps_prepared_after_them(tmp_path):
+    """Every answer after the first is lost on the way (the simulator's
+    answer_loss 1; the planner answers each request, the robot never sees
+    one): at each apex the robot runs the step the planner published on
+    prepared_step after the plan in force, from its true apex, over ground
+    offsets of +-0.05 and a goal change published ahead. Without it the held
+    set point falls within a step (bench/clocked_loop.py --sim answer_loss=1.0
+    run_prepared=false)."""
+    sim = {
+        "clock": "clocked",
+        "steps": 16,
+        "bump_mode": "uniform",
+        "bump_range": [-0.05, 0.05],
+        "seed": 7,
+        "goal_mode": "schedule",
+        "goal_schedule": [6.0, 1.1, 0.9 * V, 10.0, 1.15, 1.1 * V],
+        "answer_loss": 1.0,
+        "publish_rate": 100.0,
+    }
+    res = run_closed_loop(
+        tmp_path, {"time_budget": 0.0}, sim, domain=domain_for_tests(17), timeout=300
+    )
+    assert res.exit_code == 0, _logs(res)
+    steps = res.steps
+    assert len(steps) == 16 and all(s.success for s in steps), _logs(res)
+    assert all(s.ran_prepared and s.source is None for s in steps[1:]), [
+        (s.step, s.ran_prepared, s.source) for s in steps
+    ]
+    # Each ran from the apex the step before reached, which its prediction
+    # matches (the robust cases reach the goal on any offset): its own goal met.
+    h, v = _nondim_errors(steps)
+    assert h.max() < 1e-3 and v.max() < 1e-3, (h.max(), v.max())
+    # The bag holds each prepared step (the recorder's topics).
+    assert read_bag(res.bag).topics.get("/prepared_step", 0) >= 15
+    # The new goal, published ahead, was prepared and reached.
+    last = steps[-1]
+    assert last.apex_speed_mps == pytest.approx(1.1 * V, abs=1e-2), last
+    assert last.apex_height_m == pytest.approx(1.15, abs=1e-2), last
 
 
 def test_clocked_loop_with_preparation_is_never_late(tmp_path):

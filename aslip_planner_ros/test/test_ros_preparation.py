@@ -91,6 +91,31 @@ def test_the_next_step_is_prepared_and_answered_at_once(planner):
     assert second.apex_stamp.sec == 6 and second.setpoint.header.stamp.sec == 6
     assert second.setpoint.points[0].positions[0] == pytest.approx(leg[0], abs=1e-9)
     assert took < 1.0, took  # no solve in the answer (a solve is 50 ms or more)
+    # The step it answered was published on prepared_step before, after the
+    # first answer, for a robot whose answer is late or lost: the same plan.
+    after_first = [m for m in client.prepared if m.follows == first.apex_stamp]
+    assert after_first, [m.follows for m in client.prepared]
+    ran = after_first[-1]
+    assert ran.statistics.source == "prepared" and ran.statistics.robust
+    assert (ran.start.height, ran.start.speed) == pytest.approx(
+        (s.step_goal_height, s.step_goal_speed), abs=1e-4
+    )
+    assert (ran.start.leg_setpoint, ran.start.leg_setpoint_rate) == pytest.approx(leg, abs=1e-9)
+    assert (ran.goal.height, ran.goal.speed) == pytest.approx((goal.height, goal.speed))
+    assert (ran.height_tolerance, ran.speed_tolerance) == pytest.approx((0.05, 0.05 * V))
+    # Stamped with the predicted time of its apex: the first's, a step later.
+    assert 5.2 < ran.header.stamp.sec + 1e-9 * ran.header.stamp.nanosec < 6.5
+    assert ran.setpoint.header.stamp.sec == 0 and ran.setpoint.header.stamp.nanosec == 0
+    assert [p.positions[0] for p in ran.setpoint.points] == [
+        p.positions[0] for p in second.setpoint.points
+    ]
+    assert [p.positions[0] for p in ran.touchdown.points] == [
+        p.positions[0] for p in second.touchdown.points
+    ]
+    # After the second answer, the step after it (when solved) follows it.
+    assert wait_until(lambda: client.prepared[-1].follows == second.apex_stamp, timeout=30), [
+        m.follows for m in client.prepared
+    ]
     # An apex 2 cm off the prediction: solved for the request, warm.
     s3 = second.statistics
     off = _apex(s3.step_goal_height + 0.02, s3.step_goal_speed, 7_000_000_000, _held_leg(second))
@@ -223,4 +248,64 @@ def test_a_request_not_planned_in_time_gets_the_step_prepared_for_its_apex(plann
     off = _apex(s.step_goal_height + 0.1, s.step_goal_speed, 20_000_000_000, _held_leg(fourth))
     res = client.call(off, far, time_budget=[0.3])
     assert code_name(res) == "TIMEOUT", res.message
+    assert proc.poll() is None
+
+
+def test_the_example_controller_runs_the_prepared_step_when_no_answer_comes(planner):
+    """examples/leg_controller.py: an apex, its answer followed; at the next
+    apex the request is lost (a client no server answers), and the controller
+    runs the step the planner published on prepared_step after that answer,
+    from the apex, starting where the answered plan holds the leg."""
+    import importlib.util
+    import threading
+    from pathlib import Path
+
+    from aslip_planner_interfaces.srv import PlanStep
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.time import Time
+
+    client, proc, _ = planner
+    path = Path(__file__).resolve().parents[1] / "examples" / "leg_controller.py"
+    spec = importlib.util.spec_from_file_location("leg_controller", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    controller = example.LegController()
+    lost = controller.create_client(PlanStep, "plan_lost_on_the_way")  # no server
+    executor = SingleThreadedExecutor()
+    executor.add_node(controller)
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.02)
+
+    spinner = threading.Thread(target=spin)
+    spinner.start()
+    try:
+        assert controller.plan.wait_for_service(timeout_sec=10)
+        assert wait_until(lambda: client.pub_state.get_subscription_count() >= 2)
+        stamp = 30_000_000_000
+        client.pub_state.publish(PlannerClient.apex(1.1, V, stamp_ns=stamp))
+        assert wait_until(lambda: controller.follower is not None, timeout=60), controller.last_code
+        assert controller.last_code == "SUCCESS" and controller.origin.nanoseconds == stamp
+        answered = controller.follower
+        assert wait_until(
+            lambda: (
+                controller.prepared is not None
+                and Time.from_msg(controller.prepared.follows) == controller.origin
+            ),
+            timeout=60,
+        )
+        prepared = [p.positions[0] for p in controller.prepared.setpoint.points]
+        controller.plan = lost
+        nxt = stamp + 700_000_000
+        client.pub_state.publish(PlannerClient.apex(1.1, V, stamp_ns=nxt))
+        assert wait_until(lambda: controller.origin.nanoseconds == nxt, timeout=10)
+        assert controller.follower is not answered and controller.follower.r == prepared
+        held = answered.sample(answered.t[-1])[0]
+        assert controller.follower.sample(0.0)[0] == pytest.approx(held, abs=1e-9)
+    finally:
+        stop.set()
+        spinner.join(5)
+        controller.destroy_node()
     assert proc.poll() is None

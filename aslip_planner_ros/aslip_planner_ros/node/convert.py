@@ -13,7 +13,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from aslip_planner_interfaces.action import PlanStep as PlanStepAction
-from aslip_planner_interfaces.msg import ApexState, PlanFeedback, PlanStatistics, StepResult
+from aslip_planner_interfaces.msg import (
+    ApexState,
+    PlanFeedback,
+    PlanStatistics,
+    PreparedStep,
+    StepResult,
+)
 from aslip_planner_interfaces.srv import PlanStep
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -275,6 +281,7 @@ def step_result_msg(rec, stamp_ns: int, answer=None) -> StepResult:
         setattr(msg, field, math.nan if value is None else float(value))
     msg.latency = float(rec.latency_s)
     msg.late = bool(rec.late)
+    msg.ran_prepared = bool(rec.ran_prepared)
     if answer is not None:
         msg.error_code, msg.planner_message = answer.error_code, answer.message
         msg.planner = answer.statistics
@@ -415,6 +422,29 @@ def plan_from_messages(
     plan = Plan("from_messages", tuple(start), tuple(goal), sp, td, config={"model": model or {}})
     plan.check()
     return plan
+
+
+def prepared_step_msg(
+    prediction, plan: Plan, setpoint, touchdown, follows: Time, frame: str, units: Units, tol
+) -> PreparedStep:
+    """The step prepared after the answer stamped follows (a
+    core.clock.prediction.Prediction and its solved plan, with the plan's two
+    trajectories as built for an answer), to be run from an apex within tol
+    (a Tolerance, nondimensional) of its start: header.stamp is the predicted
+    time of its apex (follows + the nominal case's step), its times run from
+    there."""
+    msg = PreparedStep(follows=follows, setpoint=setpoint, touchdown=touchdown)
+    msg.height_tolerance = float(units.to_si(tol.height, "length"))
+    msg.speed_tolerance = float(units.to_si(tol.speed, "speed"))
+    step_s = float(units.to_si(plan.nominal.duration, "time")) if plan.cases else 0.0
+    msg.header.stamp = ns_to_stamp(stamp_to_ns(follows) + int(round(step_s * 1e9)))
+    msg.header.frame_id = frame
+    msg.start = apex_msg(*prediction.start, units, 0, frame, leg=prediction.leg)
+    msg.start.header.stamp = msg.header.stamp
+    msg.goal = apex_msg(*prediction.goal, units, 0, frame)
+    stats = statistics_msg(plan, 0.0, None, units=units)
+    msg.statistics = mark_source(stats, "prepared", (), units)
+    return msg
 
 
 def clock_msg(stamp_ns: int) -> Clock:

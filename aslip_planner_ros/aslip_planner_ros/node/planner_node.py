@@ -27,7 +27,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 from aslip_planner_interfaces.action import PlanStep as PlanStepAction
-from aslip_planner_interfaces.msg import ApexState, PlanStatistics
+from aslip_planner_interfaces.msg import ApexState, PlanStatistics, PreparedStep
 from aslip_planner_interfaces.srv import PlanStep
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -184,6 +184,15 @@ class PlannerNode(LifecycleNode):
         # seconds, and these are the plans the node still holds.
         self._spares: list[Preparation] = []
         self._answers = 0  # plans answered so far (a preparation is for the latest)
+        # The latest answer's (apex_stamp, frame): the step prepared after it
+        # is published on prepared_step once solved, for a robot whose answer
+        # is late or lost (_publish_prepared); _chain_for: the answer the
+        # chain has been set up after (_prepare_soon), _published: the
+        # preparation last published.
+        self._follows = None
+        self._frame = ""  # the latest request's start frame
+        self._chain_for = 0
+        self._published: Preparation | None = None
         self._health = Health()
         self._last = {}
         self._configuring = False  # a configure through change_state awaits its warm-up
@@ -195,6 +204,7 @@ class PlannerNode(LifecycleNode):
         self.create_subscription(ApexState, "goal", self._on_goal, STATE_QOS)
         self._pub_setpoint = self.create_publisher(JointTrajectory, "setpoint_trajectory", LATCHED)
         self._pub_touchdown = self.create_publisher(JointTrajectory, "touchdown_schedule", LATCHED)
+        self._pub_prepared = self.create_publisher(PreparedStep, "prepared_step", LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self.create_service(
             PlanStep, "plan", self._on_plan, qos_profile=SERVICE_QOS, callback_group=group
@@ -510,41 +520,78 @@ class PlannerNode(LifecycleNode):
 
         self._answers += 1
         answer_no = self._answers
+        if publish:
+            self._follows = (publish[0].header.stamp, self._frame)
 
         def prepare_now():
             self.destroy_timer(timer)
             if self._busy.locked() or self._answers != answer_no:
                 return  # a request is served, or another plan was answered since
-            plan, apex, goal = answered
-            if not (settings.prepare_next and settings.plan_from_leg_state):
-                return
-            goal = self._next_goal(goal, goal_seq, settings)
-            prediction = Prediction.of(plan, goal, apex)
-            chain = self._preparations
-            if prediction is not None and chain and chain[0].key == prepared_key(settings):
-                ahead = chain[0]
-                tol = settings.prediction_tolerance
-                if ahead.prediction.holds(prediction.start, prediction.leg, goal, tol):
-                    # Usable; kept while still being solved (it is further on
-                    # than a new solve would be) or close (KEEP_FRACTION).
-                    close = tol.scaled(KEEP_FRACTION)
-                    if not ahead.future.done() or ahead.prediction.holds(
-                        prediction.start, prediction.leg, goal, close
-                    ):
-                        self._extend(settings)
-                        return
-                    # Solved but drifting: prepared again from the better
-                    # prediction, this one kept on stand-by for the request.
-                    self._prepare(settings, prediction)
-                    self._standby = ahead if ahead.ready is not None else None
-                    return
-            self._prepare(settings, prediction)
+            self._set_up_chain(settings, answered, goal_seq)
+            self._chain_for = answer_no
+            chain, standby = self._preparations, self._standby
+            if chain and chain[0].ready is None and standby is not None:
+                self._publish_prepared(standby, settings)  # until the better one is solved
+            elif chain:
+                self._publish_prepared(chain[0], settings)
 
         if publish:
             self.executor.create_task(publish_now)
         # The solve starts a little later: on a machine of few cores, the
         # caller (and any recorder) take the answer in first.
         timer = self.create_timer(PREPARE_DELAY_S, prepare_now, clock=self._steady)
+
+    def _set_up_chain(self, settings, answered, goal_seq: int) -> None:
+        """The chain of steps prepared after answered (_prepare_soon)."""
+        plan, apex, goal = answered
+        if not (settings.prepare_next and settings.plan_from_leg_state):
+            return
+        goal = self._next_goal(goal, goal_seq, settings)
+        prediction = Prediction.of(plan, goal, apex)
+        chain = self._preparations
+        if prediction is not None and chain and chain[0].key == prepared_key(settings):
+            ahead = chain[0]
+            tol = settings.prediction_tolerance
+            if ahead.prediction.holds(prediction.start, prediction.leg, goal, tol):
+                # Usable; kept while still being solved (it is further on
+                # than a new solve would be) or close (KEEP_FRACTION).
+                close = tol.scaled(KEEP_FRACTION)
+                if not ahead.future.done() or ahead.prediction.holds(
+                    prediction.start, prediction.leg, goal, close
+                ):
+                    self._extend(settings)
+                    return
+                # Solved but drifting: prepared again from the better
+                # prediction, this one kept on stand-by for the request.
+                self._prepare(settings, prediction)
+                self._standby = ahead if ahead.ready is not None else None
+                return
+        self._prepare(settings, prediction)
+
+    def _publish_prepared(self, prep: Preparation, settings) -> None:
+        """Publish the solved step prep, the first of the chain set up after
+        the latest answer, on prepared_step: a robot whose answer for the next
+        apex is late or lost runs it from there (until an answer takes over).
+        Each preparation once; nothing before the chain is set up."""
+        if prep.ready is None or prep is self._published or self._follows is None:
+            return
+        if self._chain_for != self._answers or prep.key != prepared_key(settings):
+            return
+        plan, setpoint, touchdown = prep.ready
+        setpoint.header.stamp = touchdown.header.stamp = Time()  # times from the apex it runs at
+        stamp, frame = self._follows
+        msg = convert.prepared_step_msg(
+            prep.prediction,
+            plan,
+            setpoint,
+            touchdown,
+            stamp,
+            frame,
+            settings.units,
+            _interim_tolerance(settings),
+        )
+        self._pub_prepared.publish(msg)
+        self._published = prep
 
     def _on_prepared(self, prep: Preparation, settings, future) -> None:
         """(From the solver's reader thread.) Keep the prepared plan with its
@@ -559,11 +606,16 @@ class PlannerNode(LifecycleNode):
         touchdown = convert.touchdown_message(plan, settings.units, 0, settings.names)
         prep.ready = (plan, setpoint, touchdown)
         executor = self.executor
-        if executor is not None and settings.prepare_ahead > 1:
+
+        if executor is not None:
 
             async def extend():  # on the executor's thread, as every change of the chain
-                if prep in self._preparations and self._settings is not None:
-                    self._extend(self._settings)
+                chain = self._preparations
+                if prep in chain and self._settings is not None:
+                    if prep is chain[0]:
+                        self._publish_prepared(prep, self._settings)
+                    if settings.prepare_ahead > 1:
+                        self._extend(self._settings)
 
             executor.create_task(extend)
 
@@ -706,6 +758,7 @@ class PlannerNode(LifecycleNode):
         except ValueError as exc:
             return Answer(ErrorCode.INVALID_PARAMETERS, f"INVALID_PARAMETERS: {exc}")
         stamp = start_msg.header.stamp
+        self._frame = start_msg.header.frame_id
         seq = self._goal_seq
         request = (start, goal, leg)
         prep = self._preparations[0] if self._preparations else None
@@ -758,12 +811,7 @@ class PlannerNode(LifecycleNode):
         request's leg state, and from its apex within INTERIM_TOLERANCE (a goal
         changed, or an estimate missed the prediction): the answer when no
         plan for the request is ready in time."""
-        tol = settings.prediction_tolerance
-        tol = replace(
-            tol,
-            height=max(tol.height, INTERIM_TOLERANCE.height),
-            speed=max(tol.speed, INTERIM_TOLERANCE.speed),
-        )
+        tol = _interim_tolerance(settings)
         for prep in self._spares:
             if prep.key == prepared_key(settings):
                 if prep.prediction.holds(start, leg, prep.prediction.goal, tol):
@@ -964,6 +1012,17 @@ class PlannerNode(LifecycleNode):
         text = "solving" if busy else ("idle" if self._active else "inactive")
         status = convert.status(self._diagnostics_name, level, text, values)
         self._pub_diag.publish(convert.diagnostics_msg(self.get_clock().now().to_msg(), [status]))
+
+
+def _interim_tolerance(settings):
+    """How far from its start a prepared step may be run: INTERIM_TOLERANCE
+    for the apex (at least prediction_tolerance), the leg state as that."""
+    tol = settings.prediction_tolerance
+    return replace(
+        tol,
+        height=max(tol.height, INTERIM_TOLERANCE.height),
+        speed=max(tol.speed, INTERIM_TOLERANCE.speed),
+    )
 
 
 def _unbounded_s(settings) -> float:

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from aslip_planner_interfaces.msg import ApexState, StepResult
+from aslip_planner_interfaces.msg import ApexState, PreparedStep, StepResult
 from aslip_planner_interfaces.srv import PlanStep
 from lifecycle_msgs.msg import State, TransitionEvent
 from nav_msgs.msg import Odometry
@@ -37,7 +37,7 @@ from ..world import terrain
 from ..world.schedule import GoalSchedule, random_schedule
 from . import convert
 from .params import NOT_SET, TRAJECTORY_PARAMETERS, is_set, trajectory_names
-from .qos import EVENTS_QOS, SERVICE_QOS, STATE_QOS, STREAM_QOS
+from .qos import EVENTS_QOS, LATCHED, SERVICE_QOS, STATE_QOS, STREAM_QOS
 from .spinning import StartRefused, run_node
 
 EXIT_OK, EXIT_FALL, EXIT_PLAN = 0, 1, 2
@@ -139,6 +139,18 @@ PARAMETERS = {
         "reports (apex_state, requests) is the true one plus normal noise (seed: seed + 1); "
         "the simulation runs on from the true one",
     ),
+    "run_prepared": (
+        True,
+        "clock clocked: at an apex with no answer in force yet, run the step the planner "
+        "prepared after the plan in force (topic prepared_step, when it follows that plan's "
+        "apex) from there, until an answer takes over; false: the plan in force runs on "
+        "(its set point held at the apex value)",
+    ),
+    "answer_loss": (
+        0.0,
+        "clock clocked: the fraction of answers lost on the way, drawn at random (seed: "
+        "seed + 2): the robot never sees them (a fault, to test what it runs without them)",
+    ),
     "plan_timeout": (60.0, "longest wait for a plan answer [s]"),
     "reask_after": (
         30.0,
@@ -188,6 +200,9 @@ class SimulatorNode(Node):
         self.create_subscription(
             TransitionEvent, f"/{PLANNER}/transition_event", self._on_transition, EVENTS_QOS
         )
+        # The planner's latest prepared step (run_prepared), from the executor thread.
+        self._prepared: PreparedStep | None = None
+        self.create_subscription(PreparedStep, "prepared_step", self._on_prepared, LATCHED)
         self.results = []
         self.overruns = 0  # clocked: apexes this simulator reached after the robot's time
         self.exit_code = EXIT_PLAN
@@ -208,6 +223,10 @@ class SimulatorNode(Node):
             self.declare_parameter(old, unset, ParameterDescriptor(description=text))
         self.units = Units(self.p("leg_length"), self.p("mass"), self.p("gravity"))
         self._noise = np.random.default_rng(self.p("seed") + 1)
+        self._loss = np.random.default_rng(self.p("seed") + 2)
+        loss = self.p("answer_loss")
+        if not (math.isfinite(loss) and 0.0 <= loss <= 1.0):
+            raise ValueError(f"answer_loss must be in [0, 1], got {loss}")
         self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
         self.units.validate()
         self.model.validate()
@@ -234,6 +253,9 @@ class SimulatorNode(Node):
         summary = self.p("summary_path")
         if summary and not Path(summary).resolve().parent.is_dir():
             raise ValueError(f"summary_path {summary!r}: its directory does not exist")
+
+    def _on_prepared(self, msg: PreparedStep) -> None:
+        self._prepared = msg
 
     def _on_transition(self, msg):
         if msg.goal_state.id == State.PRIMARY_STATE_ACTIVE:
@@ -305,8 +327,10 @@ class SimulatorNode(Node):
         with a plan). A failed or missing answer does not stop the robot."""
         u, rate = self.units, self.p("rate_factor")
         plan, shift, leg, wall_apex = None, 0.0, None, None
+        since_ns = None  # apex stamp where the plan in force began (an answer's, a prepared step's)
         for step, bump_m in enumerate(self.bumps()):
             goal = self._nondim(self.schedule.at(step))
+            ran = None  # the planner's prepared step, run from this apex
             if plan is None:  # the first step: planned while the robot stands
                 t0 = time.perf_counter()
                 answer, arrived = self._plan_for(apex, goal, t_ns, leg), 0.0
@@ -317,13 +341,18 @@ class SimulatorNode(Node):
                 # this step's bump): an answer after that is of no use to it.
                 # (Found before the apex: the loop's own work does not delay
                 # the answer's arrival.)
-                previous = handed_over(plan, shift, None, math.inf, apex, goal)
-                cont = simulate(previous, u.from_si(bump_m, "length"), self.model)
-                lift = cont.t_liftoff if math.isfinite(cont.t_liftoff) else 6.0
-                lift_wall = wall_apex + u.to_si(lift, "time") / rate
+                lift_wall = wall_apex + self._liftoff_s(plan, shift, apex, goal, bump_m) / rate
                 _sleep_until(wall_apex)
                 request_at = time.perf_counter()
-                future = self._request(apex, goal, t_ns, leg)
+                reported = self._estimate(apex)
+                future = self._request(reported, goal, t_ns, leg)
+                # With no answer yet, the step the planner prepared after the
+                # plan in force runs from this apex (run_prepared): its set
+                # point starts at rest where the plan in force holds it.
+                ran = self._prepared_after(since_ns, apex, reported)
+                if ran is not None:
+                    plan, shift, since_ns = ran, 0.0, t_ns
+                    lift_wall = wall_apex + self._liftoff_s(ran, 0.0, apex, goal, bump_m) / rate
                 answer, got_at = self._await(future, lift_wall)
                 latency = (got_at - request_at) if got_at is not None else math.nan
                 if answer is not None:
@@ -332,14 +361,17 @@ class SimulatorNode(Node):
                 self._publish_next_goal(step)
             new, why = self._usable(answer, apex, goal)
             rec = self._record(step, bump_m, goal, latency, clock="clocked")
+            rec.ran_prepared = ran is not None
             if new is not None:
                 t_switch = arrived
                 taking = handed_over(plan, shift, new, t_switch, apex, new.goal) if plan else new
             else:
                 t_switch = math.inf
-                taking = handed_over(plan, shift, None, math.inf, apex, goal) if plan else None
+                aim = ran.goal if ran is not None else goal
+                taking = handed_over(plan, shift, None, math.inf, apex, aim) if plan else None
                 rec.planning_error = why
-                self.get_logger().warning(f"step {step}: no new plan in force: {why}")
+                also = "; ran the step prepared after the last one" if ran is not None else ""
+                self.get_logger().warning(f"step {step}: no new plan in force: {why}{also}")
             if taking is None:  # no plan for the first step: the robot cannot set off
                 return self._planning_failed(rec, t_ns, why, answer) or EXIT_PLAN
             res, offset_m, under_foot = self._land(taking, step, x0, level, bump_m)
@@ -352,7 +384,7 @@ class SimulatorNode(Node):
                 self.get_logger().error(f"step {step}: fall ({res.reason})")
                 return EXIT_FALL
             if new is not None and res.t_apex >= t_switch:  # the new plan is the one in force
-                plan, shift = new, res.t_apex
+                plan, shift, since_ns = new, res.t_apex, t_ns
             else:
                 shift += res.t_apex
             r0, dr0, _ = taking.setpoint.evaluate(res.t_apex)
@@ -370,6 +402,38 @@ class SimulatorNode(Node):
                 wall_apex = time.perf_counter()
         return EXIT_OK
 
+    def _liftoff_s(self, plan, shift, apex, goal, bump_m) -> float:
+        """Robot seconds from the apex to the lift-off of plan (at its time
+        shift there) on this step's bump."""
+        u = self.units
+        running = handed_over(plan, shift, None, math.inf, apex, goal)
+        res = simulate(running, u.from_si(bump_m, "length"), self.model)
+        return float(u.to_si(res.t_liftoff if math.isfinite(res.t_liftoff) else 6.0, "time"))
+
+    def _prepared_after(self, since_ns, apex, reported):
+        """The planner's prepared step as a plan from apex, when run_prepared,
+        it follows the answer the plan in force began at (since_ns: that
+        apex's stamp) and the apex as the robot knows it (reported) is within
+        its tolerances of its start; else None. Its goal: the apex it plans to."""
+        msg = self._prepared
+        if not self.p("run_prepared") or msg is None or since_ns is None:
+            return None
+        if convert.stamp_to_ns(msg.follows) != since_ns:
+            return None  # prepared after another answer than the one followed
+        u = self.units
+        dh = abs(u.to_si(reported[0], "length") - msg.start.height)
+        dv = abs(u.to_si(reported[1], "speed") - msg.start.speed)
+        if dh > msg.height_tolerance or dv > msg.speed_tolerance:
+            self.get_logger().warning(
+                f"prepared_step not run: the apex is {dh:.3f} m, {dv:.3f} m/s from its start"
+            )
+            return None
+        goal = self._nondim((msg.goal.height, msg.goal.speed))
+        plan, why = self._plan_of(msg.setpoint, msg.touchdown, msg.statistics, apex, goal)
+        if plan is None:
+            self.get_logger().warning(f"prepared_step not run: {why}")
+        return plan
+
     def _estimate(self, apex) -> tuple:
         """The apex as the robot reports it: the true one (nondimensional)
         plus estimate_noise."""
@@ -381,11 +445,11 @@ class SimulatorNode(Node):
         dv = self._noise.normal(0.0, u.from_si(std_v, "speed"))
         return apex[0] + dh, apex[1] + dv
 
-    def _request(self, apex, goal, t_ns, leg):
-        """Send the plan request for this apex; a Future of the answer with
-        the wall time it came (future.arrived)."""
+    def _request(self, reported, goal, t_ns, leg):
+        """Send the plan request for the apex as the robot reports it; a
+        Future of the answer with the wall time it came (future.arrived)."""
         goal_msg = convert.apex_msg(*goal, self.units, t_ns)
-        apex_msg = convert.apex_msg(*self._estimate(apex), self.units, t_ns, leg=leg)
+        apex_msg = convert.apex_msg(*reported, self.units, t_ns, leg=leg)
         self.pub_apex.publish(apex_msg)
         self.pub_clock.publish(convert.clock_msg(t_ns))
         future = self.client.call_async(convert.plan_request(apex_msg, goal_msg, self.p("method")))
@@ -405,6 +469,9 @@ class SimulatorNode(Node):
         if not future.done():
             self.client.remove_pending_request(future)
             return None, None
+        loss = self.p("answer_loss")
+        if loss > 0.0 and self._loss.random() < loss:
+            return None, None  # lost on the way (answer_loss)
         return future.result(), future.arrived or time.perf_counter()
 
     def _usable(self, answer, apex, goal, missing="no answer before lift-off"):
@@ -415,21 +482,19 @@ class SimulatorNode(Node):
             return None, missing
         if answer.error_code != PlanStep.Response.SUCCESS:
             return None, answer.message
+        return self._plan_of(answer.setpoint, answer.touchdown, answer.statistics, apex, goal)
+
+    def _plan_of(self, setpoint, touchdown, statistics, apex, goal):
+        """(plan, "") from a plan's two trajectories and statistics, from apex,
+        its goal the apex it plans to; (None, why) when unusable."""
         try:
             plan = convert.plan_from_messages(
-                answer.setpoint,
-                answer.touchdown,
-                self.units,
-                apex,
-                goal,
-                self.model.to_dict(),
-                self.names,
+                setpoint, touchdown, self.units, apex, goal, self.model.to_dict(), self.names
             )
         except convert.MessageError as exc:
             return None, f"unusable plan: {exc}"
-        s = answer.statistics
-        if s.steps_to_goal > 1:
-            plan.goal = self._nondim((s.step_goal_height, s.step_goal_speed))
+        if statistics.steps_to_goal > 1:
+            plan.goal = self._nondim((statistics.step_goal_height, statistics.step_goal_speed))
         return plan, ""
 
     def _publish_next_goal(self, step: int) -> None:

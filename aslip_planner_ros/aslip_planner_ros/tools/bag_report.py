@@ -147,7 +147,8 @@ def summary_rows(steps: list) -> list:
 def clocked_summary(steps: list) -> dict:
     """Figures of a clocked run from the simulator's record (steps after the
     first, which is planned before the robot sets off): late steps, steps with
-    no new plan, the latency at the apex, answers by source, set-point jumps
+    no new plan (running the planner's prepared step, or holding the plan in
+    force), the latency at the apex, answers by source, set-point jumps
     (all, and those of answers not flagged: prepared or planned with the leg
     state given), apex errors of the steps that reached an apex."""
     clocked = [s for s in steps if s.clocked and s.step > 0]
@@ -170,6 +171,9 @@ def clocked_summary(steps: list) -> dict:
         "clocked_steps": len(clocked),
         "late": sum(bool(s.late) for s in clocked),
         "no_plan": sum(bool(s.planning_error) for s in clocked),
+        "ran_prepared": sum(bool(s.ran_prepared) for s in clocked),
+        "no_plan_prepared": sum(bool(s.planning_error and s.ran_prepared) for s in clocked),
+        "no_plan_held": sum(bool(s.planning_error) and not s.ran_prepared for s in clocked),
         "falls": sum(s.fell for s in steps),
         "latency_median_s": q(50),
         "latency_p95_s": q(95),
@@ -187,7 +191,8 @@ def clocked_line(c: dict) -> str:
     sources = ", ".join(f"{k} {v}" for k, v in sorted(c["sources"].items()))
     return (
         f"clocked: {c['late']} late of {c['clocked_steps']} steps after the first "
-        f"({c['no_plan']} without a new plan), latency at the apex median "
+        f"({c['no_plan']} without a new plan: {c['no_plan_prepared']} ran the prepared step, "
+        f"{c['no_plan_held']} held the plan in force), latency at the apex median "
         f"{1e3 * c['latency_median_s']:.1f} ms, p95 {1e3 * c['latency_p95_s']:.1f} ms, "
         f"max {1e3 * c['latency_max_s']:.1f} ms; answers: {sources}; largest set-point "
         f"jump at a handover {c['largest_jump_m']:.1e} m; prepared answers in force "

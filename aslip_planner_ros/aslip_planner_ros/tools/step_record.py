@@ -29,8 +29,10 @@ class StepRecord:
     planning_error: str | None = None  # why no (new) plan was in force
     # Clocked runs: whether the new plan came after touchdown, the touchdown
     # and the plan's arrival after the apex, the end of its start rest, and
-    # the set point's jump where it took over.
+    # the set point's jump where it took over; whether, with no answer in
+    # force at the apex, the step ran the planner's prepared step from there.
     late: bool | None = None
+    ran_prepared: bool | None = None
     deadline_s: float | None = None
     plan_arrival_s: float | None = None
     plan_rest_until_s: float | None = None
