@@ -42,7 +42,14 @@ from rclpy.wait_for_message import wait_for_message
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.clock import timing
-from ..core.clock.prediction import INTERIM_TOLERANCE, KEEP_FRACTION, Prediction
+from ..core.clock.answer_policy import (
+    INTERIM_CODES,
+    AnswerPolicy,
+    Prepared,
+    budget_left,
+    interim_tolerance,
+)
+from ..core.clock.prediction import Prediction
 from ..core.config import FALLBACKS, METHODS
 from ..core.plan import Plan
 from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
@@ -85,17 +92,6 @@ DUPLICATE_LISTEN_S = 1.5
 # than this costs no wait.
 DISCOVERY_S = 4.0
 GRAPH_POLL_S = 0.1
-# Answers to a request after which a solved step prepared a step ahead is
-# answered instead (source interim): no plan for the request in time, or none
-# at all; the prepared step is robust, and safe from a start within
-# INTERIM_TOLERANCE of its own (its leg state as prediction_tolerance says).
-INTERIM_CODES = (
-    ErrorCode.TIMEOUT,
-    ErrorCode.INFEASIBLE,
-    ErrorCode.NOT_CONVERGED,
-    ErrorCode.INTERNAL,
-)
-SPARES = 4  # solved steps kept for interim answers (the chain of prepare_ahead 3, a stand-by)
 # Health levels (node.health) as diagnostic_msgs levels.
 LEVELS = {
     health.OK: DiagnosticStatus.OK,
@@ -122,17 +118,6 @@ class Answer:
         out.apex_stamp, out.statistics = self.stamp, self.statistics
         out.setpoint, out.touchdown = self.setpoint, self.touchdown
         return out
-
-
-@dataclass
-class Preparation:
-    """A step planned ahead in the solver process (parameters prepare_next,
-    prepare_ahead)."""
-
-    prediction: Prediction
-    key: tuple  # the settings the plan depends on (prepared_key)
-    future: object  # the solver job's concurrent Future
-    ready: tuple | None = None  # (plan, setpoint, touchdown) once solved (stamps unset)
 
 
 def prepared_key(settings) -> tuple:
@@ -172,27 +157,20 @@ class PlannerNode(LifecycleNode):
         self._state: ApexState | None = None  # latest apex_state
         self._goal: ApexState | None = None
         self._goal_seq = 0  # goal messages received so far
-        # Steps planned ahead, the next request's first: each one after the
-        # first starts from the apex the one before it predicts.
-        self._preparations: list[Preparation] = []
-        # A prepared step kept for its request while it is prepared again
-        # from a better prediction (see _prepare_soon).
-        self._standby: Preparation | None = None
-        # Solved steps of a chain a request missed, kept as its and the next
-        # requests' interim answers (_interim_for) until a plan is answered
-        # again: after a solver process crash its replacement warms up for
-        # seconds, and these are the plans the node still holds.
-        self._spares: list[Preparation] = []
-        self._answers = 0  # plans answered so far (a preparation is for the latest)
+        # The steps prepared ahead, the stand-by and the spares, and which of
+        # them answers a request (core.clock.answer_policy): this node solves
+        # them in its solver process and changes them on the executor's thread.
+        self._policy = AnswerPolicy(
+            submit=self._submit_job,
+            cancel=self._cancel_job,
+            on_done=self._on_prepared,
+            key_of=prepared_key,
+        )
         # The latest answer's (apex_stamp, frame): the step prepared after it
         # is published on prepared_step once solved, for a robot whose answer
-        # is late or lost (_publish_prepared); _chain_for: the answer the
-        # chain has been set up after (_prepare_soon), _published: the
-        # preparation last published.
+        # is late or lost (_publish_prepared).
         self._follows = None
         self._frame = ""  # the latest request's start frame
-        self._chain_for = 0
-        self._published: Preparation | None = None
         self._health = Health()
         self._last = {}
         self._configuring = False  # a configure through change_state awaits its warm-up
@@ -347,8 +325,8 @@ class PlannerNode(LifecycleNode):
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._active = False
-        self._drop_preparation()
-        self._spares = []
+        self._policy.drop()
+        self._policy.planned()
         self.get_logger().info("inactive: requests are answered INACTIVE; solvers kept")
         return super().on_deactivate(state)
 
@@ -403,8 +381,8 @@ class PlannerNode(LifecycleNode):
     def _release(self):
         self._active = False
         self._settings = None
-        self._drop_preparation()
-        self._spares = []
+        self._policy.drop()
+        self._policy.planned()
         if self._worker is not None:
             self._worker.close()
             self._worker = None
@@ -447,9 +425,8 @@ class PlannerNode(LifecycleNode):
         solved one kept on stand-by as the interim answer (_interim_for)."""
         self._goal = msg
         self._goal_seq += 1
-        if not self._preparations or self._busy.locked() or not self._active:
+        if not self._policy.chain or self._busy.locked() or not self._active:
             return
-        prep = self._preparations[0]
         settings = self._settings
         if settings is None:
             return
@@ -457,10 +434,7 @@ class PlannerNode(LifecycleNode):
             goal = self._goal_from(msg, settings)
         except (ValueError, convert.MessageError, PlanningError):
             return  # a request with this goal is answered INVALID_GOAL
-        if goal != prep.prediction.goal:
-            self._prepare(settings, replace(prep.prediction, goal=goal))
-            if prep.ready is not None:  # the interim answer while the new goal's is not ready
-                self._standby = prep
+        self._policy.goal_changed(settings, goal)
 
     @staticmethod
     def _goal_from(msg: ApexState, settings) -> tuple:
@@ -469,41 +443,30 @@ class PlannerNode(LifecycleNode):
         return check_apex("goal", apex, units=units)
 
     # -- steps prepared a step ahead ----------------------------------------------
-    def _prepare(self, settings, prediction: Prediction | None) -> None:
+    def _submit_job(self, settings, prediction: Prediction):
         """Start solving the step prediction describes in the solver process
-        (replacing the steps being prepared)."""
-        self._drop_preparation()
-        self._submit_preparation(settings, prediction)
-
-    def _submit_preparation(self, settings, prediction: Prediction | None) -> None:
-        if prediction is None or not settings.prepare_next or not settings.plan_from_leg_state:
-            return
+        (the policy's submit): its future, or None where nothing is prepared."""
+        if not settings.prepare_next or not settings.plan_from_leg_state:
+            return None
         if self._worker is None or not self._active or self._shutting_down:
-            return
+            return None
         job = self._job(settings, prediction.start, prediction.goal, prediction.leg, None)
         job["factorise"] = job["warm_recent"]  # spare time: the chord steps' matrix
         try:
-            future = self._worker.submit("solve", job)
+            return self._worker.submit("solve", job)
         except WorkerDied:
-            return
-        prep = Preparation(prediction, prepared_key(settings), future)
-        future.add_done_callback(lambda f: self._on_prepared(prep, settings, f))
-        self._preparations.append(prep)
+            return None
+
+    def _cancel_job(self, future) -> None:
+        if self._worker is not None:
+            self._worker.cancel(future)
 
     def _extend(self, settings) -> None:
-        """Prepare the step after the last one prepared, once that one is
-        solved, up to prepare_ahead steps: a slow solve (a new pair of apexes,
-        a busy machine) then has more than one step's time. Not while a request
-        is served: its solve would wait behind this one."""
-        chain = self._preparations
-        if not chain or len(chain) >= settings.prepare_ahead or self._busy.locked():
-            return
-        last = chain[-1]
-        if last.ready is None or last.key != prepared_key(settings):
-            return
-        prediction = Prediction.of(last.ready[0], last.prediction.goal)
-        if prediction is not None:
-            self._submit_preparation(settings, prediction)
+        """Prepare the step after the last one prepared, up to prepare_ahead
+        steps (AnswerPolicy.extend). Not while a request is served: its solve
+        would wait behind this one."""
+        if not self._busy.locked():
+            self._policy.extend(settings, settings.prepare_ahead)
 
     def _prepare_soon(self, settings, answered, goal_seq: int, publish=()) -> None:
         """Publish the messages publish on the latched topics and _prepare the
@@ -518,22 +481,23 @@ class PlannerNode(LifecycleNode):
             self._pub_setpoint.publish(publish[0])
             self._pub_touchdown.publish(publish[1])
 
-        self._answers += 1
-        answer_no = self._answers
+        policy = self._policy
+        answer_no = policy.answered()
         if publish:
             self._follows = (publish[0].header.stamp, self._frame)
 
         def prepare_now():
             self.destroy_timer(timer)
-            if self._busy.locked() or self._answers != answer_no:
+            if self._busy.locked() or policy.answers != answer_no:
                 return  # a request is served, or another plan was answered since
-            self._set_up_chain(settings, answered, goal_seq)
-            self._chain_for = answer_no
-            chain, standby = self._preparations, self._standby
-            if chain and chain[0].ready is None and standby is not None:
-                self._publish_prepared(standby, settings)  # until the better one is solved
-            elif chain:
-                self._publish_prepared(chain[0], settings)
+            if not (settings.prepare_next and settings.plan_from_leg_state):
+                return
+            plan, apex, goal = answered
+            goal = self._next_goal(goal, goal_seq, settings)
+            prediction = Prediction.of(plan, goal, apex)
+            tol = settings.prediction_tolerance
+            policy.after_answer(answer_no, settings, prediction, tol, settings.prepare_ahead)
+            self._publish_prepared(settings)
 
         if publish:
             self.executor.create_task(publish_now)
@@ -541,41 +505,13 @@ class PlannerNode(LifecycleNode):
         # caller (and any recorder) take the answer in first.
         timer = self.create_timer(PREPARE_DELAY_S, prepare_now, clock=self._steady)
 
-    def _set_up_chain(self, settings, answered, goal_seq: int) -> None:
-        """The chain of steps prepared after answered (_prepare_soon)."""
-        plan, apex, goal = answered
-        if not (settings.prepare_next and settings.plan_from_leg_state):
-            return
-        goal = self._next_goal(goal, goal_seq, settings)
-        prediction = Prediction.of(plan, goal, apex)
-        chain = self._preparations
-        if prediction is not None and chain and chain[0].key == prepared_key(settings):
-            ahead = chain[0]
-            tol = settings.prediction_tolerance
-            if ahead.prediction.holds(prediction.start, prediction.leg, goal, tol):
-                # Usable; kept while still being solved (it is further on
-                # than a new solve would be) or close (KEEP_FRACTION).
-                close = tol.scaled(KEEP_FRACTION)
-                if not ahead.future.done() or ahead.prediction.holds(
-                    prediction.start, prediction.leg, goal, close
-                ):
-                    self._extend(settings)
-                    return
-                # Solved but drifting: prepared again from the better
-                # prediction, this one kept on stand-by for the request.
-                self._prepare(settings, prediction)
-                self._standby = ahead if ahead.ready is not None else None
-                return
-        self._prepare(settings, prediction)
-
-    def _publish_prepared(self, prep: Preparation, settings) -> None:
-        """Publish the solved step prep, the first of the chain set up after
-        the latest answer, on prepared_step: a robot whose answer for the next
-        apex is late or lost runs it from there (until an answer takes over).
-        Each preparation once; nothing before the chain is set up."""
-        if prep.ready is None or prep is self._published or self._follows is None:
-            return
-        if self._chain_for != self._answers or prep.key != prepared_key(settings):
+    def _publish_prepared(self, settings) -> None:
+        """Publish the solved step a robot whose answer for the next apex is
+        late or lost runs from there, until an answer takes over, on
+        prepared_step (AnswerPolicy.to_publish: each once, nothing before the
+        chain is set up after the latest answer)."""
+        prep = self._policy.to_publish(settings)
+        if prep is None or self._follows is None:
             return
         plan, setpoint, touchdown = prep.ready
         setpoint.header.stamp = touchdown.header.stamp = Time()  # times from the apex it runs at
@@ -588,12 +524,11 @@ class PlannerNode(LifecycleNode):
             stamp,
             frame,
             settings.units,
-            _interim_tolerance(settings),
+            interim_tolerance(settings.prediction_tolerance),
         )
         self._pub_prepared.publish(msg)
-        self._published = prep
 
-    def _on_prepared(self, prep: Preparation, settings, future) -> None:
+    def _on_prepared(self, prep: Prepared, settings, future) -> None:
         """(From the solver's reader thread.) Keep the prepared plan with its
         messages built, so that answering it costs only the stamps."""
         if future.exception() is not None:
@@ -610,23 +545,13 @@ class PlannerNode(LifecycleNode):
         if executor is not None:
 
             async def extend():  # on the executor's thread, as every change of the chain
-                chain = self._preparations
-                if prep in chain and self._settings is not None:
-                    if prep is chain[0]:
-                        self._publish_prepared(prep, self._settings)
-                    if settings.prepare_ahead > 1:
-                        self._extend(self._settings)
+                if self._policy.holds(prep) and self._settings is not None:
+                    self._publish_prepared(self._settings)
+                    self._extend(self._settings)
 
             executor.create_task(extend)
 
-    def _drop_preparation(self) -> None:
-        self._standby = None
-        chain, self._preparations = self._preparations, []
-        for prep in chain:
-            if not prep.future.done() and self._worker is not None:
-                self._worker.cancel(prep.future)
-
-    async def _answer_prepared(self, prep: Preparation, settings, request, stamp, budget, seq):
+    async def _answer_prepared(self, prep: Prepared, settings, request, stamp, budget, seq):
         """The prepared plan as the answer to request (start, goal, leg) when its
         prediction holds (waiting for it within the budget when it is still
         being solved), or None."""
@@ -644,13 +569,7 @@ class PlannerNode(LifecycleNode):
         if prep.ready is None:
             return None
         errors = prep.prediction.errors(start, leg)
-        self._spares = []  # a plan for the request: the steps of a branch left are obsolete
-        # Used once; the other preparation for this step, if any, is obsolete.
-        if prep is self._standby:
-            self._drop_preparation()
-        else:
-            self._preparations.remove(prep)
-            self._standby = None
+        self._policy.take(prep)  # used once
         plan, setpoint, touchdown = prep.ready
         setpoint.header.stamp = touchdown.header.stamp = stamp
         latency = time.perf_counter() - t0
@@ -761,11 +680,8 @@ class PlannerNode(LifecycleNode):
         self._frame = start_msg.header.frame_id
         seq = self._goal_seq
         request = (start, goal, leg)
-        prep = self._preparations[0] if self._preparations else None
-        standby, tol = self._standby, settings.prediction_tolerance
-        if standby is not None and (prep is None or not prep.future.done()):
-            if standby.prediction.holds(start, leg, goal, tol):
-                prep = standby  # solved, where the better one is not yet
+        tol = settings.prediction_tolerance
+        prep = self._policy.candidate(start, leg, goal, tol)
         source, errors, spent = "planned", None, False
         t_request = time.perf_counter()
         if prep is not None:
@@ -773,15 +689,11 @@ class PlannerNode(LifecycleNode):
                 answer = await self._answer_prepared(prep, settings, request, stamp, budget, seq)
                 if answer is not None:
                     return answer
-                if budget is not None:  # what the wait for it left of the budget
-                    left = budget - (time.perf_counter() - t_request)
-                    spent = left < timing.MIN_DEADLINE_S
-                    budget = max(left, timing.MIN_DEADLINE_S)
+                waited = time.perf_counter() - t_request
+                budget, spent = budget_left(budget, waited, timing.MIN_DEADLINE_S)
             errors = prep.prediction.errors(start, leg)
             source = "replanned"
-        self._spares = self._solved_steps()
-        interim = self._interim_for(start, leg, settings)
-        self._drop_preparation()
+        interim = self._policy.branch(settings, start, leg, tol)
         args = (settings, request, stamp, budget, seq, t_request)
         if interim is not None and spent:  # the wait for the prepared step took the budget
             return self._answer_interim(interim, *args, "the step prepared was not ready in time")
@@ -797,34 +709,13 @@ class PlannerNode(LifecycleNode):
         self._last["source"] = answer.statistics.source
         return answer
 
-    def _solved_steps(self) -> list:
-        """The solved steps the node holds (the chain, its stand-by, the spares
-        kept before), each once, at most SPARES."""
-        held = []
-        for prep in (*self._preparations, self._standby, *self._spares):
-            if prep is not None and prep.ready is not None and all(p is not prep for p in held):
-                held.append(prep)
-        return held[:SPARES]
-
-    def _interim_for(self, start, leg, settings) -> Preparation | None:
-        """A solved preparation of this node's settings that starts from the
-        request's leg state, and from its apex within INTERIM_TOLERANCE (a goal
-        changed, or an estimate missed the prediction): the answer when no
-        plan for the request is ready in time."""
-        tol = _interim_tolerance(settings)
-        for prep in self._spares:
-            if prep.key == prepared_key(settings):
-                if prep.prediction.holds(start, leg, prep.prediction.goal, tol):
-                    return prep
-        return None
-
     def _answer_interim(self, prep, settings, request, stamp, budget, seq, t0, why: str):
         """The interim plan (source interim) as the answer to request, made at
         t0 (perf_counter), which has no plan of its own (why); the next step
         is prepared from where it ends towards the request's goal."""
         latency = time.perf_counter() - t0
         start, goal, leg = request
-        self._spares = [p for p in self._spares if p is not prep]  # answered once
+        self._policy.take_interim(prep)
         plan, setpoint, touchdown = prep.ready
         setpoint.header.stamp = touchdown.header.stamp = stamp
         stats = convert.statistics_msg(plan, latency, budget, units=settings.units)
@@ -919,7 +810,7 @@ class PlannerNode(LifecycleNode):
 
     def _answer_plan(self, plan, out, settings, stamp, latency, budget) -> Answer:
         """The answer of a plan the solver process sent (out: its reply)."""
-        self._spares = []  # a plan for the request: the steps of a branch left are obsolete
+        self._policy.planned()
         stamp_ns = convert.stamp_to_ns(stamp)
         setpoint = convert.setpoint_message(plan, settings.units, stamp_ns, settings.names)
         touchdown = convert.touchdown_message(plan, settings.units, stamp_ns, settings.names)
@@ -1003,7 +894,7 @@ class PlannerNode(LifecycleNode):
             "client_errors": self._health.client_errors,
             "recent_failures": self._health.recent_failures,
             "node_pid": os.getpid(),
-            "prepared_steps": sum(p.ready is not None for p in self._preparations),
+            "prepared_steps": sum(p.ready is not None for p in self._policy.chain),
             "worker_pid": self._worker.process.pid if self._worker else 0,
             "worker_restarts": self._worker.restarts if self._worker else 0,
             **self._last,
@@ -1012,17 +903,6 @@ class PlannerNode(LifecycleNode):
         text = "solving" if busy else ("idle" if self._active else "inactive")
         status = convert.status(self._diagnostics_name, level, text, values)
         self._pub_diag.publish(convert.diagnostics_msg(self.get_clock().now().to_msg(), [status]))
-
-
-def _interim_tolerance(settings):
-    """How far from its start a prepared step may be run: INTERIM_TOLERANCE
-    for the apex (at least prediction_tolerance), the leg state as that."""
-    tol = settings.prediction_tolerance
-    return replace(
-        tol,
-        height=max(tol.height, INTERIM_TOLERANCE.height),
-        speed=max(tol.speed, INTERIM_TOLERANCE.speed),
-    )
 
 
 def _unbounded_s(settings) -> float:

@@ -1,0 +1,229 @@
+"""The answer policy without ROS (core.clock.answer_policy): which prepared
+step answers a request, what is kept on stand-by and as spares, when the
+chain is extended or prepared again, and what a robot with no answer runs.
+Solves are futures the test completes by hand, as the solver process would."""
+
+from __future__ import annotations
+
+from concurrent.futures import Future
+from types import SimpleNamespace
+
+import pytest
+
+from aslip_planner_ros.core.clock.answer_policy import (
+    INTERIM_CODES,
+    SPARES,
+    AnswerPolicy,
+    budget_left,
+    interim_tolerance,
+)
+from aslip_planner_ros.core.clock.prediction import INTERIM_TOLERANCE, Prediction, Tolerance
+from aslip_planner_ros.core.requests import ErrorCode
+
+LEG = (0.9, 0.0)
+GOAL = (1.1, 1.0)
+TOL = Tolerance()
+
+
+class Owner:
+    """What the node gives the policy: solves it can complete by hand."""
+
+    def __init__(self, key=("settings",)):
+        self.key = key
+        self.submitted, self.cancelled, self.done = [], [], []
+        self.refuse = False
+
+    def submit(self, context, prediction):
+        if self.refuse:
+            return None
+        future = Future()
+        self.submitted.append((prediction, future))
+        return future
+
+    def cancel(self, future):
+        self.cancelled.append(future)
+        future.cancel()
+
+    def on_done(self, prep, context, future):
+        self.done.append(prep)
+        if not future.cancelled():
+            prep.ready = (future.result(), "messages")
+
+    def policy(self) -> AnswerPolicy:
+        return AnswerPolicy(self.submit, self.cancel, self.on_done, key_of=lambda c: c)
+
+
+def predicted(start=GOAL, goal=GOAL, leg=LEG) -> Prediction:
+    return Prediction(tuple(start), tuple(leg), tuple(goal))
+
+
+def plan_to(goal=GOAL, leg=LEG):
+    """What Prediction.of reads of a robust plan with the apex hold."""
+    return SimpleNamespace(goal=tuple(goal), robust=True, setpoint=SimpleNamespace(held_leg=leg))
+
+
+def solve(prep, plan=None):
+    prep.future.set_result(plan or plan_to(prep.prediction.goal))
+
+
+@pytest.fixture
+def owner():
+    return Owner()
+
+
+def test_a_request_that_meets_the_prediction_gets_the_prepared_step_once(owner):
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(), TOL, ahead=1)
+    (prep,) = policy.chain
+    assert owner.submitted[0][0] == prep.prediction
+    # Within the prediction tolerance: this step; off it (or another goal,
+    # another leg state): still the candidate, which the owner checks.
+    assert policy.candidate((1.1 + 0.004, 1.0), LEG, GOAL, TOL) is prep
+    assert not prep.prediction.holds((1.1 + 0.006, 1.0), LEG, GOAL, TOL)
+    assert not prep.prediction.holds(GOAL, (0.9 + 1e-5, 0.0), GOAL, TOL)
+    solve(prep)
+    assert prep.ready[1] == "messages" and owner.done == [prep]
+    policy.take(prep)
+    assert policy.chain == [] and policy.standby is None and policy.spares == []
+
+
+def test_a_kept_step_is_extended_and_a_drifting_one_prepared_again_on_stand_by(owner):
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(), TOL, ahead=2)
+    first = policy.chain[0]
+    # Still being solved: kept (a new solve would be further behind); nothing
+    # to extend from until it is solved.
+    policy.after_answer(policy.answered(), owner.key, predicted((1.1 + 0.004, 1.0)), TOL, 2)
+    assert policy.chain == [first] and not owner.cancelled
+    solve(first)
+    # Solved and close (within KEEP_FRACTION of the tolerance): kept, and the
+    # step after it prepared from where its plan ends, up to ahead steps.
+    policy.after_answer(policy.answered(), owner.key, predicted((1.1 + 0.001, 1.0)), TOL, 2)
+    assert policy.chain[0] is first and len(policy.chain) == 2
+    assert policy.chain[1].prediction == predicted(GOAL)
+    assert policy.extend(owner.key, 2) is None  # two already
+    policy.chain.pop()
+    # Solved but drifting (within the tolerance, beyond KEEP_FRACTION): a new
+    # solve from the better prediction, the solved one on stand-by.
+    drift = predicted((1.1 + 0.004, 1.0))
+    policy.after_answer(policy.answered(), owner.key, drift, TOL, 1)
+    again = policy.chain[0]
+    assert again is not first and again.prediction == drift and policy.standby is first
+    # The stand-by answers while the new one is unsolved, if it holds...
+    assert policy.candidate((1.1 + 0.004, 1.0), LEG, GOAL, TOL) is first
+    # ...and the new one once it is solved.
+    solve(again)
+    assert policy.candidate((1.1 + 0.004, 1.0), LEG, GOAL, TOL) is again
+    # Taking the stand-by drops the other preparation of the same step.
+    policy.take(first)
+    assert policy.chain == [] and policy.standby is None
+
+
+def test_a_step_of_other_settings_is_not_kept(owner):
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(), TOL, 1)
+    old = policy.chain[0]
+    policy.after_answer(policy.answered(), ("other",), predicted(), TOL, 1)
+    assert policy.chain[0] is not old and policy.chain[0].key == ("other",)
+    assert owner.cancelled == [old.future]  # it was still being solved
+
+
+def test_a_new_goal_prepares_again_and_keeps_the_solved_step_on_stand_by(owner):
+    policy = owner.policy()
+    assert not policy.goal_changed(owner.key, (1.2, 1.2))  # nothing prepared
+    policy.after_answer(policy.answered(), owner.key, predicted(), TOL, 1)
+    first = policy.chain[0]
+    assert not policy.goal_changed(owner.key, GOAL)  # the same goal
+    solve(first)
+    assert policy.goal_changed(owner.key, (1.2, 1.2))
+    new = policy.chain[0]
+    assert new.prediction.goal == (1.2, 1.2) and new.prediction.start == first.prediction.start
+    assert policy.standby is first
+    # A request for the new goal is not answered by the stand-by (another
+    # goal): the new step is its candidate; for the old goal, the stand-by.
+    assert policy.candidate(GOAL, LEG, (1.2, 1.2), TOL) is new
+    assert policy.candidate(GOAL, LEG, GOAL, TOL) is first
+
+
+def test_a_missed_request_keeps_the_solved_steps_as_interim_answers(owner):
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(), TOL, 1)
+    first = policy.chain[0]
+    solve(first)
+    policy.goal_changed(owner.key, (1.2, 1.2))
+    unsolved = policy.chain[0]
+    wide = interim_tolerance(TOL)
+    assert wide.height == INTERIM_TOLERANCE.height and wide.leg == TOL.leg
+    # A request 3 cm off the prediction (noise, a goal change): no prepared
+    # answer, but the solved step is its interim answer; the unsolved one is
+    # stopped and not kept.
+    near = (1.1 + 0.03, 1.0 - 0.03)
+    assert policy.branch(owner.key, near, LEG, TOL) is first
+    assert policy.chain == [] and owner.cancelled == [unsolved.future]
+    assert policy.spares == [first]
+    # Beyond the interim tolerance, another leg state, other settings: none.
+    far = (1.1 + 0.06, 1.0)
+    assert policy.interim_for(owner.key, far, LEG, TOL) is None
+    assert policy.interim_for(owner.key, near, (0.95, 0.0), TOL) is None
+    assert policy.interim_for(("other",), near, LEG, TOL) is None
+    # Answered once; a plan of the request's own clears the spares.
+    policy.take_interim(first)
+    assert policy.spares == []
+    policy.spares = [first]
+    policy.planned()
+    assert policy.spares == []
+    assert ErrorCode.TIMEOUT in INTERIM_CODES and ErrorCode.BUSY not in INTERIM_CODES
+
+
+def test_spares_are_each_solved_step_once_and_at_most_the_spare_count(owner):
+    policy = owner.policy()
+    held = []
+    for k in range(SPARES + 2):
+        prep = policy.submit(owner.key, predicted((1.0 + 0.01 * k, 1.0)))
+        solve(prep)
+        held.append(prep)
+    policy.standby = held[0]  # held twice: counted once
+    policy.spares = [held[1]]
+    steps = policy.solved_steps()
+    assert steps == held[:SPARES] and len({id(p) for p in steps}) == SPARES
+
+
+def test_what_a_robot_with_no_answer_runs_is_published_once_after_the_chain_is_set_up(owner):
+    policy = owner.policy()
+    answer_no = policy.answered()
+    assert policy.to_publish(owner.key) is None  # nothing prepared
+    policy.after_answer(answer_no, owner.key, predicted(), TOL, 1)
+    first = policy.chain[0]
+    assert policy.to_publish(owner.key) is None  # not solved yet
+    solve(first)
+    assert policy.to_publish(owner.key) is first
+    assert policy.to_publish(owner.key) is None  # once
+    # A new goal: the stand-by was published; the new step once it is solved.
+    policy.goal_changed(owner.key, (1.2, 1.2))
+    assert policy.to_publish(owner.key) is None
+    solve(policy.chain[0])
+    assert policy.to_publish(owner.key) is policy.chain[0]
+    # An answer counted whose chain is not set up yet: nothing (what is held
+    # follows the answer before).
+    policy.answered()
+    policy.goal_changed(owner.key, (1.3, 1.3))
+    solve(policy.chain[0])
+    assert policy.to_publish(owner.key) is None
+    # Other settings than the chain's: nothing.
+    policy.after_answer(policy.answers, owner.key, predicted(goal=(1.3, 1.3)), TOL, 1)
+    assert policy.to_publish(("other",)) is None
+
+
+def test_a_refused_solve_prepares_nothing(owner):
+    owner.refuse = True
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(), TOL, 1)
+    assert policy.chain == [] and policy.candidate(GOAL, LEG, GOAL, TOL) is None
+    policy.after_answer(policy.answered(), owner.key, None, TOL, 1)  # no prediction
+    assert policy.chain == []
+
+
+def test_what_the_wait_for_a_prepared_step_leaves_of_the_budget():
+    assert budget_left(None, 5.0, 0.01) == (None, False)
+    assert budget_left(0.2, 0.05, 0.01) == (pytest.approx(0.15), False)
+    assert budget_left(0.2, 0.195, 0.01) == (0.01, True)
