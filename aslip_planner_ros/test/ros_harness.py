@@ -3,12 +3,50 @@
 from __future__ import annotations
 
 import atexit
+import importlib.util
 import os
 import subprocess
+import threading
 import time
+from contextlib import contextmanager
+from pathlib import Path
 
 from aslip_planner_ros.tools.closed_loop import node_command
 from aslip_planner_ros.tools.localhost_dds import apply_loopback_env
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def load_example(name: str):
+    """A module of the package's examples/, imported from its file."""
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@contextmanager
+def spinning(node):
+    """Spin node on an executor in a thread of its own until the block ends;
+    the node is destroyed after."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.02)
+
+    spinner = threading.Thread(target=spin)
+    spinner.start()
+    try:
+        yield node
+    finally:
+        stop.set()
+        spinner.join(5)
+        node.destroy_node()
 
 
 def domain_for_tests(salt: int = 0) -> int:

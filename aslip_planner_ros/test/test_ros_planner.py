@@ -7,7 +7,6 @@ rclpy and the generated types). Error codes, the documented interface
 from __future__ import annotations
 
 import math
-import threading
 import time
 from pathlib import Path
 
@@ -37,6 +36,8 @@ from .ros_harness import (  # noqa: E402
     domain_for_tests,
     error_codes,
     init_client,
+    load_example,
+    spinning,
     start_node,
     stop,
     wait_until,
@@ -345,49 +346,34 @@ def test_the_readme_service_call_is_answered_with_a_plan(active):
 def test_the_example_controller_follows_the_plan_it_is_answered(active):
     """examples/leg_controller.py against the running planner: an apex on
     apex_state, a plan call, and leg commands sampled from the answer."""
-    import importlib.util
-
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "leg_controller.py"
-    spec = importlib.util.spec_from_file_location("leg_controller", path)
-    example = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
     client = active[0]
-    controller = example.LegController()
+    controller = load_example("leg_controller").LegController()
     commands = []
     listener = client.node.create_subscription(JointState, "leg_command", commands.append, 10)
-    executor = SingleThreadedExecutor()
-    executor.add_node(controller)
-    stop = threading.Event()
-
-    def spin():
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.02)
-
-    spinner = threading.Thread(target=spin)
-    spinner.start()
     try:
-        assert controller.plan.wait_for_service(timeout_sec=10)
-        stamp = controller.get_clock().now().nanoseconds
-        assert wait_until(lambda: client.pub_state.get_subscription_count() >= 1)
-        client.pub_state.publish(client.apex(1.1, V, stamp_ns=stamp))
-        assert wait_until(lambda: controller.follower is not None, timeout=60), controller.last_code
-        assert controller.last_code == "SUCCESS"
-        assert wait_until(lambda: len(commands) > 5)
-        follower = controller.follower
-        # Exact at the trajectory's points; within their range in between.
-        for t, r in zip(follower.t, follower.r):
-            assert follower.sample(t)[0] == pytest.approx(r, abs=1e-12)
-        lo, hi = min(follower.r), max(follower.r)
-        margin = 0.01 * (hi - lo)
-        for msg in commands:
-            assert msg.name == ["leg_setpoint"] and lo - margin <= msg.position[0] <= hi + margin
+        with spinning(controller):
+            assert controller.plan.wait_for_service(timeout_sec=10)
+            stamp = controller.get_clock().now().nanoseconds
+            assert wait_until(lambda: client.pub_state.get_subscription_count() >= 1)
+            client.pub_state.publish(client.apex(1.1, V, stamp_ns=stamp))
+            assert wait_until(lambda: controller.follower is not None, timeout=60), (
+                controller.last_code
+            )
+            assert controller.last_code == "SUCCESS"
+            assert wait_until(lambda: len(commands) > 5)
+            follower = controller.follower
+            # Exact at the trajectory's points; within their range in between.
+            for t, r in zip(follower.t, follower.r):
+                assert follower.sample(t)[0] == pytest.approx(r, abs=1e-12)
+            lo, hi = min(follower.r), max(follower.r)
+            margin = 0.01 * (hi - lo)
+            for msg in commands:
+                assert (
+                    msg.name == ["leg_setpoint"] and lo - margin <= msg.position[0] <= hi + margin
+                )
     finally:
-        stop.set()
-        spinner.join(5)
-        controller.destroy_node()
         client.node.destroy_subscription(listener)
 
 

@@ -21,6 +21,8 @@ from .ros_harness import (  # noqa: E402
     code_name,
     domain_for_tests,
     init_client,
+    load_example,
+    spinning,
     start_node,
     stop,
     wait_until,
@@ -256,32 +258,13 @@ def test_the_example_controller_runs_the_prepared_step_when_no_answer_comes(plan
     apex the request is lost (a client no server answers), and the controller
     runs the step the planner published on prepared_step after that answer,
     from the apex, starting where the answered plan holds the leg."""
-    import importlib.util
-    import threading
-    from pathlib import Path
-
     from aslip_planner_interfaces.srv import PlanStep
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.time import Time
 
     client, proc, _ = planner
-    path = Path(__file__).resolve().parents[1] / "examples" / "leg_controller.py"
-    spec = importlib.util.spec_from_file_location("leg_controller", path)
-    example = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(example)
-    controller = example.LegController()
+    controller = load_example("leg_controller").LegController()
     lost = controller.create_client(PlanStep, "plan_lost_on_the_way")  # no server
-    executor = SingleThreadedExecutor()
-    executor.add_node(controller)
-    stop = threading.Event()
-
-    def spin():
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.02)
-
-    spinner = threading.Thread(target=spin)
-    spinner.start()
-    try:
+    with spinning(controller):
         assert controller.plan.wait_for_service(timeout_sec=10)
         assert wait_until(lambda: client.pub_state.get_subscription_count() >= 2)
         stamp = 30_000_000_000
@@ -304,8 +287,4 @@ def test_the_example_controller_runs_the_prepared_step_when_no_answer_comes(plan
         assert controller.follower is not answered and controller.follower.r == prepared
         held = answered.sample(answered.t[-1])[0]
         assert controller.follower.sample(0.0)[0] == pytest.approx(held, abs=1e-9)
-    finally:
-        stop.set()
-        spinner.join(5)
-        controller.destroy_node()
     assert proc.poll() is None
