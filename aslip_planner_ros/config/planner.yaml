@@ -47,6 +47,7 @@
     diagnostics_rate: 2.0       # [Hz]
     quasi_newton_warm_iter: 25  # L-BFGS iterations tried first on a robust warm start; 0 = exact only
     newton_warm_steps: 8        # Newton steps correcting a stored solution before IPOPT (robust warm start); 0 = IPOPT only
+    apex_hold_length: 0.75      # set point every plan holds at its apex [l0] (any solved step then answers its apex after any plan); 0 = where each plan has it
     chord_steps: 16             # chord steps from a prepared step's factorised KKT matrix for a request near its start; 0 = none
     warm_up: true               # configure builds every solver (else the first request does)
     autostart: false            # configure and activate at start-up (else: lifecycle transitions)

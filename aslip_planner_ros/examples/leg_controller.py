@@ -18,7 +18,10 @@ does not leave the leg on the held set point: the planner publishes the step
 it prepared after each answer on `prepared_step` (latched), and at an apex
 the controller starts that step when it follows the plan in force (`follows`
 is that plan's apex stamp) and the apex is within its tolerances of its
-`start`; the answer, when it comes, takes over.
+`start`; the answer takes over when it comes before that step's earliest
+touchdown (the first time of its touchdown schedule; a robot with a contact
+sensor uses that), and is dropped after it: the prepared step is robust
+through its stance, a set point switched mid-stance is not.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import math
 import rclpy
 from aslip_planner_interfaces.msg import ApexState, PreparedStep
 from aslip_planner_interfaces.srv import PlanStep
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
@@ -107,6 +111,9 @@ class LegController(Node):
         self.command = self.create_publisher(JointState, "leg_command", 10)
         self.follower: SetpointFollower | None = None
         self.origin: Time | None = None  # the plan's apex stamp
+        # While a prepared step runs: the time after which an answer for its
+        # apex is dropped (its earliest touchdown); None otherwise.
+        self.takeover_until: Time | None = None
         self.last_code = ""  # the name of the last answer's error code
         self.create_timer(1.0 / rate, self.on_tick)
 
@@ -133,6 +140,12 @@ class LegController(Node):
             if near and Time.from_msg(prepared.follows) == self.origin:
                 self.follower = SetpointFollower(prepared.setpoint)
                 self.origin = Time.from_msg(apex.header.stamp)
+                touchdown = _seconds(prepared.touchdown.points[0].time_from_start)
+                self.takeover_until = self.origin + Duration(seconds=touchdown)
+            else:
+                self.takeover_until = None
+        else:
+            self.takeover_until = None
         goal = ApexState()
         goal.header.frame_id = apex.header.frame_id
         goal.height, goal.speed = self.goal_height, self.goal_speed
@@ -152,6 +165,10 @@ class LegController(Node):
             stamp = Time.from_msg(response.apex_stamp)
             if self.origin is not None and stamp < self.origin:
                 return  # the answer for an apex already passed: a newer plan runs
+            until = self.takeover_until
+            if until is not None and stamp == self.origin and self.get_clock().now() > until:
+                self.get_logger().warning("answer after touchdown: the prepared step runs on")
+                return
             self.follower = SetpointFollower(response.setpoint)
             self.origin = stamp
         elif self.last_code in RETRY_NEXT_APEX:

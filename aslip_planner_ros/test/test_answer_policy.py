@@ -57,13 +57,17 @@ def predicted(start=GOAL, goal=GOAL, leg=LEG) -> Prediction:
     return Prediction(tuple(start), tuple(leg), tuple(goal))
 
 
-def plan_to(goal=GOAL, leg=LEG):
-    """What Prediction.of reads of a robust plan with the apex hold."""
-    return SimpleNamespace(goal=tuple(goal), robust=True, setpoint=SimpleNamespace(held_leg=leg))
+def plan_to(goal=GOAL, leg=LEG, start=None):
+    """What Prediction.of and the policy read of a robust plan with the apex
+    hold, from start (None: the goal, a hold step) and leg."""
+    setpoint = SimpleNamespace(held_leg=leg, r0_start=leg[0], dr0_start=leg[1])
+    start = tuple(start or goal)
+    return SimpleNamespace(goal=tuple(goal), start=start, robust=True, setpoint=setpoint)
 
 
 def solve(prep, plan=None):
-    prep.future.set_result(plan or plan_to(prep.prediction.goal))
+    p = prep.prediction
+    prep.future.set_result(plan or plan_to(p.goal, start=p.start))
 
 
 @pytest.fixture
@@ -89,34 +93,110 @@ def test_a_request_that_meets_the_prediction_gets_the_prepared_step_once(owner):
 
 def test_a_kept_step_is_extended_and_a_drifting_one_prepared_again_on_stand_by(owner):
     policy = owner.policy()
-    policy.after_answer(policy.answered(), owner.key, predicted(), TOL, ahead=2)
+    s = (1.05, 1.0)  # a step that changes the apex: the one after it is another
+    policy.after_answer(policy.answered(), owner.key, predicted(s), TOL, ahead=2)
     first = policy.chain[0]
     # Still being solved: kept (a new solve would be further behind); nothing
     # to extend from until it is solved.
-    policy.after_answer(policy.answered(), owner.key, predicted((1.1 + 0.004, 1.0)), TOL, 2)
+    policy.after_answer(policy.answered(), owner.key, predicted((s[0] + 0.004, 1.0)), TOL, 2)
     assert policy.chain == [first] and not owner.cancelled
     solve(first)
     # Solved and close (within KEEP_FRACTION of the tolerance): kept, and the
     # step after it prepared from where its plan ends, up to ahead steps.
-    policy.after_answer(policy.answered(), owner.key, predicted((1.1 + 0.001, 1.0)), TOL, 2)
+    policy.after_answer(policy.answered(), owner.key, predicted((s[0] + 0.001, 1.0)), TOL, 2)
     assert policy.chain[0] is first and len(policy.chain) == 2
     assert policy.chain[1].prediction == predicted(GOAL)
     assert policy.extend(owner.key, 2) is None  # two already
     policy.chain.pop()
     # Solved but drifting (within the tolerance, beyond KEEP_FRACTION): a new
     # solve from the better prediction, the solved one on stand-by.
-    drift = predicted((1.1 + 0.004, 1.0))
+    drift = predicted((s[0] + 0.004, 1.0))
     policy.after_answer(policy.answered(), owner.key, drift, TOL, 1)
     again = policy.chain[0]
     assert again is not first and again.prediction == drift and policy.standby is first
     # The stand-by answers while the new one is unsolved, if it holds...
-    assert policy.candidate((1.1 + 0.004, 1.0), LEG, GOAL, TOL) is first
+    assert policy.candidate((s[0] + 0.004, 1.0), LEG, GOAL, TOL) is first
     # ...and the new one once it is solved.
     solve(again)
-    assert policy.candidate((1.1 + 0.004, 1.0), LEG, GOAL, TOL) is again
+    assert policy.candidate((s[0] + 0.004, 1.0), LEG, GOAL, TOL) is again
     # Taking the stand-by drops the other preparation of the same step.
     policy.take(first)
     assert policy.chain == [] and policy.standby is None
+
+
+def test_a_goals_hold_step_answers_every_later_apex_there_without_a_solve(owner):
+    """With one held leg state at every apex, the step that holds a goal
+    reached (start = goal) is its own next step: solved once, it answers the
+    robot's apex there step after step, and is what the robot runs with no
+    answer after each of them."""
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(GOAL), TOL, ahead=2)
+    (hold,) = policy.chain
+    solve(hold)
+    assert policy.extend(owner.key, 2) is None  # the step after it is itself
+    for k in range(4):
+        near = (GOAL[0] + 0.001 * (-1) ** k, GOAL[1])
+        assert policy.candidate(near, LEG, GOAL, TOL, owner.key) is hold
+        policy.take(hold)
+        # The next apex, predicted a little off the goal (within
+        # KEEP_FRACTION of the tolerance): the kept step again, no solve.
+        drift = predicted((GOAL[0] + 0.0005, GOAL[1]))
+        policy.after_answer(policy.answered(), owner.key, drift, TOL, 2)
+        assert policy.chain == [hold]
+        assert policy.to_publish(owner.key) is hold  # once per answer
+        assert policy.to_publish(owner.key) is None
+    assert len(owner.submitted) == 1 and policy.kept == [hold]
+    # Other settings do not take it (the chain's first, the owner checks), nor
+    # does a request off its start beyond the tolerance or with another leg.
+    policy.take(hold)
+    assert policy.candidate(GOAL, LEG, GOAL, TOL, ("other",)) is None
+    assert policy.candidate((GOAL[0] + 0.01, GOAL[1]), LEG, GOAL, TOL, owner.key) is None
+    assert policy.candidate(GOAL, (0.8, 0.0), GOAL, TOL, owner.key) is None
+
+
+def test_a_kept_step_is_the_interim_answer_at_every_apex_until_a_plan_comes(owner):
+    """A new goal in each request whose own plan is not ready in time: the
+    goal's hold step answers each of those apexes (the robot holds the old
+    goal), kept after each use; the chain is prepared towards the new goal."""
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(GOAL), TOL, ahead=1)
+    (hold,) = policy.chain
+    solve(hold)
+    new_goal = (1.2, 1.3)
+    for k in range(3):
+        start = (GOAL[0] + 0.01 * k, GOAL[1] - 0.01)  # within the interim tolerance
+        assert policy.candidate(start, LEG, new_goal, TOL, owner.key) in (None, *policy.chain)
+        interim = policy.branch(owner.key, start, LEG, TOL)
+        assert interim is hold
+        policy.take_interim(interim)
+        policy.after_answer(policy.answered(), owner.key, predicted(GOAL, new_goal), TOL, 1)
+        assert policy.chain[0].prediction.goal == new_goal
+    assert hold in policy.kept
+    # A goal met before, named again: the chain takes its kept step, no solve.
+    solve(policy.chain[0])
+    submitted = len(owner.submitted)
+    assert policy.goal_changed(owner.key, GOAL)
+    assert policy.chain == [hold] and len(owner.submitted) == submitted
+
+
+def test_the_kept_steps_are_bounded_and_the_least_recently_used_go(owner):
+    policy = AnswerPolicy(owner.submit, owner.cancel, owner.on_done, key_of=lambda c: c, kept=3)
+
+    def solved(k):
+        goal = (1.0 + 0.05 * k, 1.0)
+        policy.after_answer(policy.answered(), owner.key, predicted(goal, goal), TOL, 1)
+        solve(policy.chain[0])
+        return policy.chain[0]
+
+    preps = [solved(k) for k in range(3)]
+    policy.drop()  # the solved ones stay kept
+    assert policy.kept == preps[::-1]
+    policy.take_interim(preps[0])  # used: kept longest
+    preps.append(solved(3))
+    policy.drop()
+    assert policy.kept == [preps[3], preps[0], preps[2]]
+    policy.forget()
+    assert policy.kept == [] and policy.chain == []
 
 
 def test_a_step_of_other_settings_is_not_kept(owner):
@@ -227,3 +307,35 @@ def test_what_the_wait_for_a_prepared_step_leaves_of_the_budget():
     assert budget_left(None, 5.0, 0.01) == (None, False)
     assert budget_left(0.2, 0.05, 0.01) == (pytest.approx(0.15), False)
     assert budget_left(0.2, 0.195, 0.01) == (0.01, True)
+
+
+def test_a_step_that_leads_where_nothing_is_solved_gives_way_to_a_hold_step(owner):
+    """hold_instead: a step towards a new goal whose next apex has no solved
+    step yet (a busy machine) is answered by the old goal's hold step, which
+    the robot can run again; once the step after it is solved, or where no
+    such hold is held, the step itself."""
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(GOAL), TOL, ahead=1)
+    (hold,) = policy.chain
+    solve(hold)
+    x = (1.2, 1.3)  # where the step towards the new goal arrives
+    towards = plan_to(x, start=GOAL)
+    assert policy.continues(owner.key, hold.ready[0], TOL)  # it holds its goal
+    assert not policy.continues(owner.key, towards, TOL)
+    assert policy.hold_instead(owner.key, towards, GOAL, LEG, TOL) is hold
+    assert policy.hold_instead(owner.key, towards, GOAL, LEG, TOL, exclude=hold) is None
+    # From an apex the hold step does not start near: nothing to hold.
+    far = (GOAL[0] + 0.2, GOAL[1])
+    assert policy.hold_instead(owner.key, plan_to(x, start=far), far, LEG, TOL) is None
+    # What a robot with no answer would run next: the chain's first leads
+    # to x, where nothing is solved, so the hold step is published instead.
+    policy.after_answer(policy.answered(), owner.key, predicted(GOAL, x), TOL, 1)
+    solve(policy.chain[0])
+    assert policy.to_publish(owner.key, TOL) is hold
+    # The step after it solved (from x): it continues, and is answered.
+    policy.after_answer(policy.answered(), owner.key, predicted(x, (1.25, 1.3)), TOL, 1)
+    solve(policy.chain[0])
+    assert policy.continues(owner.key, towards, TOL)
+    assert policy.hold_instead(owner.key, towards, GOAL, LEG, TOL) is None
+    # Other settings' steps do not count.
+    assert not policy.continues(("other",), towards, TOL)

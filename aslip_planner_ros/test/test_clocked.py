@@ -56,6 +56,40 @@ def test_every_apex_sees_the_held_leg_and_the_body_is_unchanged(plans):
     assert np.abs(a).max() <= P.accel_max + 1e-9
 
 
+def test_every_plan_holds_the_same_leg_at_its_apex_so_a_step_answers_after_any_plan():
+    """apex_hold_length: plans of other pairs, from other leg states, all come
+    to rest at r* before every apex (ground offsets beyond the cases' too),
+    within the set point's range and acceleration limit over the whole
+    published profile; so the step solved after one of them answers the apex
+    that another one reaches, with the leg state it holds."""
+    cfg = PlannerConfig()
+    r_star = cfg.apex_hold_length
+    pairs = wide_pairs(3, seed=47)  # pairs the choice of r* was not made on
+    goal = pairs[0][1]
+    plans = [
+        plan_step(cfg, s, goal, leg=leg) for (s, _), leg in zip(pairs, (None, LEG, (0.6, 0.0)))
+    ]
+    for plan in plans:
+        sp = plan.setpoint
+        assert sp.held_leg == pytest.approx((r_star, 0.0), abs=1e-12)
+        for d in default_offsets(7, 0.12):
+            res = simulate(plan, d)
+            assert res.success, (d, res.reason)
+            r, v, acc = sp.evaluate(res.t_apex)
+            assert abs(r - r_star) < 1e-12 and abs(v) < 1e-12 and acc == 0.0
+        t = np.arange(0.0, sp.t_end + 1.0, 1e-4)
+        r0, _, a = sp.evaluate(np.union1d(t, np.asarray(sp.breaks[1:]) - 1e-9))
+        assert r0.min() >= P.r0_min - 1e-9 and r0.max() <= P.r0_max + 1e-9
+        assert np.abs(a).max() <= P.accel_max + 1e-9
+    # The step prepared after the first plan answers where the others arrive.
+    pred = Prediction.of(plans[0], goal)
+    for plan in plans[1:]:
+        assert pred.holds(tuple(plan.goal), plan.setpoint.held_leg, goal, Tolerance())
+    # Without one held length, each plan holds the leg where it has it.
+    own = [plan_step(PlannerConfig(apex_hold_length=0.0), s, goal).setpoint for s, _ in pairs]
+    assert np.ptp([sp.held_leg[0] for sp in own]) > 1e-3
+
+
 def test_a_plan_from_a_resting_leg_rests_first_and_steps_as_without_the_rest(plans, monkeypatch):
     held, _ = plans
     leg = held.setpoint.held_leg

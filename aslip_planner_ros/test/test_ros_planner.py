@@ -382,6 +382,7 @@ def test_action_reports_progress_and_can_be_canceled(active):
     assert client.action.wait_for_server(timeout_sec=10)
     goal = PlanStepAction.Goal(start=[WIDE[0]], goal=[WIDE[1]])
     feedback = []
+    n_published = len(client.setpoints)
     handle = client.wait(client.action.send_goal_async(goal, feedback_callback=feedback.append))
     assert handle.accepted
     result = client.wait(handle.get_result_async()).result
@@ -391,7 +392,9 @@ def test_action_reports_progress_and_can_be_canceled(active):
     progress = [f.feedback.progress for f in feedback]
     assert progress and all(p.iteration >= 0 and p.elapsed >= 0 for p in progress)
     assert all(b.elapsed >= a.elapsed for a, b in zip(progress, progress[1:]))
-    # Cancel once IPOPT reports progress: the goal ends CANCELED, nothing published.
+    # Cancel once IPOPT reports progress: the goal ends CANCELED, nothing published
+    # (counted once the result's own plan, published after it, has come).
+    assert wait_until(lambda: len(client.setpoints) > n_published)
     n_before = len(client.setpoints)
     handle, _ = client.solving(*LONG2, method="robust")
     t0 = time.perf_counter()

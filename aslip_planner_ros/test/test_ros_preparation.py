@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import time
+from types import SimpleNamespace
 
 import pytest
 
@@ -160,12 +161,15 @@ def test_two_steps_are_kept_prepared(planner):
     """prepare_ahead (default 2): the step after the next one is solved from
     the apex the next one predicts, as soon as that is solved, so two steps
     are ready and both answer at once when their requests come one right
-    after the other. Set to 1 (a live parameter), only the next step is kept."""
+    after the other. Set to 1 (a live parameter), only the next step is kept.
+    (A goal two steps away: the step that holds a goal reached is its own next
+    step, so once there one step is prepared.)"""
     client, proc, log = planner
-    goal = PlannerClient.apex(1.1, 1.0 * V)
-    first = client.call(_apex(1.1, 1.0 * V, 9_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
+    goal = PlannerClient.apex(1.1, 1.4 * V)
+    first = client.call(_apex(1.1, 0.6 * V, 9_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
     assert code_name(first) == "SUCCESS", first.message
-    assert wait_until(lambda: _prepared_steps(client) == 2, timeout=10), log.read_text()[-2000:]
+    assert first.statistics.steps_to_goal == 2, first.message
+    assert wait_until(lambda: _prepared_steps(client) == 2, timeout=20), log.read_text()[-2000:]
 
     def next_call(res, sec):
         s = res.statistics
@@ -259,6 +263,7 @@ def test_the_example_controller_runs_the_prepared_step_when_no_answer_comes(plan
     runs the step the planner published on prepared_step after that answer,
     from the apex, starting where the answered plan holds the leg."""
     from aslip_planner_interfaces.srv import PlanStep
+    from rclpy.duration import Duration
     from rclpy.time import Time
 
     client, proc, _ = planner
@@ -287,4 +292,16 @@ def test_the_example_controller_runs_the_prepared_step_when_no_answer_comes(plan
         assert controller.follower is not answered and controller.follower.r == prepared
         held = answered.sample(answered.t[-1])[0]
         assert controller.follower.sample(0.0)[0] == pytest.approx(held, abs=1e-9)
+        # An answer for this apex after the prepared step's earliest touchdown
+        # is dropped (the step runs on through its stance); before it, taken.
+        running = controller.follower
+        late = PlanStep.Response(error_code=PlanStep.Response.SUCCESS)
+        late.apex_stamp = Time(nanoseconds=nxt).to_msg()
+        late.setpoint = controller.prepared.setpoint
+        assert controller.takeover_until is not None
+        controller.on_answer(SimpleNamespace(result=lambda: late))
+        assert controller.follower is running
+        controller.takeover_until = controller.get_clock().now() + Duration(seconds=60.0)
+        controller.on_answer(SimpleNamespace(result=lambda: late))
+        assert controller.follower is not running and controller.origin.nanoseconds == nxt
     assert proc.poll() is None

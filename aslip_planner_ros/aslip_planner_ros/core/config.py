@@ -57,6 +57,11 @@ MIN_CONTROL_POINTS = 20
 # most 1.2 s and 4.1 s. Simulated apex errors (11 offsets): at most the band
 # plus 1e-5.
 AUTOMATIC = -1.0
+# The set point every plan holds at its apex [l0] (apex_hold_length): inside
+# the range that the moves from 20 wide plans' lift-offs reach within half the
+# acceleration limit (bench/apex_hold_window.py), near where plans hold the
+# leg by themselves (0.72-0.77).
+APEX_HOLD_LENGTH = 0.75
 EXACT_GOAL_CASES = 5
 CASE_GOAL_TOLERANCE = 3e-4
 
@@ -105,6 +110,11 @@ class PlannerConfig:
         lifted off and holds before the first case's apex (readout.apex_hold),
         so the next step's leg state is known a step ahead (plans prepared in
         advance); the NLP is the same either way.
+    apex_hold_length: the set point the apex hold comes to rest at [l0], the
+        same for every plan, so every step starts from the same leg state and
+        a solved step answers its apex after any plan; 0 = where each plan
+        has it (brakes to rest there). A plan whose window after the last
+        lift-off is too short for the move brakes where it is.
     start_hold: the published set point rests at its start state for this long
         after the apex [sqrt(l0/g)] before joining the plan's profile ahead of
         the first touchdown (readout.start_hold): an answer that reaches the
@@ -178,6 +188,7 @@ class PlannerConfig:
     limit_samples: int = field(default=6, metadata=_NLP)
     tail_brake: float = field(default=1.0, metadata=_NLP)
     apex_leg_hold: bool = True
+    apex_hold_length: float = APEX_HOLD_LENGTH
     start_hold: float = 0.15
     formulation: int = field(default=FORMULATION, metadata=_NLP)
     robust_seed: str = "nominal"
@@ -231,6 +242,12 @@ class PlannerConfig:
             raise ValueError(f"chord_steps must be in [0, 100], got {self.chord_steps}")
         if not 1 <= self.limit_samples <= 50:
             raise ValueError(f"limit_samples must be in [1, 50], got {self.limit_samples}")
+        r_hold, m = self.apex_hold_length, self.model
+        if not (math.isfinite(r_hold) and (r_hold == 0 or m.r0_min <= r_hold <= m.r0_max)):
+            raise ValueError(
+                f"apex_hold_length must be 0 (none) or in the set point's range "
+                f"[{m.r0_min:g}, {m.r0_max:g}] l0, got {r_hold}"
+            )
         if not (math.isfinite(self.start_hold) and 0.0 <= self.start_hold <= 0.5):
             raise ValueError(f"start_hold must be in [0, 0.5], got {self.start_hold}")
         if not (math.isfinite(self.tail_brake) and 0.05 <= self.tail_brake <= 1.0):

@@ -202,6 +202,15 @@ OPTIONS = (
         group="gait limits (core.gait)",
     ),
     Option(
+        "apex_hold_length",
+        "config.apex_hold_length",
+        _CONFIG.apex_hold_length,
+        "set point every plan holds at its apex [l0] (so any solved step answers its "
+        "apex after any plan); 0 = where each plan has it",
+        bounds=(0.0, 1.0),
+        group="set point",
+    ),
+    Option(
         "solve_time_limit",
         "config.max_wall_time",
         _CONFIG.max_wall_time,

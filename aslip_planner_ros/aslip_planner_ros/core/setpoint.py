@@ -168,6 +168,38 @@ def held_from(accel: PPoly, r0_start: float, dr0_start: float, t_from: float, de
     return PPoly(coeffs, breaks), r_held
 
 
+def steered_to(accel: PPoly, r0_start: float, dr0_start: float, t_from: float, target, amax):
+    """(acceleration, time of rest, lowest and highest set point on the way):
+    accel up to t_from, then the shortest move to rest at target with
+    |r0''| <= amax (full acceleration one way, then the other: one switch),
+    then zero (the set point holds target for good).
+
+    Used for the apex hold at one set point for every plan
+    (readout.apex_hold, PlannerConfig.apex_hold_length): every plan then ends
+    with the same leg state at its apex, so a step solved from one apex
+    answers that apex whichever plan came before."""
+    pos, vel = integrate_setpoint(accel, r0_start, dr0_start)
+    r, v = float(pos(t_from)), float(vel(t_from))
+    stop = v * abs(v) / (2.0 * amax)  # where braking at once would come to rest
+    sign = 1.0 if target - r > stop else -1.0
+    peak = math.sqrt(max(0.5 * v * v + sign * amax * (target - r), 0.0))
+    t_first = max((peak - sign * v) / amax, 0.0)
+    t_second = max(peak / amax, MIN_BRAKE_TIME)
+    # Set off away from the target first (the leg moving the other way): it
+    # turns where braking at once would stop it.
+    ends = [r, float(target)] + ([r + stop] if sign * v < 0.0 else [])
+    t_switch = t_from + max(t_first, MIN_BRAKE_TIME)
+    t_rest = t_switch + t_second
+    keep = accel.x < t_from - 1e-12
+    breaks = np.concatenate([accel.x[keep], [t_from, t_switch, t_rest, t_rest + 1.0]])
+    order = accel.c.shape[0]
+    tail = np.zeros((order, 3))
+    # (On the braking curve already: the first piece is a pause of MIN_BRAKE_TIME.)
+    tail[-1] = [sign * amax if t_first >= MIN_BRAKE_TIME else 0.0, -sign * amax, 0.0]
+    coeffs = np.hstack([accel.c[:, keep[:-1]], tail])
+    return PPoly(coeffs, breaks), t_rest, min(ends), max(ends)
+
+
 def rest_then_join(accel: PPoly, r0_start: float, t_rest: float, t_join: float):
     """Acceleration of a set point that rests at r0_start (r0' = 0) until
     t_rest, then moves on the cubic (acceleration linear in time) that meets

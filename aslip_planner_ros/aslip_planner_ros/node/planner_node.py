@@ -21,6 +21,7 @@ messages and requests 0.3-3 s late.
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import threading
 import time
@@ -78,6 +79,13 @@ PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's prepara
 # the overshoot: up to 50 ms on an idle 2-core machine, 88 ms beside two busy
 # processes).
 ANSWER_MARGIN_S = 0.15
+# Why a held step answers in place of the plan for the request
+# (AnswerPolicy.hold_instead): the robot would otherwise arrive where it has
+# nothing solved to run.
+NO_NEXT = (
+    "the step after it, from the apex it reaches, is not solved yet: the robot holds "
+    "a step it can run again until that one is"
+)
 # Configure and activate listen this long for the diagnostics of another live
 # node of this node's name (three periods at the default diagnostics_rate)
 # when the graph holds one: a node killed a moment ago stays in the graph as
@@ -381,8 +389,7 @@ class PlannerNode(LifecycleNode):
     def _release(self):
         self._active = False
         self._settings = None
-        self._policy.drop()
-        self._policy.planned()
+        self._policy.forget()
         if self._worker is not None:
             self._worker.close()
             self._worker = None
@@ -510,7 +517,7 @@ class PlannerNode(LifecycleNode):
         late or lost runs from there, until an answer takes over, on
         prepared_step (AnswerPolicy.to_publish: each once, nothing before the
         chain is set up after the latest answer)."""
-        prep = self._policy.to_publish(settings)
+        prep = self._policy.to_publish(settings, settings.prediction_tolerance)
         if prep is None or self._follows is None:
             return
         plan, setpoint, touchdown = prep.ready
@@ -568,8 +575,11 @@ class PlannerNode(LifecycleNode):
                 return None
         if prep.ready is None:
             return None
+        hold = self._policy.hold_instead(settings, prep.ready[0], start, leg, tol, exclude=prep)
+        if hold is not None:
+            return self._answer_interim(hold, settings, request, stamp, budget, seq, t0, NO_NEXT)
         errors = prep.prediction.errors(start, leg)
-        self._policy.take(prep)  # used once
+        self._policy.take(prep)
         plan, setpoint, touchdown = prep.ready
         setpoint.header.stamp = touchdown.header.stamp = stamp
         latency = time.perf_counter() - t0
@@ -681,7 +691,7 @@ class PlannerNode(LifecycleNode):
         seq = self._goal_seq
         request = (start, goal, leg)
         tol = settings.prediction_tolerance
-        prep = self._policy.candidate(start, leg, goal, tol)
+        prep = self._policy.candidate(start, leg, goal, tol, settings)
         source, errors, spent = "planned", None, False
         t_request = time.perf_counter()
         if prep is not None:
@@ -705,7 +715,8 @@ class PlannerNode(LifecycleNode):
         answer = await self._solve(solving, request, stamp, budget, on_progress, seq, margin)
         if interim is not None and answer.code in INTERIM_CODES:
             return self._answer_interim(interim, *args, answer.message)
-        convert.mark_source(answer.statistics, source, errors, settings.units)
+        if answer.statistics.source != "interim":
+            convert.mark_source(answer.statistics, source, errors, settings.units)
         self._last["source"] = answer.statistics.source
         return answer
 
@@ -793,10 +804,32 @@ class PlannerNode(LifecycleNode):
             return Answer(out["code"], f"{out['code']}: {out['reason']}", stamp, statistics=stats)
         plan = Plan.from_dict(out["plan"])
         answer = self._answer_plan(plan, out, settings, stamp, latency, budget)
+        hold = self._hold_instead_of(plan, settings, request, answer)
+        if hold is not None:
+            args = (settings, request, stamp, budget, goal_seq, t0)
+            return self._answer_interim(hold, *args, NO_NEXT)
         # The latched topics get the plan right after the answer has gone out.
         publish = (answer.setpoint, answer.touchdown)
         self._prepare_soon(settings, (plan, start, tuple(goal)), goal_seq, publish)
         return answer
+
+    def _hold_instead_of(self, plan, settings, request, answer) -> Prepared | None:
+        """The step to answer in place of plan, solved for request, where plan
+        leads to an apex with no solved step for it and a step that continues
+        is held (AnswerPolicy.hold_instead); plan is then kept for a later
+        apex. None: answer plan."""
+        start, goal, leg = request
+        if not plan.robust or plan.fallback or leg is None:
+            return None
+        tol = settings.prediction_tolerance
+        hold = self._policy.hold_instead(settings, plan, start, leg, tol)
+        if hold is not None:
+            done = concurrent.futures.Future()
+            done.set_result(None)
+            solved = Prepared(Prediction(tuple(start), tuple(leg), tuple(goal)), hold.key, done)
+            solved.ready = (plan, answer.setpoint, answer.touchdown)
+            self._policy.keep(solved)
+        return hold
 
     def _next_goal(self, goal, goal_seq: int, settings) -> tuple:
         """The goal of the step after this one: the latest goal message when one

@@ -341,7 +341,7 @@ class SimulatorNode(Node):
                 # this step's bump): an answer after that is of no use to it.
                 # (Found before the apex: the loop's own work does not delay
                 # the answer's arrival.)
-                lift_wall = wall_apex + self._liftoff_s(plan, shift, apex, goal, bump_m) / rate
+                wait_until = wall_apex + self._phase_s(plan, shift, apex, goal, bump_m)[1] / rate
                 _sleep_until(wall_apex)
                 request_at = time.perf_counter()
                 reported = self._estimate(apex)
@@ -352,14 +352,20 @@ class SimulatorNode(Node):
                 ran = self._prepared_after(since_ns, apex, reported)
                 if ran is not None:
                     plan, shift, since_ns = ran, 0.0, t_ns
-                    lift_wall = wall_apex + self._liftoff_s(ran, 0.0, apex, goal, bump_m) / rate
-                answer, got_at = self._await(future, lift_wall)
+                    # The prepared step is robust from this apex through its
+                    # stance: an answer after its touchdown would take over
+                    # mid-stance (a set point the plan never met there), so it
+                    # is dropped (the law in docs/ros.md).
+                    td_s, _ = self._phase_s(ran, 0.0, apex, goal, bump_m)
+                    wait_until = wall_apex + td_s / rate
+                answer, got_at = self._await(future, wait_until)
                 latency = (got_at - request_at) if got_at is not None else math.nan
                 if answer is not None:
                     arrived = u.from_si((got_at - wall_apex) * rate, "time")
             if self.p("goal_ahead"):
                 self._publish_next_goal(step)
-            new, why = self._usable(answer, apex, goal)
+            until = "the prepared step's touchdown" if ran is not None else "lift-off"
+            new, why = self._usable(answer, apex, goal, f"no answer before {until}")
             rec = self._record(step, bump_m, goal, latency, clock="clocked")
             rec.ran_prepared = ran is not None
             if new is not None:
@@ -402,13 +408,17 @@ class SimulatorNode(Node):
                 wall_apex = time.perf_counter()
         return EXIT_OK
 
-    def _liftoff_s(self, plan, shift, apex, goal, bump_m) -> float:
-        """Robot seconds from the apex to the lift-off of plan (at its time
-        shift there) on this step's bump."""
+    def _phase_s(self, plan, shift, apex, goal, bump_m) -> tuple:
+        """Robot seconds from the apex to the touchdown and to the lift-off of
+        plan (at its time shift there) on this step's bump (6 s where it has
+        none)."""
         u = self.units
         running = handed_over(plan, shift, None, math.inf, apex, goal)
         res = simulate(running, u.from_si(bump_m, "length"), self.model)
-        return float(u.to_si(res.t_liftoff if math.isfinite(res.t_liftoff) else 6.0, "time"))
+        return tuple(
+            float(u.to_si(t if math.isfinite(t) else 6.0, "time"))
+            for t in (res.t_touchdown, res.t_liftoff)
+        )
 
     def _prepared_after(self, since_ns, apex, reported):
         """The planner's prepared step as a plan from apex, when run_prepared,

@@ -10,7 +10,14 @@ it, awaits what it is told to, and encodes the answer. The policy holds
 - the spares: the solved steps of a chain a request missed, kept as its and
   the next requests' interim answers until a plan is answered again (after
   a solver process crash, its replacement warms up for seconds, and these
-  are the plans still held).
+  are the plans still held);
+- the kept steps: every step solved ahead, the latest used first, at most
+  KEPT. With one held set point at every apex (PlannerConfig.
+  apex_hold_length) a solved step answers its apex after any plan, as often
+  as the robot comes there: the step that holds a goal reached (start =
+  goal) answers every later apex there without a solve, and a chain that
+  would solve a step again takes the kept one instead. They answer a request
+  that no step of the chain holds, and are interim answers beside the spares.
 
 The owner solves steps: submit(context, prediction) starts one and returns
 a future (concurrent.futures-like: done(), add_done_callback) or None, and
@@ -28,7 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from ..requests import ErrorCode
-from .prediction import INTERIM_TOLERANCE, KEEP_FRACTION, Prediction, Tolerance
+from .prediction import GOAL_MATCH, INTERIM_TOLERANCE, KEEP_FRACTION, Prediction, Tolerance
 
 # Answers to a request after which a solved step prepared a step ahead is
 # answered instead (source interim): no plan for the request in time, or none
@@ -41,6 +48,10 @@ INTERIM_CODES = (
     ErrorCode.INTERNAL,
 )
 SPARES = 4  # solved steps kept for interim answers (a chain of prepare_ahead 3, a stand-by)
+KEPT = 8  # solved steps kept for any later request (a few goals' holds and the steps between)
+# A kept step whose start is this one's (to the goal match) is the same step:
+# the step after a goal's hold step is that hold step again.
+EXACT = Tolerance(height=GOAL_MATCH, speed=GOAL_MATCH)
 
 
 @dataclass(eq=False)
@@ -75,38 +86,64 @@ def budget_left(budget: float | None, waited: float, least: float) -> tuple:
 
 
 class AnswerPolicy:
-    def __init__(self, submit, cancel, on_done, key_of, spares: int = SPARES):
+    def __init__(self, submit, cancel, on_done, key_of, spares: int = SPARES, kept: int = KEPT):
         self._submit, self._cancel, self._on_done = submit, cancel, on_done
         self.key_of = key_of
         self.chain: list[Prepared] = []
         self.standby: Prepared | None = None
         self.spares: list[Prepared] = []
-        self._spare_count = spares
+        self.kept: list[Prepared] = []
+        self._spare_count, self._kept_count = spares, kept
         self.answers = 0  # plans answered so far
         self._chain_for = 0  # the answer the chain has been set up after
-        self._published: Prepared | None = None
+        self._published: tuple | None = None  # (step, answer) published last
 
     # -- a request ------------------------------------------------------------
-    def candidate(self, start, leg, goal, tol: Tolerance) -> Prepared | None:
+    def candidate(self, start, leg, goal, tol: Tolerance, context=None) -> Prepared | None:
         """The prepared step to try first for a request from start and leg
-        towards goal: the chain's first, or the stand-by where that one is not
-        solved yet and the stand-by may answer the request."""
+        towards goal: the chain's first; the stand-by where that one is not
+        solved yet and the stand-by may answer the request; else a kept step
+        of context's key that may (solved: no wait); else the chain's first
+        (which the owner awaits where it may answer)."""
         first = self.chain[0] if self.chain else None
         standby = self.standby
+        holds = first is not None and first.prediction.holds(start, leg, goal, tol)
+        if holds and first.future.done():
+            return first
         if standby is not None and (first is None or not first.future.done()):
             if standby.prediction.holds(start, leg, goal, tol):
                 return standby
+        if context is not None:
+            kept = self.kept_for(context, start, leg, goal, tol)
+            if kept is not None:  # solved: answered now, not after the chain's solve
+                return kept
         return first
 
     def take(self, prep: Prepared) -> None:
         """prep answers its request: the spares are obsolete (a branch left),
-        and so is the other preparation of the same step, if any."""
+        and so is the other preparation of the same step, if any; a kept step
+        not in the chain leaves the chain behind (made for another apex)."""
         self.spares = []
-        if prep is self.standby:
+        self._keep_solved()  # prep too: it may answer a later apex again
+        self._use(prep)
+        if prep is self.standby or all(p is not prep for p in self.chain):
             self.drop()
         else:
             self.chain.remove(prep)
             self.standby = None
+
+    def kept_for(self, context, start, leg, goal, tol: Tolerance) -> Prepared | None:
+        """A kept step of context's key that may answer a request from start
+        and leg towards goal (within tol), the nearest start first; or None."""
+        self._keep_solved()
+        key, best, far = self.key_of(context), None, float("inf")
+        for prep in self.kept:
+            if prep.key == key and prep.prediction.holds(start, leg, goal, tol):
+                dh, dv, _, _ = prep.prediction.errors(start, leg)
+                off = abs(dh) / max(tol.height, 1e-12) + abs(dv) / max(tol.speed, 1e-12)
+                if off < far:
+                    best, far = prep, off
+        return best
 
     def branch(self, context, start, leg, tol: Tolerance) -> Prepared | None:
         """No prepared step answers the request (start, leg): the solved steps
@@ -129,15 +166,78 @@ class AnswerPolicy:
         return held[: self._spare_count]
 
     def interim_for(self, context, start, leg, tol: Tolerance) -> Prepared | None:
+        """A spare, else a kept step, of context's key from whose start the
+        request's is within interim_tolerance(tol) (its own goal), or None."""
         wide, key = interim_tolerance(tol), self.key_of(context)
-        for prep in self.spares:
+        self._keep_solved()
+        for prep in (*self.spares, *self.kept):
             if prep.key == key and prep.prediction.holds(start, leg, prep.prediction.goal, wide):
                 return prep
         return None
 
+    def steps_from(self, context, start, leg, tol: Tolerance) -> list:
+        """The solved steps of context's key a robot may run from start and
+        leg (their starts within interim_tolerance(tol)), towards any goal:
+        the chain's, the stand-by, the spares, the kept steps."""
+        self._keep_solved()
+        wide, key, found = interim_tolerance(tol), self.key_of(context), []
+        for prep in (*self.chain, self.standby, *self.spares, *self.kept):
+            if prep is None or prep.ready is None or prep.key != key:
+                continue
+            if prep.prediction.holds(start, leg, prep.prediction.goal, wide):
+                if all(p is not prep for p in found):
+                    found.append(prep)
+        return found
+
+    def continues(self, context, plan, tol: Tolerance) -> bool:
+        """Whether a robot that runs plan reaches an apex it has a solved step
+        for: one held from its goal (steps_from: within the interim tolerance,
+        which also covers the start error a run from another apex passes
+        on, so no simulation is needed on an answer's path), or plan itself
+        where it holds its goal (from its own end, with its own start leg). A
+        plan whose next leg state is not known (no apex hold, not robust) is
+        not judged: True."""
+        nxt = Prediction.of(plan, plan.goal)
+        if nxt is None:
+            return True
+        sp = plan.setpoint
+        own = Prediction(tuple(plan.start), (sp.r0_start, sp.dr0_start), tuple(plan.goal))
+        if own.holds(nxt.start, nxt.leg, own.goal, interim_tolerance(tol)):
+            return True
+        return bool(self.steps_from(context, nxt.start, nxt.leg, tol))
+
+    def hold_instead(self, context, plan, apex, leg, tol: Tolerance, exclude=None):
+        """Where plan leads to an apex with no solved step for it (a goal
+        change whose next step is still being solved, on a busy machine): a
+        solved step that may answer a request from apex and leg as a prepared
+        step does (within tol, not the interim tolerance: it stands in for a
+        plan, not for none) and does continue (a goal's hold step, which the
+        robot may run again and again), to answer in its place until the step
+        after plan is solved too. None where plan continues or no such step is
+        held."""
+        if self.continues(context, plan, tol):
+            return None
+        key = self.key_of(context)
+        self._keep_solved()
+        for prep in (*self.chain, self.standby, *self.spares, *self.kept):
+            if prep is None or prep is exclude or prep.ready is None or prep.key != key:
+                continue
+            if prep.prediction.holds(apex, leg, prep.prediction.goal, tol):
+                if self.continues(context, prep.ready[0], tol):
+                    return prep
+        return None
+
+    def keep(self, prep: Prepared) -> None:
+        """Keep a step solved for a request (not ahead of it) as a kept step."""
+        if prep.ready is not None and all(p is not prep for p in self.kept):
+            self.kept.insert(0, prep)
+            del self.kept[self._kept_count :]
+
     def take_interim(self, prep: Prepared) -> None:
-        """prep answers a request as its interim plan (once)."""
+        """prep answers a request as its interim plan (a spare once; a kept
+        step stays kept)."""
         self.spares = [p for p in self.spares if p is not prep]
+        self._use(prep)
 
     def planned(self) -> None:
         """A plan of the request's own answers it: the spares are obsolete."""
@@ -158,6 +258,7 @@ class AnswerPolicy:
         that drifted is prepared again from the better prediction and kept on
         stand-by for the request; otherwise the step is prepared afresh."""
         self._chain_for = answer_no
+        self._keep_solved()
         chain, key = self.chain, self.key_of(context)
         if prediction is not None and chain and chain[0].key == key:
             first = chain[0]
@@ -167,10 +268,13 @@ class AnswerPolicy:
                 if not first.future.done() or first.prediction.holds(start, leg, goal, close):
                     self.extend(context, ahead)
                     return
+                if self._reuse(context, prediction, tol, ahead):
+                    return
                 self.prepare(context, prediction)
                 self.standby = first if first.ready is not None else None
                 return
-        self.prepare(context, prediction)
+        if not self._reuse(context, prediction, tol, ahead):
+            self.prepare(context, prediction)
 
     def goal_changed(self, context, goal) -> bool:
         """A new goal (not while a request is served): the chain's first step,
@@ -181,7 +285,14 @@ class AnswerPolicy:
         first = self.chain[0]
         if tuple(goal) == tuple(first.prediction.goal):
             return False
-        self.prepare(context, replace(first.prediction, goal=tuple(goal)))
+        self._keep_solved()
+        prediction = replace(first.prediction, goal=tuple(goal))
+        kept = self._kept_close(context, prediction, None)
+        if kept is not None:  # a goal met before: its step from here is at hand
+            self.drop()
+            self.chain.append(kept)
+            return True
+        self.prepare(context, prediction)
         if first.ready is not None:
             self.standby = first
         return True
@@ -213,7 +324,16 @@ class AnswerPolicy:
         last = chain[-1]
         if last.ready is None or last.key != self.key_of(context):
             return None
-        return self.submit(context, Prediction.of(last.ready[0], last.prediction.goal))
+        prediction = Prediction.of(last.ready[0], last.prediction.goal)
+        if prediction is None:
+            return None
+        kept = self._kept_close(context, prediction, None)
+        if kept is not None:  # solved before (a goal's hold step follows itself)
+            if all(p is not kept for p in chain):
+                chain.append(kept)
+                return kept
+            return None
+        return self.submit(context, prediction)
 
     def holds(self, prep: Prepared) -> bool:
         """Whether prep is still one of the chain's steps (once solved, the
@@ -221,26 +341,86 @@ class AnswerPolicy:
         return any(p is prep for p in self.chain)
 
     def drop(self) -> None:
-        """Drop the chain and the stand-by; steps still being solved are stopped."""
+        """Drop the chain and the stand-by (the solved ones stay kept); steps
+        still being solved are stopped."""
+        self._keep_solved()
         self.standby = None
         chain, self.chain = self.chain, []
         for prep in chain:
             if not prep.future.done():
                 self._cancel(prep.future)
 
+    def forget(self) -> None:
+        """Drop everything held, the kept steps too (the owner's solver and
+        settings are gone)."""
+        self.drop()
+        self.spares, self.kept = [], []
+
+    # -- the kept steps ---------------------------------------------------------
+    def _keep_solved(self) -> None:
+        """Keep the solved steps of the chain and the stand-by (the latest
+        first), at most the kept count (the least recently used go)."""
+        for prep in (self.standby, *reversed(self.chain)):
+            solved = prep is not None and prep.ready is not None
+            if solved and all(p is not prep for p in self.kept):
+                self.kept.insert(0, prep)
+        del self.kept[self._kept_count :]
+
+    def _use(self, prep: Prepared) -> None:
+        """A kept step answered: it moves to the front (kept longest)."""
+        if any(p is prep for p in self.kept):
+            self.kept = [prep, *(p for p in self.kept if p is not prep)]
+
+    def _kept_close(self, context, prediction, tol: Tolerance | None) -> Prepared | None:
+        """A kept step of context's key for prediction's step whose start is
+        within KEEP_FRACTION of tol of the predicted one (tol None: the same
+        start, to GOAL_MATCH), or None."""
+        if prediction is None:
+            return None
+        self._keep_solved()
+        key = self.key_of(context)
+        close = tol.scaled(KEEP_FRACTION) if tol is not None else EXACT
+        for prep in self.kept:
+            if prep.key == key and prep.prediction.holds(
+                prediction.start, prediction.leg, prediction.goal, close
+            ):
+                return prep
+        return None
+
+    def _reuse(self, context, prediction, tol: Tolerance, ahead: int) -> bool:
+        """Set the chain to a kept step for prediction (close to it: within
+        KEEP_FRACTION of tol) in place of a new solve, and extend it. Whether
+        one was."""
+        kept = self._kept_close(context, prediction, tol)
+        if kept is None:
+            return False
+        self.drop()
+        self.chain.append(kept)
+        self.extend(context, ahead)
+        return True
+
     # -- what a robot with no answer runs --------------------------------------
-    def to_publish(self, context) -> Prepared | None:
+    def to_publish(self, context, tol: Tolerance | None = None) -> Prepared | None:
         """The solved step a robot with no answer at its next apex runs (the
-        chain's first, or the stand-by while that one is not solved), once
-        each, only once the chain is set up after the latest answer; None:
-        nothing new."""
+        chain's first, or the stand-by while that one is not solved; with
+        tol, a held step in its place where it leads where nothing is solved
+        yet, as hold_instead answers), once each, only once the chain is set
+        up after the latest answer; None: nothing new."""
         if self._chain_for != self.answers:
             return None
         chain = self.chain
         prep = chain[0] if chain and chain[0].ready is not None else None
         if prep is None and chain and self.standby is not None:
             prep = self.standby if self.standby.ready is not None else None
-        if prep is None or prep is self._published or prep.key != self.key_of(context):
+        if prep is None or prep.key != self.key_of(context):
             return None
-        self._published = prep
+        if tol is not None:
+            p = prep.prediction
+            hold = self.hold_instead(context, prep.ready[0], p.start, p.leg, tol, exclude=prep)
+            prep = hold or prep
+        # A kept step may follow answer after answer: once per answer.
+        if self._published is not None and self._published[0] is prep:
+            if self._published[1] == self.answers:
+                return None
+        self._published = (prep, self.answers)
         return prep

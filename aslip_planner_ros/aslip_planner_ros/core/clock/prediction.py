@@ -103,7 +103,7 @@ def next_apex(plan, apex=None) -> tuple:
     from ..requests import PlanningError, check_apex
     from ..simulate import simulate
 
-    if apex is None:
+    if apex is None or tuple(apex) == tuple(plan.start):
         return tuple(plan.goal)
     error = (apex[0] - plan.start[0], apex[1] - plan.start[1])
     res = simulate(plan, 0.0, start_error=error)

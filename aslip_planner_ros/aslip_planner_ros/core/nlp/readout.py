@@ -9,7 +9,7 @@ from scipy.interpolate import PPoly
 
 from .. import gait
 from ..plan import CaseTrajectory, Plan, SetpointProfile
-from ..setpoint import braking_tail, held_from, rest_then_join
+from ..setpoint import braking_tail, held_from, rest_then_join, steered_to
 from .problem import PHASES
 
 if TYPE_CHECKING:  # the config refers to the methods, which build on this module
@@ -24,6 +24,9 @@ TAIL_HOLD = 0.25
 # the cases' (which lift off later or reach the apex earlier) still see it.
 APEX_HOLD_MARGIN = 0.05
 APEX_HOLD_TRIES = 60  # brake start times tried, from the window's end back to its start
+# Accelerations tried for the move to the one held set point
+# (PlannerConfig.apex_hold_length), gentlest first [fraction of the limit].
+APEX_STEER_ACCEL = (0.25, 0.5, 0.75, 1.0)
 
 
 def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
@@ -98,13 +101,21 @@ def apex_hold(config: PlannerConfig, sp: SetpointProfile, trajectories) -> Setpo
     starts as late as lets it end before the window does, so the leg is held
     close to where the plan itself has it at the apex (braking at lift-off
     held the legs of soft-ground plans fully extended, a poor start for the
-    next step). The profile stays as it was (braking tail after plan_end)
+    next step). With config.apex_hold_length (r*, the default) the set point
+    is moved to rest at r* instead, the same for every plan: a step solved
+    from an apex then answers that apex after any plan (a kept step, the step
+    that holds a goal reached). Where that move does not fit the window, the
+    brake above; the profile stays as it was (braking tail after plan_end)
     where no brake fits in that window or keeps the set point in its range."""
     t_from = max(tr.t_liftoff for tr in trajectories) + APEX_HOLD_MARGIN
     t_rest = min(tr.duration for tr in trajectories) - APEX_HOLD_MARGIN
     if sp.plan_end is None or t_from >= min(sp.plan_end, t_rest):
         return sp
     acc = PPoly(np.asarray(sp.accel_coeffs, float), np.asarray(sp.breaks, float))
+    if config.apex_hold_length > 0:
+        steered = _steer_to_hold(config, sp, acc, t_from, t_rest)
+        if steered is not None:
+            return steered
     decel = config.tail_brake * config.model.accel_max
     m = config.model
     for t_brake in np.linspace(t_rest, t_from, APEX_HOLD_TRIES):
@@ -113,14 +124,34 @@ def apex_hold(config: PlannerConfig, sp: SetpointProfile, trajectories) -> Setpo
             break
     else:
         return sp
+    return _held_profile(sp, held, float(t_brake))
+
+
+def _held_profile(sp: SetpointProfile, accel: PPoly, t_hold: float) -> SetpointProfile:
+    """sp with the acceleration accel, whose hold begins at t_hold (the plan's end)."""
     return SetpointProfile(
-        breaks=[float(v) for v in held.x],
-        accel_coeffs=np.asarray(held.c).tolist(),
+        breaks=[float(v) for v in accel.x],
+        accel_coeffs=np.asarray(accel.c).tolist(),
         r0_start=sp.r0_start,
         dr0_start=sp.dr0_start,
-        plan_end=float(t_brake),
-        hold_from=float(t_brake),
+        plan_end=t_hold,
+        hold_from=t_hold,
     )
+
+
+def _steer_to_hold(config, sp, acc, t_from, t_rest) -> SetpointProfile | None:
+    """The profile moved, from t_from on, to rest at config.apex_hold_length
+    by t_rest, at the gentlest acceleration of APEX_STEER_ACCEL that fits
+    and keeps the set point in its range; None where none does."""
+    m = config.model
+    for share in APEX_STEER_ACCEL:
+        move = steered_to(
+            acc, sp.r0_start, sp.dr0_start, t_from, config.apex_hold_length, share * m.accel_max
+        )
+        steered, t_at_rest, lowest, highest = move
+        if t_at_rest <= t_rest and m.r0_min <= lowest and highest <= m.r0_max:
+            return _held_profile(sp, steered, float(t_from))
+    return None
 
 
 # The start hold joins the plan's own profile at a break at least this far
@@ -154,7 +185,10 @@ def start_hold(config: PlannerConfig, sp: SetpointProfile, trajectories) -> Setp
         for t_join in joins[::-1]:
             joined = rest_then_join(acc, sp.r0_start, t_rest, float(t_join))
             probe = SetpointProfile(list(joined.x), joined.c.tolist(), sp.r0_start, 0.0)
-            r, _, a = probe.evaluate(np.linspace(0.0, float(t_join), 200))
+            # (Up to just before t_join too: the join's own acceleration ends
+            # there, and a piecewise polynomial at a break is the next piece's.)
+            times = np.append(np.linspace(0.0, float(t_join), 200), float(t_join) - 1e-9)
+            r, _, a = probe.evaluate(times)
             if r.min() >= m.r0_min and r.max() <= m.r0_max and np.abs(a).max() <= m.accel_max:
                 break
         else:
