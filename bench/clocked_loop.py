@@ -27,7 +27,10 @@ steps that ran the planner's prepared step from the apex: run_prepared), falls, 
 the apex (median / p95 / max, the simulator's call), answers by source, the
 largest set-point jump at a handover (all, and of prepared answers in force
 while their set point still rested), prepared answers in force only after
-that rest (moved: they take over with a jump), the largest apex errors.
+that rest (moved: they take over with a jump), the largest apex errors, the
+goals met (apex within 1e-3 m and 3.1e-3 m/s: 1e-3 of the default robot's
+units) of those asked for, and the steps each took to be met (median, max;
+1: met by the step it was first asked at).
 The planner's time_budget is its default (the touchdown deadline), its
 fallback none.
 
@@ -93,7 +96,9 @@ def line(name: str, c: dict) -> str:
         f"{1e3 * c['latency_max_s']:>8.1f} {c['largest_jump_m']:>9.1e} "
         f"{c['largest_unflagged_jump_m']:>9.1e} {c['prepared_after_rest']:>5} "
         f"{c['largest_height_error_m']:>9.1e} "
-        f"{c['largest_speed_error_mps']:>9.1e}  {sources}"
+        f"{c['largest_speed_error_mps']:>9.1e} "
+        f"{c['goals_met']:>4}/{c['goals']:<4} {c['goal_delay_median']:>5.1f} "
+        f"{c['goal_delay_max']:>4}  {sources}"
     )
 
 
@@ -147,7 +152,8 @@ def main():
     print(
         f"{'mode':<30} {'steps':>5} {'late':>4} {'no plan':>7} {'ran prep':>8} {'falls':>5} "
         f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'jump':>9} {'jump prep':>9} "
-        f"{'moved':>5} {'height e':>9} {'speed e':>9}  answers   (ms, m, m/s)",
+        f"{'moved':>5} {'height e':>9} {'speed e':>9} {'goals met':>9} {'delay':>5} "
+        f"{'max':>4}  answers   (ms, m, m/s; delay: steps to meet a goal)",
         flush=True,
     )
     results = {}

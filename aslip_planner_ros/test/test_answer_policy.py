@@ -329,9 +329,11 @@ def test_a_step_that_leads_where_nothing_is_solved_gives_way_to_a_hold_step(owne
     assert policy.hold_instead(owner.key, plan_to(x, start=far), far, LEG, TOL) is None
     # What a robot with no answer would run next: the chain's first leads
     # to x, where nothing is solved, so the hold step is published instead.
+    # (Published at once, before that step is solved, and not again after.)
     policy.after_answer(policy.answered(), owner.key, predicted(GOAL, x), TOL, 1)
-    solve(policy.chain[0])
     assert policy.to_publish(owner.key, TOL) is hold
+    solve(policy.chain[0])
+    assert policy.to_publish(owner.key, TOL) is None
     # The step after it solved (from x): it continues, and is answered.
     policy.after_answer(policy.answered(), owner.key, predicted(x, (1.25, 1.3)), TOL, 1)
     solve(policy.chain[0])

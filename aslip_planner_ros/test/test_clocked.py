@@ -207,3 +207,34 @@ def test_a_prepared_step_is_safe_from_any_start_within_the_interim_tolerance():
             for offset in (-0.08, 0.08):
                 r = simulate(plan, offset, start_error=(dh, 0.0))
                 assert r.success and max(abs(r.apex_height_error), abs(r.apex_speed_error)) < 1e-3
+
+
+def test_goal_delays_count_the_steps_until_each_goal_is_met():
+    from types import SimpleNamespace
+
+    from aslip_planner_ros.tools.bag_report import goal_delays
+
+    def step(goal, apex):
+        return SimpleNamespace(
+            goal_height_m=goal[0],
+            goal_speed_mps=goal[1],
+            apex_height_m=apex[0],
+            apex_speed_mps=apex[1],
+        )
+
+    a, b, c = (1.1, 3.0), (1.2, 3.5), (1.0, 2.0)
+    near_b = (1.2 + 5e-4, 3.5 - 2e-3)  # within 1e-3 m and 3.1e-3 m/s
+    steps = [
+        step(a, a),  # met by its first step: 1
+        step(b, (1.15, 3.2)),  # a split goal: met by its second step: 2
+        step(b, near_b),
+        step(c, (1.1, 2.5)),  # changed before it was met
+        step(a, (1.1 + 2e-3, 3.0)),  # 2e-3 m off: not met
+        step(a, (None, None)),  # a fall: no apex
+    ]
+    assert goal_delays(steps) == {
+        "goals": 4,
+        "goals_met": 2,
+        "goal_delay_median": 1.5,
+        "goal_delay_max": 2,
+    }

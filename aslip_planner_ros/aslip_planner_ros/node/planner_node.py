@@ -79,6 +79,12 @@ PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's prepara
 # the overshoot: up to 50 ms on an idle 2-core machine, 88 ms beside two busy
 # processes).
 ANSWER_MARGIN_S = 0.15
+# The share of a request's budget that a prepared step still being solved is
+# awaited for when a solved stand-in is held (an interim answer): the rest is
+# for the stand-in to reach the actuator before touchdown on a busy machine
+# (answered at the budget's end, one arrived 17 ms after touchdown beside two
+# busy processes, and took over mid-stance).
+STAND_IN_WAIT = 0.5
 # Why a held step answers in place of the plan for the request
 # (AnswerPolicy.hold_instead): the robot would otherwise arrive where it has
 # nothing solved to run.
@@ -558,10 +564,12 @@ class PlannerNode(LifecycleNode):
 
             executor.create_task(extend)
 
-    async def _answer_prepared(self, prep: Prepared, settings, request, stamp, budget, seq):
+    async def _answer_prepared(
+        self, prep: Prepared, settings, request, stamp, budget, seq, wait_s=None
+    ):
         """The prepared plan as the answer to request (start, goal, leg) when its
-        prediction holds (waiting for it within the budget when it is still
-        being solved), or None."""
+        prediction holds (waiting for it within the budget, or wait_s where
+        given, when it is still being solved), or None."""
         t0 = time.perf_counter()
         start, goal, leg = request
         tol = settings.prediction_tolerance
@@ -570,6 +578,8 @@ class PlannerNode(LifecycleNode):
         if not prep.future.done():
             try:
                 wait = budget if budget is not None else _unbounded_s(settings)
+                if wait_s is not None:
+                    wait = min(wait, wait_s)
                 await self._wait_for(prep.future, wait)
             except TimeoutError:
                 return None
@@ -696,11 +706,22 @@ class PlannerNode(LifecycleNode):
         t_request = time.perf_counter()
         if prep is not None:
             if prep.key == prepared_key(settings):
-                answer = await self._answer_prepared(prep, settings, request, stamp, budget, seq)
+                # With a stand-in held (a solved step from this apex), a step
+                # still being solved is awaited for part of the budget only:
+                # the stand-in answered at the budget's end would reach the
+                # actuator about at touchdown, or after it.
+                wait_s = None
+                if budget is not None and not prep.future.done():
+                    if self._policy.interim_for(settings, start, leg, tol) is not None:
+                        wait_s = STAND_IN_WAIT * budget
+                answer = await self._answer_prepared(
+                    prep, settings, request, stamp, budget, seq, wait_s
+                )
                 if answer is not None:
                     return answer
                 waited = time.perf_counter() - t_request
                 budget, spent = budget_left(budget, waited, timing.MIN_DEADLINE_S)
+                spent = spent or (wait_s is not None and not prep.future.done())
             errors = prep.prediction.errors(start, leg)
             source = "replanned"
         interim = self._policy.branch(settings, start, leg, tol)
@@ -709,10 +730,12 @@ class PlannerNode(LifecycleNode):
             return self._answer_interim(interim, *args, "the step prepared was not ready in time")
         # A robust step prepared a step ahead comes before any stand-in: the
         # request's own solve is asked for no fallback where one is held.
-        solving, margin = settings, ANSWER_MARGIN_S
-        if interim is not None:  # answered at the budget, not the budget's margin later
+        solving, margin, solve_budget = settings, ANSWER_MARGIN_S, budget
+        if interim is not None:  # answered within the budget, not the budget's margin later
             solving, margin = replace(settings, fallback="none"), 0.0
-        answer = await self._solve(solving, request, stamp, budget, on_progress, seq, margin)
+            if budget is not None:  # and early enough to be in force by touchdown
+                solve_budget = max(STAND_IN_WAIT * budget, timing.MIN_DEADLINE_S)
+        answer = await self._solve(solving, request, stamp, solve_budget, on_progress, seq, margin)
         if interim is not None and answer.code in INTERIM_CODES:
             return self._answer_interim(interim, *args, answer.message)
         if answer.statistics.source != "interim":

@@ -184,6 +184,48 @@ def clocked_summary(steps: list) -> dict:
         "prepared_after_rest": len(after_rest),
         "largest_height_error_m": max((abs(s.apex_height_error_m) for s in ok), default=math.nan),
         "largest_speed_error_mps": max((abs(s.apex_speed_error_mps) for s in ok), default=math.nan),
+        **goal_delays(steps),
+    }
+
+
+# Within this of its goal a goal counts as met (goal_delays): 1e-3 of the
+# default robot's l0 = 1 m and sqrt(g l0) = 3.13 m/s [m, m/s].
+GOAL_MET_SI = (1e-3, 1e-3 * math.sqrt(9.81))
+
+
+def goal_delays(steps: list, tol=GOAL_MET_SI) -> dict:
+    """How many steps each goal took to be met: for every run of steps with
+    the same goal asked for, the steps from its first one to the first whose
+    apex is within tol of it [m, m/s] (1: met by its own first step). Goals
+    changed before they were met (a split goal needs two steps or more, and a
+    robot that holds an old goal while the new one is solved is behind) are
+    counted apart."""
+    delays, unmet, k = [], 0, 0
+    while k < len(steps):
+        goal = (steps[k].goal_height_m, steps[k].goal_speed_mps)
+        j = k
+        while j < len(steps) and (steps[j].goal_height_m, steps[j].goal_speed_mps) == goal:
+            j += 1
+        met = next(
+            (
+                i - k + 1
+                for i in range(k, j)
+                if steps[i].apex_height_m is not None
+                and abs(steps[i].apex_height_m - goal[0]) <= tol[0]
+                and abs(steps[i].apex_speed_mps - goal[1]) <= tol[1]
+            ),
+            None,
+        )
+        if met is None:
+            unmet += 1
+        else:
+            delays.append(met)
+        k = j
+    return {
+        "goals": len(delays) + unmet,
+        "goals_met": len(delays),
+        "goal_delay_median": float(np.median(delays)) if delays else math.nan,
+        "goal_delay_max": max(delays, default=0),
     }
 
 

@@ -217,6 +217,11 @@ class AnswerPolicy:
         held."""
         if self.continues(context, plan, tol):
             return None
+        return self.hold_from(context, apex, leg, tol, exclude)
+
+    def hold_from(self, context, apex, leg, tol: Tolerance, exclude=None) -> Prepared | None:
+        """A solved step of context's key that may answer a request from apex
+        and leg (within tol) and continues (hold_instead), or None."""
         key = self.key_of(context)
         self._keep_solved()
         for prep in (*self.chain, self.standby, *self.spares, *self.kept):
@@ -412,6 +417,11 @@ class AnswerPolicy:
         prep = chain[0] if chain and chain[0].ready is not None else None
         if prep is None and chain and self.standby is not None:
             prep = self.standby if self.standby.ready is not None else None
+        if prep is None and chain and tol is not None:
+            # Nothing for the next apex solved yet (a busy machine): a held
+            # step from there that continues, at once, rather than nothing.
+            p = chain[0].prediction
+            prep = self.hold_from(context, p.start, p.leg, tol)
         if prep is None or prep.key != self.key_of(context):
             return None
         if tol is not None:
