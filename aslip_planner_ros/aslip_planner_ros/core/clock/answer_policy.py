@@ -179,15 +179,12 @@ class AnswerPolicy:
         """The solved steps of context's key a robot may run from start and
         leg (their starts within interim_tolerance(tol)), towards any goal:
         the chain's, the stand-by, the spares, the kept steps."""
-        self._keep_solved()
-        wide, key, found = interim_tolerance(tol), self.key_of(context), []
-        for prep in (*self.chain, self.standby, *self.spares, *self.kept):
-            if prep is None or prep.ready is None or prep.key != key:
-                continue
-            if prep.prediction.holds(start, leg, prep.prediction.goal, wide):
-                if all(p is not prep for p in found):
-                    found.append(prep)
-        return found
+        wide = interim_tolerance(tol)
+        return [
+            p
+            for p in self._held(context)
+            if p.prediction.holds(start, leg, p.prediction.goal, wide)
+        ]
 
     def continues(self, context, plan, tol: Tolerance) -> bool:
         """Whether a robot that runs plan reaches an apex it has a solved step
@@ -222,15 +219,22 @@ class AnswerPolicy:
     def hold_from(self, context, apex, leg, tol: Tolerance, exclude=None) -> Prepared | None:
         """A solved step of context's key that may answer a request from apex
         and leg (within tol) and continues (hold_instead), or None."""
-        key = self.key_of(context)
-        self._keep_solved()
-        for prep in (*self.chain, self.standby, *self.spares, *self.kept):
-            if prep is None or prep is exclude or prep.ready is None or prep.key != key:
-                continue
-            if prep.prediction.holds(apex, leg, prep.prediction.goal, tol):
+        for prep in self._held(context):
+            if prep is not exclude and prep.prediction.holds(apex, leg, prep.prediction.goal, tol):
                 if self.continues(context, prep.ready[0], tol):
                     return prep
         return None
+
+    def _held(self, context) -> list:
+        """Every solved step of context's key held (the chain's, the
+        stand-by, the spares, the kept steps), each once."""
+        key, held = self.key_of(context), []
+        self._keep_solved()
+        for prep in (*self.chain, self.standby, *self.spares, *self.kept):
+            if prep is not None and prep.ready is not None and prep.key == key:
+                if all(p is not prep for p in held):
+                    held.append(prep)
+        return held
 
     def keep(self, prep: Prepared) -> None:
         """Keep a step solved for a request (not ahead of it) as a kept step."""
