@@ -30,12 +30,20 @@ while their set point still rested), prepared answers in force only after
 that rest (moved: they take over with a jump), the largest apex errors, the
 goals met (apex within 1e-3 m and 3.1e-3 m/s: 1e-3 of the default robot's
 units) of those asked for, and the steps each took to be met (median, max;
-1: met by the step it was first asked at).
+1: met by the step it was first asked at), and the apexes the simulator
+itself reached late (overr: its own work outran the robot's step on the
+shared cores, and the world waited for it from the request on).
+--crash-every S sends SIGSEGV to the planner's serving solver process every S
+seconds of the run, while it solves (as a crash in IPOPT would end it; the
+serving one: the child with no warm-up thread running whose CPU time grew
+most, by over 0.1 s, in 0.5 s), from the simulator's start on; the kills are
+counted (crash).
 The planner's time_budget is its default (the touchdown deadline), its
 fallback none.
 
     python bench/clocked_loop.py [--steps 1000] [--modes cold prepared ...] [--hog 0 2]
         [--goals soak|random] [--noise H V ...] [--set NAME=VALUE ...] [--sim NAME=VALUE ...]
+        [--crash-every S]
         [--out /tmp/aslip_clocked] [--library /tmp/aslip_soak_library.npz]
 """
 
@@ -43,9 +51,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
+import threading
 import time
 from pathlib import Path
 
+import psutil
 import yaml
 
 from aslip_planner_ros.studies.soak import build_soak_library, sim_params
@@ -60,6 +72,54 @@ MODES = {  # name: (prepare_next, use the library)
 }
 
 
+def _warming_up(child: psutil.Process) -> bool:
+    """Whether a solver process runs a warm-up thread (niceness above 0: a reserve's)."""
+    try:
+        for thread in child.threads():
+            with open(f"/proc/{child.pid}/task/{thread.id}/stat") as f:
+                if int(f.read().rsplit(")", 1)[1].split()[16]) > 0:
+                    return True
+    except (OSError, psutil.Error, IndexError, ValueError):
+        return True
+    return False
+
+
+def _serving_solver(planner: psutil.Process):
+    """The planner's serving solver process (see the module's doc), or None."""
+    try:
+        kids = [c for c in planner.children() if "spawn_main" in " ".join(c.cmdline())]
+        kids = [c for c in kids if not _warming_up(c)]
+        before = {c.pid: sum(c.cpu_times()[:2]) for c in kids}
+        time.sleep(0.5)
+        grew = {c.pid: sum(c.cpu_times()[:2]) - before[c.pid] for c in kids if c.is_running()}
+    except psutil.Error:
+        return None
+    busiest = max(grew, key=grew.get, default=None)
+    return busiest if busiest is not None and grew[busiest] > 0.1 else None  # solving
+
+
+class SolverCrashes:
+    """A while_running hook: SIGSEGV to the serving solver process every period_s."""
+
+    def __init__(self, period_s: float):
+        self.period_s, self.kills, self._stop = period_s, [], threading.Event()
+
+    def __call__(self, procs: dict) -> None:
+        planner = psutil.Process(procs["planner_node"].pid)
+        while not self._stop.wait(self.period_s):
+            pid = None
+            while pid is None and not self._stop.is_set():
+                if procs["simulator_node"].poll() is not None:
+                    return
+                pid = _serving_solver(planner)  # None till one solves
+            if pid is not None:
+                os.kill(pid, signal.SIGSEGV)
+                self.kills.append(pid)
+
+    def stop(self) -> None:
+        self._stop.set()
+
+
 def run_mode(
     out: Path,
     steps: int,
@@ -71,6 +131,7 @@ def run_mode(
     noise=(0.0, 0.0),
     planner_params=None,
     sim_params_set=None,
+    crash_every=0.0,
 ) -> dict:
     sim = {**sim_params(out, steps, seed), "clock": "clocked"}
     sim["estimate_noise"] = [float(v) for v in noise]
@@ -80,10 +141,23 @@ def run_mode(
     planner = {"prepare_next": prepare, "time_budget": 0.0, **(planner_params or {})}
     if library:
         planner["library"] = library
+    crashes = SolverCrashes(crash_every) if crash_every > 0 else None
     t0 = time.monotonic()
-    res = run_closed_loop(out / "run", planner, sim, timeout=120.0 + 3.0 * steps, cpu_hog=hog)
+    try:
+        res = run_closed_loop(
+            out / "run",
+            planner,
+            sim,
+            timeout=120.0 + 3.0 * steps,
+            cpu_hog=hog,
+            while_running=crashes,
+        )
+    finally:
+        if crashes is not None:
+            crashes.stop()
     summary = clocked_summary(res.steps)
-    summary.update(exit_code=res.exit_code, wall_s=time.monotonic() - t0)
+    summary.update(exit_code=res.exit_code, wall_s=time.monotonic() - t0, overruns=res.overruns)
+    summary["crashes"] = len(crashes.kills) if crashes is not None else 0
     return summary
 
 
@@ -98,7 +172,7 @@ def line(name: str, c: dict) -> str:
         f"{c['largest_height_error_m']:>9.1e} "
         f"{c['largest_speed_error_mps']:>9.1e} "
         f"{c['goals_met']:>4}/{c['goals']:<4} {c['goal_delay_median']:>5.1f} "
-        f"{c['goal_delay_max']:>4}  {sources}"
+        f"{c['goal_delay_max']:>4} {c.get('overruns', 0):>5} {c.get('crashes', 0):>5}  {sources}"
     )
 
 
@@ -139,6 +213,13 @@ def main():
         metavar="NAME=VALUE",
         help="simulator parameters of every run, e.g. goal_ahead=false",
     )
+    ap.add_argument(
+        "--crash-every",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="SIGSEGV to the serving solver process every S seconds (0: none)",
+    )
     ns = ap.parse_args()
     out = Path(ns.out)
     lib = ""
@@ -153,7 +234,9 @@ def main():
         f"{'mode':<30} {'steps':>5} {'late':>4} {'no plan':>7} {'ran prep':>8} {'falls':>5} "
         f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'jump':>9} {'jump prep':>9} "
         f"{'moved':>5} {'height e':>9} {'speed e':>9} {'goals met':>9} {'delay':>5} "
-        f"{'max':>4}  answers   (ms, m, m/s; delay: steps to meet a goal)",
+        f"{'max':>4} {'overr':>5} {'crash':>5}  answers   (ms, m, m/s; delay: steps to meet a "
+        "goal; overr: apexes the simulator reached late, the world waiting for it; crash: solver "
+        "processes killed by --crash-every)",
         flush=True,
     )
     results = {}
@@ -167,7 +250,17 @@ def main():
         where.mkdir(parents=True)
         lib_path = lib if use_lib else ""
         c = run_mode(
-            where, ns.steps, prepare, lib_path, hog, ns.seed, ns.goals, nz, params, sim_set
+            where,
+            ns.steps,
+            prepare,
+            lib_path,
+            hog,
+            ns.seed,
+            ns.goals,
+            nz,
+            params,
+            sim_set,
+            ns.crash_every,
         )
         results[name] = c
         print(line(name, c), flush=True)

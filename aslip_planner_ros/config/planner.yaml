@@ -5,7 +5,7 @@
 # While configured only method, time_budget, fallback, prepare_next,
 # prepare_ahead, prediction_tolerance, apex_vz_tolerance, plan_from_leg_state,
 # multi_step, step_bounds, apex_frames and the trajectories' names can be
-# changed (params.LIVE_PARAMETERS); the rest while unconfigured, except diagnostics_rate, warm_up, autostart, library and library_learn:
+# changed (params.LIVE_PARAMETERS); the rest while unconfigured, except diagnostics_rate, warm_up, solver_reserve, autostart, library and library_learn:
 # read-only, set at launch.
 /**:  # every node that reads this file, whatever its name and namespace
   ros__parameters:
@@ -50,6 +50,7 @@
     apex_hold_length: 0.75      # set point every plan holds at its apex [l0] (any solved step then answers its apex after any plan); 0 = where each plan has it
     chord_steps: 16             # chord steps from a prepared step's factorised KKT matrix for a request near its start; 0 = none
     warm_up: true               # configure builds every solver (else the first request does)
+    solver_reserve: false       # true: a second solver process kept warm, serving at once should the first die (its warm-up's CPU, a second process's memory)
     autostart: false            # configure and activate at start-up (else: lifecycle transitions)
     plan_from_leg_state: true   # plan from the start apex's leg state when it has one (continuity)
     library: ""                 # gait library (.npz) for warm starts; "" = cold solves; read-only (set at launch)

@@ -46,7 +46,7 @@ class Owner:
 
     def on_done(self, prep, context, future):
         self.done.append(prep)
-        if not future.cancelled():
+        if not future.cancelled() and future.exception() is None:
             prep.ready = (future.result(), "messages")
 
     def policy(self) -> AnswerPolicy:
@@ -246,13 +246,48 @@ def test_a_missed_request_keeps_the_solved_steps_as_interim_answers(owner):
     assert policy.interim_for(owner.key, far, LEG, TOL) is None
     assert policy.interim_for(owner.key, near, (0.95, 0.0), TOL) is None
     assert policy.interim_for(("other",), near, LEG, TOL) is None
-    # Answered once; a plan of the request's own clears the spares.
+    # Answered once as a spare, and kept (even where it had left the kept
+    # steps): the interim answer again at the next apex near its start.
+    policy.kept = []
     policy.take_interim(first)
-    assert policy.spares == []
+    assert policy.spares == [] and policy.kept == [first]
+    assert policy.interim_for(owner.key, (1.1 + 0.01, 1.0 - 0.02), LEG, TOL) is first
+    # A plan of the request's own clears the spares.
     policy.spares = [first]
     policy.planned()
     assert policy.spares == []
     assert ErrorCode.TIMEOUT in INTERIM_CODES and ErrorCode.BUSY not in INTERIM_CODES
+
+
+def test_the_hold_step_is_solved_first_where_nothing_solved_starts_at_the_next_apex(owner):
+    """An answer whose next step goes towards another goal: the step that
+    holds the answered plan's goal is submitted first (where nothing solved
+    starts at the next apex, and once), kept when solved, and is the interim
+    answer there; none where the next step is itself the hold, or where a
+    solved step starts there."""
+    policy = owner.policy()
+    hold = predicted()  # from GOAL towards GOAL
+    towards = predicted(goal=(1.2, 1.2))
+    policy.after_answer(policy.answered(), owner.key, towards, TOL, 1, hold=hold)
+    assert [p for p, _ in owner.submitted] == [hold, towards]  # the hold step first
+    (held,) = policy.holding
+    policy.after_answer(policy.answered(), owner.key, towards, TOL, 1, hold=hold)
+    assert len(owner.submitted) == 2  # being solved: not again
+    solve(held)
+    policy.settle(held)
+    assert policy.holding == [] and policy.kept[0] is held
+    near = (1.1 + 0.01, 1.0 - 0.01)
+    assert policy.branch(owner.key, near, LEG, TOL) is held  # the stand-in at that apex
+    # A solved step starts there (the hold, kept): no other hold solve.
+    policy.after_answer(policy.answered(), owner.key, towards, TOL, 1, hold=hold)
+    assert [p for p, _ in owner.submitted].count(hold) == 1
+    # The next step is itself the hold (the goal reached): nothing apart.
+    other = Owner()
+    fresh = other.policy()
+    fresh.after_answer(fresh.answered(), other.key, hold, TOL, 1, hold=hold)
+    assert [p for p, _ in other.submitted] == [hold] and fresh.holding == []
+    fresh.forget()
+    assert fresh.chain == [] and fresh.holding == []
 
 
 def test_spares_are_each_solved_step_once_and_at_most_the_spare_count(owner):
@@ -301,6 +336,28 @@ def test_a_refused_solve_prepares_nothing(owner):
     assert policy.chain == [] and policy.candidate(GOAL, LEG, GOAL, TOL) is None
     policy.after_answer(policy.answered(), owner.key, None, TOL, 1)  # no prediction
     assert policy.chain == []
+
+
+def test_a_prepared_step_whose_solve_was_lost_is_solved_again_once(owner):
+    """The solver process died under a prepared step's solve (its future
+    failed): resubmit starts it again (on the warm reserve), and where the
+    new solve is lost too, not a third time; a solved step, or one no longer
+    in the chain, is not sent again."""
+    policy = owner.policy()
+    policy.after_answer(policy.answered(), owner.key, predicted(), TOL, ahead=1)
+    (prep,) = policy.chain
+    prep.future.set_exception(RuntimeError("the solver process ended (exit code -11)"))
+    assert policy.resubmit(prep, owner.key)
+    assert len(owner.submitted) == 2 and owner.submitted[1][0] == prep.prediction
+    assert prep.future is owner.submitted[1][1]
+    prep.future.set_exception(RuntimeError("the solver process ended (exit code -11)"))
+    assert not policy.resubmit(prep, owner.key) and len(owner.submitted) == 2
+    policy.after_answer(policy.answered(), owner.key, predicted(goal=(1.2, 1.1)), TOL, ahead=1)
+    (other,) = policy.chain
+    solve(other)
+    assert not policy.resubmit(other, owner.key)  # solved
+    assert not policy.resubmit(prep, owner.key)  # no longer prepared
+    assert len(owner.submitted) == 3
 
 
 def test_what_the_wait_for_a_prepared_step_leaves_of_the_budget():

@@ -85,8 +85,12 @@ def test_every_plan_holds_the_same_leg_at_its_apex_so_a_step_answers_after_any_p
     pred = Prediction.of(plans[0], goal)
     for plan in plans[1:]:
         assert pred.holds(tuple(plan.goal), plan.setpoint.held_leg, goal, Tolerance())
-    # Without one held length, each plan holds the leg where it has it.
-    own = [plan_step(PlannerConfig(apex_hold_length=0.0), s, goal).setpoint for s, _ in pairs]
+    # Without one held length, each plan holds the leg where it has it. (Of
+    # the first two pairs: the third, 0.82 sqrt(g l0) faster in one step,
+    # beyond the step bounds, solves with the hold above on every machine
+    # but not under the old rule on all: 500 iterations on an AMD EPYC.)
+    old_rule = PlannerConfig(apex_hold_length=0.0)
+    own = [plan_step(old_rule, s, goal).setpoint for s, _ in pairs[:2]]
     assert np.ptp([sp.held_leg[0] for sp in own]) > 1e-3
 
 

@@ -97,7 +97,8 @@ def _gone(pid: int, timeout=10.0) -> bool:
 def planner(ros):
     # On sim time with no /clock: nothing that bounds an answer or reports the
     # node's health may wait for ROS time (a simulator's /clock can stop).
-    proc, log = _planner(ros, "planner", use_sim_time=True)
+    # With a warm reserve: a killed solver process is served by it.
+    proc, log = _planner(ros, "planner", use_sim_time=True, solver_reserve=True)
     yield ros[0], proc, log
     assert stop(proc) == 0, log.read_text()[-2000:]
 
@@ -150,14 +151,21 @@ def _second_planner_of_the_same_name(planner):
 
 # -- 1. the solver process ---------------------------------------------------------
 def _killed_solver_process_is_replaced(planner):
+    """The serving solver process killed idle: the warm reserve serves the
+    next call (while the killed one's replacement warms up as the new
+    reserve); killed busy: the pending call is answered INTERNAL, the next
+    one is served."""
     client, proc, _ = planner
     assert code_name(client.call(*STEADY)) == "SUCCESS"
+    assert wait_until(lambda: _fresh_diag(client)["reserve_ready"] == "True", 300)
     first = _fresh_diag(client)
     os.kill(int(first["worker_pid"]), signal.SIGKILL)  # idle
     assert wait_until(lambda: _fresh_diag(client)["worker_pid"] != first["worker_pid"], 10)
-    res = client.call(*STEADY)  # the new process redid the warm-up: served
+    assert _diag(client)["worker_pid"] == first["reserve_pid"]  # the warm one serves
+    res = client.call(*STEADY)
     assert code_name(res) == "SUCCESS", res.message
     second = _fresh_diag(client)
+    assert second["reserve_pid"] not in (first["worker_pid"], first["reserve_pid"])
     assert int(second["worker_restarts"]) == int(first["worker_restarts"]) + 1
     _, result = client.solving(*LONG)
     os.kill(int(second["worker_pid"]), signal.SIGKILL)  # busy: its solve is running

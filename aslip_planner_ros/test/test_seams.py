@@ -52,6 +52,20 @@ def test_a_planner_owns_its_solvers_bounded_and_apart_from_the_shared_ones():
     assert planner.sizes() == {"problems": 0, "solvers": 0, "libraries": 0, "recent": 0}
 
 
+def test_a_reserve_warm_up_builds_only_the_solvers_of_requests_with_a_leg_state():
+    """prepare with leg_states builds both kinds of request's solvers, and
+    without stateless (a reserve solver process's warm-up) only those of
+    requests that give the start leg state."""
+    cfg = PlannerConfig(method="min_effort")
+    with_leg = cfg.with_(fixed_start_leg=True)
+    full, reserve = Planner(cfg), Planner(cfg)
+    full.prepare(leg_states=True, warm=True)
+    reserve.prepare(leg_states=True, warm=True, stateless=False)
+    assert full.solvers.keeps(cfg) and full.solvers.keeps(with_leg)
+    assert reserve.solvers.keeps(with_leg) and not reserve.solvers.keeps(cfg)
+    assert reserve.solvers.sizes()[1] < full.solvers.sizes()[1]
+
+
 def test_a_case_enters_the_simulation_through_simulate_case():
     plan = plan_step(PlannerConfig(method="min_effort"), START, GOAL)
     spec = CaseSpec(offset=0.03, ground_stiffness=60.0, ground_damping=0.5, speed_error=0.01)

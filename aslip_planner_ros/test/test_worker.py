@@ -1,6 +1,8 @@
-"""The planner node's solver process (node.worker) without ROS: its heartbeat
-goes on through CasADi's builds, and one that is stopped or silent is killed
-and replaced, its pending job failed at once."""
+"""The planner node's solver process (node.worker) and its warm reserve
+(node.solver_pair) without ROS: the heartbeat goes on through CasADi's
+builds, one that is stopped or silent is killed and replaced, its pending job
+failed at once, and a warm reserve serves at once after a serving process
+dies."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import time
 import pytest
 
 from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.node.solver_pair import RESERVE_NICE, SolverPair
 from aslip_planner_ros.node.worker import SILENT_S, SolverWorker, WorkerDied
 
 STEADY = {"start": (1.1, 1.0), "goal": (1.1, 1.0)}
@@ -78,3 +81,61 @@ def test_a_child_silent_past_the_limit_is_killed():
         assert worker.restarts >= 1 and worker.process.pid != first
     finally:
         worker.close()
+
+
+def _nice_of_threads(pid: int) -> set:
+    """The niceness of each thread of process pid (Linux /proc), empty once it is gone."""
+    out = set()
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return out
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                out.add(int(f.read().rsplit(")", 1)[1].split()[16]))
+        except (OSError, IndexError, ValueError):
+            pass
+    return out
+
+
+def test_a_warm_reserve_serves_at_once_when_the_serving_process_dies():
+    """SolverPair: the reserve warms up in a thread at RESERVE_NICE; when the
+    serving child is killed, the next job goes to the warm reserve (no
+    warm-up in between), the killed one's replacement becomes the reserve,
+    warms up at RESERVE_NICE in turn, and serves after the next kill. (The
+    minimum-effort problem: its builds take a second, not the robust one's
+    ten or more, four times over.)"""
+    config = PlannerConfig(method="min_effort").to_dict()
+    reasons = []
+    pair = SolverPair({"config": config}, on_restart=reasons.append)
+    try:
+        niceness = set()
+        while not (pair.prepared.done() and pair.reserve_ready()):
+            niceness |= _nice_of_threads(pair.reserve_process.pid)
+            time.sleep(0.01)
+        assert pair.prepared.result() == {}
+        assert RESERVE_NICE in niceness and 0 in niceness, (
+            niceness
+        )  # the warm-up thread's, the rest
+        assert _nice_of_threads(pair.process.pid) == {0}  # the serving one's warm-up: as the node's
+        for kill in range(2):
+            serving, reserve = pair.process.pid, pair.reserve_process.pid
+            os.kill(serving, signal.SIGKILL)
+            deadline = time.monotonic() + 10
+            while pair.reserve_process.pid in (serving, reserve) and time.monotonic() < deadline:
+                time.sleep(0.01)  # the dead one's replacement has started
+            job = pair.submit("solve", {"config": config, **STEADY})
+            assert pair.process.pid == reserve  # the warm one took the job
+            assert not pair.reserve_ready()  # ... while the replacement still warms up
+            out = job.result(timeout=60)
+            assert "plan" in out, out
+            assert pair.restarts == kill + 1
+            assert f"the warm reserve (pid {reserve}) serves meanwhile" in reasons[-1], reasons
+            niceness = set()
+            while not pair.reserve_ready():
+                niceness |= _nice_of_threads(pair.reserve_process.pid)
+                time.sleep(0.01)
+            assert RESERVE_NICE in niceness, niceness
+    finally:
+        pair.close()

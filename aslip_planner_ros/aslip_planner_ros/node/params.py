@@ -197,6 +197,15 @@ PLANNER_PARAMETERS = {
             read_only=True,
         ),
     ),
+    "solver_reserve": (
+        False,
+        ParameterDescriptor(
+            description="keep a second solver process warm beside the serving one, to serve "
+            "at once should that one die (else its replacement's warm-up leaves nothing "
+            "solved for its duration; costs a second process's memory); set at launch",
+            read_only=True,
+        ),
+    ),
     "autostart": (
         False,
         ParameterDescriptor(

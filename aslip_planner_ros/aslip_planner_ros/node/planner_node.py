@@ -12,7 +12,8 @@ goal and result, IPOPT progress as feedback, cancelable). A request names its
 start and goal, or takes the latest `apex_state` and `goal` messages. One plan
 is solved at a time; a request that arrives during a solve is answered BUSY at
 once. Solves run in a child process (node.worker.SolverWorker), so the node keeps
-answering while IPOPT works.
+answering while IPOPT works, with a second one warm in reserve should it die
+(node.solver_pair.SolverPair, `solver_reserve`).
 
 The node spins a single-threaded executor and the handlers are coroutines that
 await the solver: with rclpy's MultiThreadedExecutor the node at times took
@@ -68,8 +69,9 @@ from .params import (
     settings_from,
 )
 from .qos import DIAGNOSTICS_QOS, LATCHED, SERVICE_QOS, STATE_QOS
+from .solver_pair import SolverPair
 from .spinning import StartRefused, run_node
-from .worker import SolverWorker, WorkerDied
+from .worker import WorkerDied
 
 CONFIGURE_TIMEOUT_S = 600.0  # longest warm-up (building every solver) accepted
 PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's preparation
@@ -164,7 +166,7 @@ class PlannerNode(LifecycleNode):
         self._settings = None  # PlannerSettings while configured (live updates applied)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._busy = threading.Lock()
-        self._worker: SolverWorker | None = None
+        self._worker: SolverPair | None = None
         self._active = False
         self._running_goal = None  # the action goal being solved, if any
         self._shutting_down = False
@@ -263,7 +265,9 @@ class PlannerNode(LifecycleNode):
         prepare["warm_recent"] = self._job(settings, None, None, None, None)["warm_recent"]
         prepare["build"] = bool(self.get_parameter("warm_up").value)
         self._configure_started = (settings, time.perf_counter())
-        self._worker = SolverWorker(prepare, on_restart=self.get_logger().warning)
+        reserve = bool(self.get_parameter("solver_reserve").value)
+        log = self.get_logger()
+        self._worker = SolverPair(prepare, log.warning, reserve, on_warm=log.info)
         return self._worker
 
     def _finish_configure(self, out) -> TransitionCallbackReturn:
@@ -509,7 +513,9 @@ class PlannerNode(LifecycleNode):
             goal = self._next_goal(goal, goal_seq, settings)
             prediction = Prediction.of(plan, goal, apex)
             tol = settings.prediction_tolerance
-            policy.after_answer(answer_no, settings, prediction, tol, settings.prepare_ahead)
+            hold = Prediction.of(plan, plan.goal, apex)  # the step that holds its goal
+            ahead = settings.prepare_ahead
+            policy.after_answer(answer_no, settings, prediction, tol, ahead, hold=hold)
             self._publish_prepared(settings)
 
         if publish:
@@ -544,25 +550,31 @@ class PlannerNode(LifecycleNode):
     def _on_prepared(self, prep: Prepared, settings, future) -> None:
         """(From the solver's reader thread.) Keep the prepared plan with its
         messages built, so that answering it costs only the stamps."""
-        if future.exception() is not None:
-            return
-        out = future.result()
-        if "plan" not in out or out["plan"].get("fallback"):
-            return
-        plan = Plan.from_dict(out["plan"])
-        setpoint = convert.setpoint_message(plan, settings.units, 0, settings.names)
-        touchdown = convert.touchdown_message(plan, settings.units, 0, settings.names)
-        prep.ready = (plan, setpoint, touchdown)
+        exc = future.exception()
+        if exc is None:
+            out = future.result()
+            if "plan" in out and not out["plan"].get("fallback"):
+                plan = Plan.from_dict(out["plan"])
+                setpoint = convert.setpoint_message(plan, settings.units, 0, settings.names)
+                touchdown = convert.touchdown_message(plan, settings.units, 0, settings.names)
+                prep.ready = (plan, setpoint, touchdown)
         executor = self.executor
+        if executor is None:
+            return
 
-        if executor is not None:
+        async def settle():  # on the executor's thread, as every change of the chain
+            policy = self._policy
+            policy.settle(prep)  # a hold step: kept where solved
+            if self._settings is None:
+                return
+            if isinstance(exc, WorkerDied):  # the solver process died: the warm reserve takes it
+                if self._active:
+                    policy.resubmit(prep, self._settings)
+            elif prep.ready is not None and policy.holds(prep):
+                self._publish_prepared(self._settings)
+                self._extend(self._settings)
 
-            async def extend():  # on the executor's thread, as every change of the chain
-                if self._policy.holds(prep) and self._settings is not None:
-                    self._publish_prepared(self._settings)
-                    self._extend(self._settings)
-
-            executor.create_task(extend)
+        executor.create_task(settle)
 
     async def _answer_prepared(
         self, prep: Prepared, settings, request, stamp, budget, seq, wait_s=None
@@ -942,6 +954,7 @@ class PlannerNode(LifecycleNode):
     # -- diagnostics --------------------------------------------------------------
     def _publish_diagnostics(self):
         busy = self._busy.locked()
+        reserve = self._worker.reserve_process if self._worker else None
         values = {
             "active": self._active,
             "busy": busy,
@@ -953,6 +966,8 @@ class PlannerNode(LifecycleNode):
             "prepared_steps": sum(p.ready is not None for p in self._policy.chain),
             "worker_pid": self._worker.process.pid if self._worker else 0,
             "worker_restarts": self._worker.restarts if self._worker else 0,
+            "reserve_pid": reserve.pid if reserve is not None else 0,
+            "reserve_ready": self._worker.reserve_ready() if self._worker else False,
             **self._last,
         }
         level = LEVELS[self._health.level()]

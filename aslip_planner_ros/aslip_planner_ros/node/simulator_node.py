@@ -341,7 +341,17 @@ class SimulatorNode(Node):
                 # this step's bump): an answer after that is of no use to it.
                 # (Found before the apex: the loop's own work does not delay
                 # the answer's arrival.)
-                wait_until = wall_apex + self._phase_s(plan, shift, apex, goal, bump_m)[1] / rate
+                liftoff_s = self._phase_s(plan, shift, apex, goal, bump_m)[1]
+                if time.perf_counter() > wall_apex:
+                    # This simulator's own work (the step before, and the
+                    # lift-off just found) took longer than the robot's step,
+                    # on a machine it shares with the planner: the world
+                    # waits for it until the request goes out, so that the
+                    # planner is not charged for the simulator's time;
+                    # counted, and in the summary.
+                    self.overruns += 1
+                    wall_apex = time.perf_counter()
+                wait_until = wall_apex + liftoff_s / rate
                 _sleep_until(wall_apex)
                 request_at = time.perf_counter()
                 reported = self._estimate(apex)
@@ -399,13 +409,6 @@ class SimulatorNode(Node):
             t_ns += int(round(u.to_si(res.t_apex, "time") * 1e9))
             x0 += res.trace["x"][-1]
             wall_apex += u.to_si(res.t_apex, "time") / rate
-            if time.perf_counter() > wall_apex:
-                # This simulator's own work took longer than the robot's step
-                # (on a machine it shares with the planner): the world waits
-                # for it, so that the planner is not charged for the
-                # simulator's time; counted, and in the summary.
-                self.overruns += 1
-                wall_apex = time.perf_counter()
         return EXIT_OK
 
     def _phase_s(self, plan, shift, apex, goal, bump_m) -> tuple:

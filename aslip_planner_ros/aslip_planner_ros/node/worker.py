@@ -72,7 +72,14 @@ class SolverWorker:
     the child ends, so a child started by a short-lived thread would die with it.
     """
 
-    def __init__(self, prepare_kwargs: dict | None = None, on_restart=None, silent_s=SILENT_S):
+    def __init__(
+        self,
+        prepare_kwargs: dict | None = None,
+        on_restart=None,
+        silent_s=SILENT_S,
+        warm_up=None,
+        on_warm=None,
+    ):
         self._prepare = prepare_kwargs  # redone by every new child
         self._on_restart = on_restart  # callable(reason), for the node's log
         self._silent_limit = silent_s  # a beating child silent this long is killed
@@ -88,6 +95,10 @@ class SolverWorker:
         self._beating = False  # the child has sent its first message
         self._killed = ""  # why the parent killed the current child, if it did
         self.prepared: Future = Future()  # the latest child's warm-up: its result dict
+        # What the next child's warm-up adds to prepare_kwargs (prepare's nice,
+        # stateless): a reserve process's (node.solver_pair) differs.
+        self.warm_up = dict(warm_up or {})
+        self._on_warm = on_warm  # callable(worker, seconds) when a child's warm-up ends
         if prepare_kwargs is None:
             self.prepared.set_result({})
         self._started = threading.Event()
@@ -127,8 +138,22 @@ class SolverWorker:
         req_r.close()
         rep_w.close()
         if self._prepare is not None:
-            self.prepared = self.submit("prepare", self._prepare)
+            self.prepared = self.submit("prepare", {**self._prepare, **self.warm_up})
+            if self._on_warm is not None:
+                t0 = time.monotonic()
+                self.prepared.add_done_callback(
+                    lambda f, t0=t0: f.exception() or self._on_warm(self, time.monotonic() - t0)
+                )
         return rep_r
+
+    def ready(self) -> bool:
+        """Whether the child is alive and warmed up: a job sent now starts
+        at once (behind the jobs sent before it)."""
+        with self._lock:
+            process = self.process
+            if self._closing or self._killed or process is None:
+                return False
+        return process.is_alive() and self.prepared.done()
 
     def submit(self, kind: str, kwargs: dict, on_progress=None) -> Future:
         """Send a job. A child that has just died (killed, not yet replaced)
@@ -468,12 +493,17 @@ def prepare(
     leg_states=False,
     warm_recent=False,
     build=True,
+    nice=0,
+    stateless=True,
 ) -> dict:
     """Load and check the library, and with build, build every solver the
     config can ask for (with leg_states, also those of requests that give the
-    start leg state; with warm_recent, the warm-start solvers). The dict holds
-    a warning when the library cannot serve the config, an error code and
-    reason when it is no library this planner can use."""
+    start leg state, first, and without stateless only those; with
+    warm_recent, the warm-start solvers). With nice > 0 the builds run in a
+    thread of that niceness (Linux: a thread's own), so that they take only
+    the cores' spare time, and the solves after them run at the process's.
+    The dict holds a warning when the library cannot serve the config, an
+    error code and reason when it is no library this planner can use."""
     from ..core.config import PlannerConfig
     from ..core.solve.library import LibraryError
 
@@ -482,14 +512,38 @@ def prepare(
         lib = state.planner.load_library(library, cfg, learn)
     except LibraryError as exc:  # refused at configure, with the reason
         return {"code": ErrorCode.INVALID_PARAMETERS, "reason": str(exc)}
-    if build:
-        state.planner.prepare(cfg, lib, leg_states, warm_recent)
+    if build and nice > 0:
+        _in_nice_thread(nice, state.planner.prepare, cfg, lib, leg_states, warm_recent, stateless)
+    elif build:
+        state.planner.prepare(cfg, lib, leg_states, warm_recent, stateless)
     if lib is not None and not lib.serves(cfg):
         return {
             "warning": f"the gait library {library} was built for another problem (method, "
             "cases, nodes, control points, model or gait limits): every plan is solved cold"
         }
     return {}
+
+
+def _in_nice_thread(nice: int, fn, *args) -> None:
+    """fn(*args) in a thread of niceness nice (where the system allows it),
+    waited for; its exception raised here."""
+    failed = []
+
+    def run():
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), nice)
+        except (OSError, AttributeError):  # not Linux: at the process's priority
+            pass
+        try:
+            fn(*args)
+        except BaseException as exc:  # raised in the job's thread below
+            failed.append(exc)
+
+    thread = threading.Thread(target=run, name="warm-up", daemon=True)
+    thread.start()
+    thread.join()
+    if failed:
+        raise failed[0]
 
 
 def _save(lib, path: str) -> None:

@@ -32,6 +32,7 @@ class LoopResult:
     bag: Path
     logs: Path
     recorder_exit: int | None = None  # None: stopped by the runner; else it ended by itself
+    overruns: int = 0  # clocked: apexes the simulator reached late (the world waited for it)
 
 
 def free_domain() -> int:
@@ -112,8 +113,9 @@ def run_closed_loop(
             if name in procs:
                 _stop(procs[name][0])
                 procs[name][1].close()
-    steps = read_steps(json.loads(summary.read_text())) if summary.exists() else []
-    return LoopResult(code, steps, bag, logs, recorder_exit)
+    record = json.loads(summary.read_text()) if summary.exists() else {}
+    steps = read_steps(record) if record else []
+    return LoopResult(code, steps, bag, logs, recorder_exit, record.get("overruns", 0))
 
 
 def bring_up(env, log_path, node="aslip_planner", timeout=600.0) -> None:

@@ -49,6 +49,7 @@ INTERIM_CODES = (
 )
 SPARES = 4  # solved steps kept for interim answers (a chain of prepare_ahead 3, a stand-by)
 KEPT = 8  # solved steps kept for any later request (a few goals' holds and the steps between)
+RESUBMITS = 1  # solves of a prepared step started again after a lost one (resubmit)
 # A kept step whose start is this one's (to the goal match) is the same step:
 # the step after a goal's hold step is that hold step again.
 EXACT = Tolerance(height=GOAL_MATCH, speed=GOAL_MATCH)
@@ -62,6 +63,7 @@ class Prepared:
     key: tuple  # what the plan depends on besides start, leg state and goal
     future: object  # the solve's future
     ready: tuple | None = None  # (plan, ...what the owner built for it) once solved
+    solves: int = 1  # solves started for it (resubmit: one more where one was lost)
 
 
 def interim_tolerance(tol: Tolerance) -> Tolerance:
@@ -93,6 +95,7 @@ class AnswerPolicy:
         self.standby: Prepared | None = None
         self.spares: list[Prepared] = []
         self.kept: list[Prepared] = []
+        self.holding: list[Prepared] = []  # hold steps being solved (prepare_hold)
         self._spare_count, self._kept_count = spares, kept
         self.answers = 0  # plans answered so far
         self._chain_for = 0  # the answer the chain has been set up after
@@ -243,9 +246,12 @@ class AnswerPolicy:
             del self.kept[self._kept_count :]
 
     def take_interim(self, prep: Prepared) -> None:
-        """prep answers a request as its interim plan (a spare once; a kept
-        step stays kept)."""
+        """prep answers a request as its interim plan: a spare once, and kept
+        at the front of the kept steps (a spare may have left them), so that
+        it answers the next apex too where that is near its start again (a
+        hold step run again while nothing else is solved)."""
         self.spares = [p for p in self.spares if p is not prep]
+        self.keep(prep)
         self._use(prep)
 
     def planned(self) -> None:
@@ -258,9 +264,14 @@ class AnswerPolicy:
         self.answers += 1
         return self.answers
 
-    def after_answer(self, answer_no: int, context, prediction, tol: Tolerance, ahead: int) -> None:
+    def after_answer(
+        self, answer_no: int, context, prediction, tol: Tolerance, ahead: int, hold=None
+    ) -> None:
         """Set up the chain after answer answer_no, whose plan predicts the
-        next step (prediction, None: nothing to prepare): a step already
+        next step (prediction, None: nothing to prepare), and with hold (the
+        prediction of the step that holds the plan's goal) where the next
+        step goes elsewhere, that step first where nothing solved starts at
+        the next apex (prepare_hold): the stand-in there. A step already
         prepared for it is kept while it is still being solved (it is further
         on than a new solve) or starts within KEEP_FRACTION of tol of the
         prediction, and the chain extended up to ahead steps; a solved one
@@ -268,6 +279,9 @@ class AnswerPolicy:
         stand-by for the request; otherwise the step is prepared afresh."""
         self._chain_for = answer_no
         self._keep_solved()
+        if hold is not None and prediction is not None:
+            if any(abs(a - b) > GOAL_MATCH for a, b in zip(hold.goal, prediction.goal)):
+                self.prepare_hold(context, hold, tol)
         chain, key = self.chain, self.key_of(context)
         if prediction is not None and chain and chain[0].key == key:
             first = chain[0]
@@ -323,6 +337,49 @@ class AnswerPolicy:
         self.chain.append(prep)
         return prep
 
+    def prepare_hold(self, context, prediction, tol: Tolerance) -> Prepared | None:
+        """Solve the hold step prediction describes (from the apex an answered
+        plan leads to, towards that apex: Prediction.of(plan, plan.goal))
+        where no solved step starts there (within interim_tolerance(tol)) and
+        none is being solved: the interim answer at that apex should the step
+        asked for not be solved by then (a goal changed at every apex, a busy
+        machine). Owner's first job, so before the chain's step; kept once
+        solved (settle). The step, or None where none is needed."""
+        if prediction is None or self.steps_from(context, prediction.start, prediction.leg, tol):
+            return None
+        wide = interim_tolerance(tol)
+        start, leg, goal = prediction.start, prediction.leg, prediction.goal
+        if any(p.prediction.holds(start, leg, goal, wide) for p in self.holding):
+            return None
+        future = self._submit(context, prediction)
+        if future is None:
+            return None
+        prep = Prepared(prediction, self.key_of(context), future)
+        self.holding.append(prep)
+        future.add_done_callback(lambda f: self._on_done(prep, context, f))
+        return prep
+
+    def settle(self, prep: Prepared) -> None:
+        """(The owner, once prep's solve ended.) A hold step (prepare_hold)
+        leaves the steps being solved, and is kept where it was solved."""
+        if any(p is prep for p in self.holding):
+            self.holding = [p for p in self.holding if p is not prep]
+            self.keep(prep)
+
+    def resubmit(self, prep: Prepared, context) -> bool:
+        """Solve prep's step again where its solve was lost without an answer
+        (the solver process died: a warm reserve takes it), once: a solve
+        that kills its process twice is not sent a third time. Whether it was
+        sent."""
+        if prep.ready is not None or prep.solves > RESUBMITS or not self.holds(prep):
+            return False
+        future = self._submit(context, prep.prediction)
+        if future is None:
+            return False
+        prep.future, prep.solves = future, prep.solves + 1
+        future.add_done_callback(lambda f: self._on_done(prep, context, f))
+        return True
+
     def extend(self, context, ahead: int) -> Prepared | None:
         """Prepare the step after the chain's last, once that one is solved, up
         to ahead steps: a slow solve (a new pair of apexes, a busy machine)
@@ -363,7 +420,10 @@ class AnswerPolicy:
         """Drop everything held, the kept steps too (the owner's solver and
         settings are gone)."""
         self.drop()
-        self.spares, self.kept = [], []
+        holding, self.spares, self.kept, self.holding = self.holding, [], [], []
+        for prep in holding:
+            if not prep.future.done():
+                self._cancel(prep.future)
 
     # -- the kept steps ---------------------------------------------------------
     def _keep_solved(self) -> None:

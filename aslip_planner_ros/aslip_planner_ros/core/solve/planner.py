@@ -61,13 +61,15 @@ class Planner:
                 config, start, goal, library, budget_s, fallback, leg, leg_reset
             )
 
-    def prepare(self, config=None, library=None, leg_states=False, warm=False) -> None:
+    def prepare(
+        self, config=None, library=None, leg_states=False, warm=False, stateless=True
+    ) -> None:
         """solver.prepare on this planner's solvers: build every solver a
         request may need."""
         config = config or self.config
         library = self.library if library is None else library
         with ipopt.using(self.solvers):
-            solver.prepare(config, library, leg_states, warm)
+            solver.prepare(config, library, leg_states, warm, stateless)
 
     def factorise(self, raw, start, goal) -> float:
         """Keep raw (a solution of an NLP without cost, of a step from start

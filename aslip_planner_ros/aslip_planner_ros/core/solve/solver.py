@@ -66,14 +66,19 @@ def make_params(config, start, goal, span=1.0, leg=FREE_LEG) -> np.ndarray:
     return ipopt.problem_for(config).params(start, goal, span=span, leg=leg)
 
 
-def prepare(config: PlannerConfig, library=None, leg_states=False, warm=False) -> None:
+def prepare(
+    config: PlannerConfig, library=None, leg_states=False, warm=False, stateless=True
+) -> None:
     """Build every NLP and IPOPT solver a request may need, so that none pays
     for it (building the robust solvers takes seconds): the cold path's (which
     includes the minimum-effort fallback's), by planning one step, and the warm
     modes' when the library serves config or warm is set (warm starts from
     recent solutions, recent.RecentSolutions); with leg_states, the same again
-    for requests that give the start leg state (their constraints differ)."""
-    for leg in (None, FREE_LEG) if leg_states else (None,):
+    for requests that give the start leg state (their constraints differ),
+    first, and without stateless only those (half the time: a reserve solver
+    process, whose node plans from leg states)."""
+    legs = (FREE_LEG, None) if leg_states else (None,)
+    for leg in legs if stateless else legs[:1]:
         try:
             plan_step(config, (1.1, 1.0), (1.1, 1.0), leg=leg)
         except PlanningError:
