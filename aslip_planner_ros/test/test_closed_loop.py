@@ -319,9 +319,9 @@ def test_clocked_loop_with_preparation_is_never_late(tmp_path):
     assert len(prepared) >= 60, [s.source for s in steps]
     # A prepared answer starts from the leg state the actuator holds at the
     # apex, at rest: in force before its set point moves, it takes over with
-    # no jump. Most come in that time (the rest is 0.1-0.15 sqrt(l0/g)).
-    after_rest = [s for s in prepared if not s.in_rest()]
-    assert len(after_rest) <= len(prepared) // 10, after_rest
+    # no jump; one that comes after that rest (0.1-0.15 sqrt(l0/g), about 48
+    # ms: how many do depends on the machine's speed, so bench/clocked_loop.py
+    # counts them, column moved) takes over flagged.
     for s in steps[1:]:
         if abs(s.setpoint_jump_m) > 1e-6:  # a jump comes with its flag
             assert s.source in ("replanned", "planned", "fallback") or not s.in_rest(), s

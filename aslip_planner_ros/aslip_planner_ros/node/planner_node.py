@@ -485,14 +485,16 @@ class PlannerNode(LifecycleNode):
         if not self._busy.locked():
             self._policy.extend(settings, settings.prepare_ahead)
 
-    def _prepare_soon(self, settings, answered, goal_seq: int, publish=()) -> None:
+    def _prepare_soon(self, settings, answered, goal_seq: int, publish=(), stand_in=False) -> None:
         """Publish the messages publish on the latched topics and _prepare the
         step after answered = (plan, the apex it answered, its goal), once the
         answer in hand has been sent (an executor task runs after the callback
         that created it): the caller waits for neither. The step is prepared
         towards the latest goal message if one came after goal_seq; a step
         already prepared for it (prepare_ahead) is kept when it starts where
-        the plan, run from the apex it answered, predicts it."""
+        the plan, run from the apex it answered, predicts it. After a
+        stand-in answer (stand_in: an interim one), the step that holds its
+        goal is solved first where nothing solved starts there."""
 
         async def publish_now():
             self._pub_setpoint.publish(publish[0])
@@ -513,7 +515,7 @@ class PlannerNode(LifecycleNode):
             goal = self._next_goal(goal, goal_seq, settings)
             prediction = Prediction.of(plan, goal, apex)
             tol = settings.prediction_tolerance
-            hold = Prediction.of(plan, plan.goal, apex)  # the step that holds its goal
+            hold = Prediction.of(plan, plan.goal, apex) if stand_in else None
             ahead = settings.prepare_ahead
             policy.after_answer(answer_no, settings, prediction, tol, ahead, hold=hold)
             self._publish_prepared(settings)
@@ -768,7 +770,8 @@ class PlannerNode(LifecycleNode):
         convert.mark_source(stats, "interim", prep.prediction.errors(start, leg), settings.units)
         stats.steps_to_goal = max(2, stats.steps_to_goal + 1)  # at least one more step
         self._note(stats, latency)
-        self._prepare_soon(settings, (plan, start, tuple(goal)), seq, (setpoint, touchdown))
+        answered = (plan, start, tuple(goal))
+        self._prepare_soon(settings, answered, seq, (setpoint, touchdown), stand_in=True)
         units = settings.units
         message = (
             f"SUCCESS: interim {plan.method} plan prepared a step ahead (towards apex "
