@@ -129,10 +129,6 @@ class SolverPair:
             serving = self._serving
         serving.kill(why)
 
-    def silent_s(self) -> float:
-        with self._lock:
-            return self._serving.silent_s()
-
     @property
     def process(self):
         """The serving child (multiprocessing.Process)."""
