@@ -329,7 +329,11 @@ def _stopped_solver_process(planner):
                 res = client.call(*STEADY, time_budget=[0.14])
                 assert time.monotonic() - t0 < 0.34 and code_name(res) in ("TIMEOUT", "SUCCESS")
             time.sleep(1.5)  # past the silence limit: the warming-up process lives on
-            assert int(_fresh_diag(client)["worker_pid"]) == fresh
+            # It serves, or is the reserve where the older reserve got warm
+            # first and took over (the pair's rule: a warm one serves).
+            diag = _fresh_diag(client)
+            assert fresh in (int(diag["worker_pid"]), int(diag["reserve_pid"])), diag
+            assert psutil.Process(fresh).status() != psutil.STATUS_ZOMBIE
         assert wait_until(lambda: code_name(client.call(*STEADY)) == "SUCCESS", 120), case
     assert "the solver process was stopped" in log.read_text()
     assert proc.poll() is None
