@@ -8,7 +8,7 @@ ms), then the read-out (or the fallback) and the trip through the pipe.
 
 Requests: --requests pairs of the wide envelope (`world.samples.wide_pairs`,
 seed 7), each solved cold from a given leg state in one solver process
-(node.worker.SolverWorker, warmed up as the node's), for each budget and fallback.
+(process.supervisor.SolverWorker, warmed up as the node's), for each budget and fallback.
 Prints per budget and fallback: answers by code, and the overshoot (answer
 time - budget) median / 95th percentile / max [ms]. A negative overshoot is a
 plan (or fallback) ready before the budget ran out.
@@ -24,7 +24,8 @@ import time
 import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.node.worker import SolverWorker
+from aslip_planner_ros.process.protocol import SOLVE
+from aslip_planner_ros.process.supervisor import SolverWorker
 from aslip_planner_ros.world.samples import wide_pairs
 
 LEG = (0.9, 0.0)
@@ -52,9 +53,9 @@ def main():
                     job = dict(config=cfg, start=start, goal=goal, budget_s=budget)
                     job.update(fallback=fallback, leg=LEG)
                     t = time.perf_counter()
-                    out = worker.submit("solve", job).result(timeout=600)
+                    out = worker.submit(SOLVE, job).result(timeout=600)
                     over.append(time.perf_counter() - t - budget)
-                    code = out.get("code", "SUCCESS") + ("+plan" if "plan" in out else "")
+                    code = out.code + ("+plan" if out.plan is not None else "")
                     codes[code] = codes.get(code, 0) + 1
                 ms = 1e3 * np.asarray(over)
                 answers = " ".join(f"{k}={v}" for k, v in sorted(codes.items()))

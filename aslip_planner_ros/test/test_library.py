@@ -10,7 +10,7 @@ import pytest
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.simulate import simulate_many
 from aslip_planner_ros.core.solve.library import GaitLibrary, LibraryError, check_path
-from aslip_planner_ros.core.solve.solver import check_library, plan_step
+from aslip_planner_ros.core.solve.solver import check_library, plan_step, plan_step_raw
 from aslip_planner_ros.studies.library_build import build_library, grid_points
 
 POINTS = grid_points([1.05, 1.15], [0.9, 1.1])  # 16 start/goal pairs
@@ -180,6 +180,40 @@ def test_a_damaged_library_is_refused_with_the_reason(library, tmp_path):
     with pytest.raises(LibraryError, match="variables"):
         check_library(PlannerConfig(), lib)
     check_library(PlannerConfig(), GaitLibrary.load(library))  # the intact one passes
+
+
+def test_a_library_without_a_method_or_with_an_unknown_one_is_read(library, tmp_path):
+    """A file without minimum-effort entries (written before that method
+    existed, say, so with no method list) serves its robust entries and
+    takes minimum-effort ones; a method this planner does not know is kept
+    row for row and never served."""
+
+    def robust_and_unknown(d):
+        for k in [k for k in d if k.startswith("min_effort_")]:
+            d["future" + k[len("min_effort") :]] = d.pop(k)
+        d.pop("methods", None)
+
+    lib = GaitLibrary.load(_damaged(library, tmp_path, "old.npz", robust_and_unknown))
+    assert lib.methods == ("robust", "min_effort", "future")
+    assert lib.solved("robust") == 16 and lib.solved("min_effort") == 0
+    assert lib.nearest("min_effort", *OFF_GRID[0]) == []
+    start, goal = OFF_GRID[0]
+    assert len(lib.nearest("robust", start, goal, k=2)) == 2 and lib.serves(PlannerConfig())
+    plan, raw = plan_step_raw(PlannerConfig(method="min_effort"), start, goal)
+    lib.add("min_effort", (*start, *goal), raw, plan)
+    again = GaitLibrary.load(lib.save(tmp_path / "old.npz"))
+    assert len(again) == 17 and again.solved("min_effort") == 1 and again.solved("robust") == 16
+    data = _arrays(tmp_path / "old.npz")
+    assert list(data["methods"]) == ["robust", "min_effort", "future"]
+    assert data["future_ok"].shape == (17,) and data["future_ok"].sum() == 16
+    entry = again.nearest("min_effort", start, goal, k=1)[0]
+    assert entry.key == (*start, *goal) and np.array_equal(entry.x, raw.x)
+
+    def listed_but_absent(d):
+        d["methods"] = np.array(["robust", "min_effort", "other"])
+
+    with pytest.raises(LibraryError, match="lists the method other"):
+        GaitLibrary.load(_damaged(library, tmp_path, "absent.npz", listed_but_absent))
 
 
 def test_library_paths_the_node_may_use(tmp_path):

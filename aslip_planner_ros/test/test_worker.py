@@ -1,5 +1,5 @@
-"""The planner node's solver process (node.worker) and its warm reserve
-(node.solver_pair) without ROS: the heartbeat goes on through CasADi's
+"""The planner node's solver process (process.supervisor, process.child)
+and its warm reserve (process.pair) without ROS: the heartbeat goes on through CasADi's
 builds, one that is stopped or silent is killed and replaced, its pending job
 failed at once, and a warm reserve serves at once after a serving process
 dies."""
@@ -13,8 +13,9 @@ import time
 import pytest
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.node.solver_pair import RESERVE_NICE, SolverPair
-from aslip_planner_ros.node.worker import SILENT_S, SolverWorker, WorkerDied
+from aslip_planner_ros.process.pair import RESERVE_NICE, SolverPair
+from aslip_planner_ros.process.protocol import SOLVE, JobResult, SolveProgress
+from aslip_planner_ros.process.supervisor import SILENT_S, SolverWorker, WorkerDied
 
 STEADY = {"start": (1.1, 1.0), "goal": (1.1, 1.0)}
 
@@ -35,11 +36,15 @@ def warm_worker():
 
 def test_the_child_beats_through_its_warm_up(warm_worker):
     worker, config, longest = warm_worker
-    assert worker.prepared.result() == {} and worker.restarts == 0
+    assert worker.prepared.result() == JobResult() and worker.restarts == 0
     # The builds hold no GIL the beat waits for: never near the limit.
     assert longest < SILENT_S / 2, longest
-    out = worker.submit("solve", {"config": config, **STEADY}).result(timeout=60)
-    assert "plan" in out, out
+    progress = []
+    out = worker.submit(SOLVE, {"config": config, **STEADY}, progress.append).result(timeout=60)
+    assert out.plan is not None and not out.failed, out
+    # A cold solve iterates: its first iteration is reported, typed, in order.
+    assert progress and all(isinstance(p, SolveProgress) for p in progress), progress
+    assert all(a.elapsed <= b.elapsed for a, b in zip(progress, progress[1:]))
 
 
 def test_a_stopped_child_is_killed_its_job_failed_and_it_is_replaced(warm_worker):
@@ -48,7 +53,7 @@ def test_a_stopped_child_is_killed_its_job_failed_and_it_is_replaced(warm_worker
     os.kill(pid, signal.SIGSTOP)
     try:
         t0 = time.monotonic()
-        job = worker.submit("solve", {"config": config, **STEADY})
+        job = worker.submit(SOLVE, {"config": config, **STEADY})
         with pytest.raises(WorkerDied, match="was stopped"):
             job.result(timeout=30)
         assert time.monotonic() - t0 < 1.5
@@ -61,9 +66,9 @@ def test_a_stopped_child_is_killed_its_job_failed_and_it_is_replaced(warm_worker
     while worker.process.pid == pid and time.monotonic() < deadline:
         time.sleep(0.02)
     assert worker.process.pid != pid and worker.restarts == 1
-    assert worker.prepared.result(timeout=300) == {}  # the new child warmed up again
-    out = worker.submit("solve", {"config": config, **STEADY}).result(timeout=60)
-    assert "plan" in out, out
+    assert worker.prepared.result(timeout=300) == JobResult()  # the new child warmed up again
+    out = worker.submit(SOLVE, {"config": config, **STEADY}).result(timeout=60)
+    assert out.plan is not None, out
 
 
 def test_a_child_silent_past_the_limit_is_killed():
@@ -114,7 +119,7 @@ def test_a_warm_reserve_serves_at_once_when_the_serving_process_dies():
         while not (pair.prepared.done() and pair.reserve_ready()):
             niceness |= _nice_of_threads(pair.reserve_process.pid)
             time.sleep(0.01)
-        assert pair.prepared.result() == {}
+        assert pair.prepared.result() == JobResult()
         assert RESERVE_NICE in niceness and 0 in niceness, (
             niceness
         )  # the warm-up thread's, the rest
@@ -125,11 +130,11 @@ def test_a_warm_reserve_serves_at_once_when_the_serving_process_dies():
             deadline = time.monotonic() + 10
             while pair.reserve_process.pid in (serving, reserve) and time.monotonic() < deadline:
                 time.sleep(0.01)  # the dead one's replacement has started
-            job = pair.submit("solve", {"config": config, **STEADY})
+            job = pair.submit(SOLVE, {"config": config, **STEADY})
             assert pair.process.pid == reserve  # the warm one took the job
             assert not pair.reserve_ready()  # ... while the replacement still warms up
             out = job.result(timeout=60)
-            assert "plan" in out, out
+            assert out.plan is not None, out
             assert pair.restarts == kill + 1
             assert f"the warm reserve (pid {reserve}) serves meanwhile" in reasons[-1], reasons
             niceness = set()

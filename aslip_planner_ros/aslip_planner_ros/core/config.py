@@ -13,7 +13,7 @@ from .cases import (
     own_touchdowns,
 )
 from .gait import GaitLimits
-from .methods import METHOD_NAMES, PlanMethod, method_of
+from .methods import FALLBACK_NAMES, METHOD_NAMES, PlanMethod, method_of
 from .model import ModelParams
 from .plan import TOUCHDOWN_INTERPOLATION
 from .setpoint import LINKING_METHODS
@@ -22,7 +22,7 @@ METHODS = METHOD_NAMES  # the plan methods' names (methods.METHODS)
 COLLOCATION_SCHEMES = ("trapezoidal", "hermite_simpson")
 DEFAULT_OFFSETS = HEIGHT_OFFSETS
 DEFAULT_DISTURBANCES = tuple(CaseSpec(offset=d) for d in DEFAULT_OFFSETS)
-FALLBACKS = ("none", "min_effort", "library")
+FALLBACKS = FALLBACK_NAMES  # "none", "min_effort", "library" (methods.FALLBACK_NAMES)
 HESSIANS = ("lbfgs", "exact")
 # Seeds of a robust cold solve (methods/robust.py): every case from the
 # nominal step's minimum-effort solution, or each case from its own.

@@ -8,6 +8,7 @@ state it was planned from.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -457,9 +458,10 @@ def plan_request(start: ApexState, goal: ApexState, method: str = "") -> PlanSte
     return PlanStep.Request(start=[start], goal=[goal], method=method)
 
 
-def feedback_msg(progress: dict) -> PlanStepAction.Feedback:
-    """Action feedback from the solver process's progress dict (PlanFeedback fields)."""
-    return PlanStepAction.Feedback(progress=PlanFeedback(**progress))
+def feedback_msg(progress) -> PlanStepAction.Feedback:
+    """Action feedback from the solver process's progress (a
+    process.protocol.SolveProgress: PlanFeedback's fields)."""
+    return PlanStepAction.Feedback(progress=PlanFeedback(**dataclasses.asdict(progress)))
 
 
 def diagnostics_msg(stamp: Time, statuses: list) -> DiagnosticArray:

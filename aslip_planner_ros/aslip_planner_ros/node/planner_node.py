@@ -11,9 +11,9 @@ Requests: the `plan` service (PlanStep) and the `plan_step` action (the same
 goal and result, IPOPT progress as feedback, cancelable). A request names its
 start and goal, or takes the latest `apex_state` and `goal` messages. One plan
 is solved at a time; a request that arrives during a solve is answered BUSY at
-once. Solves run in a child process (node.worker.SolverWorker), so the node keeps
+once. Solves run in a child process (process.supervisor.SolverWorker), so the node keeps
 answering while IPOPT works, with a second one warm in reserve should it die
-(node.solver_pair.SolverPair, `solver_reserve`).
+(process.pair.SolverPair, `solver_reserve`).
 
 The node spins a single-threaded executor and the handlers are coroutines that
 await the solver: with rclpy's MultiThreadedExecutor the node at times took
@@ -56,6 +56,9 @@ from ..core.config import FALLBACKS, METHODS
 from ..core.plan import Plan
 from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
 from ..core.solve.library import check_path
+from ..process.pair import SolverPair
+from ..process.protocol import SOLVE
+from ..process.supervisor import WorkerDied
 from . import convert, health
 from .health import Health
 from .params import (
@@ -69,9 +72,7 @@ from .params import (
     settings_from,
 )
 from .qos import DIAGNOSTICS_QOS, LATCHED, SERVICE_QOS, STATE_QOS
-from .solver_pair import SolverPair
 from .spinning import StartRefused, run_node
-from .worker import WorkerDied
 
 CONFIGURE_TIMEOUT_S = 600.0  # longest warm-up (building every solver) accepted
 PREPARE_DELAY_S = 0.03  # from an answer to the start of the next step's preparation
@@ -280,10 +281,10 @@ class PlannerNode(LifecycleNode):
         try:
             if isinstance(out, Exception):
                 raise out
-            if out.get("code"):
-                raise RuntimeError(f"{out['code']}: {out['reason']}")
-            if out.get("warning"):
-                self.get_logger().warning(out["warning"])
+            if out.failed:
+                raise RuntimeError(f"{out.code}: {out.reason}")
+            if out.warning:
+                self.get_logger().warning(out.warning)
         except Exception as exc:
             self.get_logger().error(f"configure failed: warm-up: {type(exc).__name__}: {exc}")
             self._release()
@@ -470,7 +471,7 @@ class PlannerNode(LifecycleNode):
         job = self._job(settings, prediction.start, prediction.goal, prediction.leg, None)
         job["factorise"] = job["warm_recent"]  # spare time: the chord steps' matrix
         try:
-            return self._worker.submit("solve", job)
+            return self._worker.submit(SOLVE, job)
         except WorkerDied:
             return None
 
@@ -555,8 +556,8 @@ class PlannerNode(LifecycleNode):
         exc = future.exception()
         if exc is None:
             out = future.result()
-            if "plan" in out and not out["plan"].get("fallback"):
-                plan = Plan.from_dict(out["plan"])
+            if out.plan is not None and not out.plan.get("fallback"):
+                plan = Plan.from_dict(out.plan)
                 setpoint = convert.setpoint_message(plan, settings.units, 0, settings.names)
                 touchdown = convert.touchdown_message(plan, settings.units, 0, settings.names)
                 prep.ready = (plan, setpoint, touchdown)
@@ -627,7 +628,7 @@ class PlannerNode(LifecycleNode):
         return CancelResponse.ACCEPT
 
     async def _execute(self, goal_handle):
-        def feedback(progress: dict):
+        def feedback(progress):  # a process.protocol.SolveProgress
             goal_handle.publish_feedback(convert.feedback_msg(progress))
 
         answer = await self._serve(goal_handle.request, feedback, goal_handle)
@@ -799,7 +800,7 @@ class PlannerNode(LifecycleNode):
 
     @staticmethod
     def _job(settings, start, goal, leg, budget) -> dict:
-        """A solve job for the solver process (node.worker.solve's arguments)."""
+        """A solve job for the solver process (process.child.solve's arguments)."""
         job = {"config": settings.config.to_dict(), "start": start, "goal": goal, "leg": leg}
         job.update(library=settings.library, budget_s=budget, fallback=settings.fallback)
         job.update(learn=settings.library_learn, step_bounds=settings.step_bounds)
@@ -823,7 +824,7 @@ class PlannerNode(LifecycleNode):
         else:
             bound = budget + margin
         try:
-            future = self._worker.submit("solve", job, on_progress)
+            future = self._worker.submit(SOLVE, job, on_progress)
             out = await self._wait_for(future, bound)
         except TimeoutError:
             self._abandon(future, hung=budget is None)
@@ -834,13 +835,13 @@ class PlannerNode(LifecycleNode):
         except WorkerDied as exc:
             return Answer(ErrorCode.INTERNAL, f"INTERNAL: {exc}; a new solver process is starting")
         latency = time.perf_counter() - t0
-        if out.get("code") == ErrorCode.CANCELED and self._shutting_down:
-            out = {**out, "reason": "the planner is shutting down"}
-        if "plan" not in out:
-            self._last = {"status": out["stats"].get("status", ""), "latency": latency}
-            stats = convert.statistics_msg(None, latency, budget, out["stats"], settings.units)
-            return Answer(out["code"], f"{out['code']}: {out['reason']}", stamp, statistics=stats)
-        plan = Plan.from_dict(out["plan"])
+        if out.code == ErrorCode.CANCELED and self._shutting_down:
+            out = replace(out, reason="the planner is shutting down")
+        if out.plan is None:
+            self._last = {"status": out.stats.get("status", ""), "latency": latency}
+            stats = convert.statistics_msg(None, latency, budget, out.stats, settings.units)
+            return Answer(out.code, f"{out.code}: {out.reason}", stamp, statistics=stats)
+        plan = Plan.from_dict(out.plan)
         answer = self._answer_plan(plan, out, settings, stamp, latency, budget)
         hold = self._hold_instead_of(plan, settings, request, answer)
         if hold is not None:
@@ -900,7 +901,7 @@ class PlannerNode(LifecycleNode):
             message += "; leg reset: no plan started from the given leg state"
             self.get_logger().warning("no plan from the given leg state: planned from a free leg")
         if plan.fallback:
-            why = f"{out['code']}: {out['reason']}"
+            why = f"{out.code}: {out.reason}"
             self.get_logger().warning(f"{why}; published a {plan.fallback} fallback plan")
             message = f"SUCCESS: {plan.fallback} fallback plan (not robust); {why}"
         return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats)
@@ -928,7 +929,7 @@ class PlannerNode(LifecycleNode):
     def _abandon(self, future, hung: bool) -> None:
         """A job whose caller has had its answer: told to stop, and its process
         killed (and replaced) when hung: it still beats (a stopped or silent
-        one the worker kills by itself, node.worker) but gave no answer within
+        one the worker kills by itself, process.supervisor) but gave no answer within
         the bound of a call without a budget."""
         self._worker.cancel(future)
         if hung:

@@ -57,7 +57,7 @@ class Prediction:
 
     start: tuple  # next apex (height above the ground it lands on, speed): the plan's
     # goal, or where the plan runs to from the apex it was answered at
-    # (simulated on the expected ground: node.worker.predicted_apex)
+    # (simulated on the expected ground)
     leg: tuple  # (r0, r0') held there
     goal: tuple  # goal the prepared plan is made towards
 

@@ -11,6 +11,9 @@ from .robust import Robust
 
 METHODS = {m.name: m for m in (Robust(), MinEffort())}
 METHOD_NAMES = tuple(METHODS)  # robust first: the default
+# The fallbacks a request may name ("none": no stand-in), every method's in
+# the order it offers them.
+FALLBACK_NAMES = ("none",) + tuple(dict.fromkeys(f for m in METHODS.values() for f in m.fallbacks))
 
 
 def method_of(name: str) -> PlanMethod:

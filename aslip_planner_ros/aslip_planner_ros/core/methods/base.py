@@ -12,16 +12,23 @@ class PlanMethod:
         request and parameter).
     plans_disturbances: its cases are the nominal one and the config's
         disturbance cases (else the nominal one alone).
-    has_fallback: a request may name a stand-in plan for when this method's
-        plan is not ready in time (solver.plan_step's fallback).
+    fallbacks: the stand-in plans a request may name for when this method's
+        plan is not ready in time (solver.plan_step's fallback): another
+        method's name (that method's cold solve) or "library" (the nearest
+        stored plan); none: a request's fallback is not used.
     quick_warm: a warm start may begin with the capped L-BFGS attempt
         (PlannerConfig.quasi_newton_warm_iter).
     """
 
     name = ""
     plans_disturbances = False
-    has_fallback = False
+    fallbacks: tuple = ()
     quick_warm = False
+
+    @property
+    def has_fallback(self) -> bool:
+        """A request may name a stand-in plan for this method's."""
+        return bool(self.fallbacks)
 
     def cases(self, config) -> tuple:
         """The CaseSpecs this method plans for, nominal first."""

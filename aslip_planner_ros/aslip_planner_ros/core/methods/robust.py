@@ -51,7 +51,7 @@ COLD_ATTEMPTS = {
 class Robust(PlanMethod):
     name = "robust"
     plans_disturbances = True
-    has_fallback = True
+    fallbacks = ("min_effort", "library")  # the paper's plan, then a stored one
     # The robust problem has no cost, so its multipliers, and with them the
     # Lagrangian Hessian, are near zero at a solution: an L-BFGS attempt first.
     quick_warm = True

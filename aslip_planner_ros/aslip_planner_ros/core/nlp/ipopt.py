@@ -16,7 +16,6 @@ import itertools
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -25,10 +24,8 @@ from ..plan import SolverStats
 from ..requests import ErrorCode, PlanningError, failure_code
 from .corrector import NewtonCorrector
 from .problem import Problem, build_problem, violation
+from .spec import NlpConfig
 from .threads import one_thread_per_solver
-
-if TYPE_CHECKING:  # the config refers to the methods, which build on this module
-    from ..config import PlannerConfig
 
 # IPOPT's MUMPS and BLAS read their thread counts when the first solver is
 # built; threaded, a 9-case cold solve spun both cores of this machine (CPU
@@ -97,7 +94,7 @@ class SolverCache:
         self._solvers: OrderedDict = OrderedDict()
         self._correctors: dict = {}  # structure key -> NewtonCorrector
 
-    def problem_for(self, config: PlannerConfig) -> Problem:
+    def problem_for(self, config: NlpConfig) -> Problem:
         key = config.structure_key()
         if key in self._problems:
             self._problems.move_to_end(key)
@@ -110,7 +107,7 @@ class SolverCache:
                 del self._solvers[skey]
         return problem
 
-    def solver_for(self, config: PlannerConfig, mode: str = COLD):
+    def solver_for(self, config: NlpConfig, mode: str = COLD):
         """(problem, solver, deadline callback) for this config and mode."""
         problem = self.problem_for(config)
         key = (config.solver_key(), mode)
@@ -128,7 +125,7 @@ class SolverCache:
         solver, stop = self._solvers[key]
         return problem, solver, stop
 
-    def corrector_for(self, config: PlannerConfig) -> NewtonCorrector:
+    def corrector_for(self, config: NlpConfig) -> NewtonCorrector:
         """The Newton corrector of config's NLP (one without cost)."""
         problem = self.problem_for(config)
         key = config.structure_key()
@@ -136,7 +133,7 @@ class SolverCache:
             self._correctors[key] = NewtonCorrector(problem)
         return self._correctors[key]
 
-    def keeps(self, config: PlannerConfig) -> bool:
+    def keeps(self, config: NlpConfig) -> bool:
         """Whether some solver of config's solver key is kept."""
         key = config.solver_key()
         return any(k[0] == key for k in self._solvers)
@@ -281,12 +278,12 @@ class _StopAtDeadline(ca.Callback):
         return [1 if stop or (monitor is not None and monitor.stop_requested()) else 0]
 
 
-def problem_for(config: PlannerConfig) -> Problem:
+def problem_for(config: NlpConfig) -> Problem:
     """The built NLP of config's structure, from the cache in use."""
     return cache_in_use().problem_for(config)
 
 
-def _options(config: PlannerConfig, mode: str, has_cost: bool = True) -> dict:
+def _options(config: NlpConfig, mode: str, has_cost: bool = True) -> dict:
     opts = {
         "ipopt.print_level": 0,
         "print_time": False,
@@ -307,12 +304,12 @@ def _options(config: PlannerConfig, mode: str, has_cost: bool = True) -> dict:
     return opts
 
 
-def corrector_for(config: PlannerConfig) -> NewtonCorrector:
+def corrector_for(config: NlpConfig) -> NewtonCorrector:
     """The Newton corrector of config's NLP, from the cache in use."""
     return cache_in_use().corrector_for(config)
 
 
-def solver_for(config: PlannerConfig, mode: str = COLD):
+def solver_for(config: NlpConfig, mode: str = COLD):
     """(problem, solver, deadline callback) for this config and mode, from
     the cache in use."""
     return cache_in_use().solver_for(config, mode)

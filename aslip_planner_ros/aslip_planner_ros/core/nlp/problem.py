@@ -35,16 +35,13 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from .. import model as mdl
 from ..cases import CaseSpec, case_layout, touchdown_twin
-
-if TYPE_CHECKING:  # the config refers to the methods, which build on this module
-    from ..config import PlannerConfig
+from .spec import NlpConfig
 
 PHASES = ("descent", "stance", "ascent")
 BODY = ("x", "y", "vx", "vy")
@@ -156,7 +153,7 @@ class CaseBlock:
 class Problem:
     """A built NLP plus what is needed to fill and read its vectors."""
 
-    config: PlannerConfig
+    config: NlpConfig
     builder: NlpBuilder
     nlp: dict
     bounds: dict
@@ -253,13 +250,13 @@ class NlpInput:
     def constrain_case(self, b: NlpBuilder, case: CaseBlock) -> None:
         """Constraints of the input over a whole case (after its apexes)."""
 
-    def finish(self, b: NlpBuilder, config: PlannerConfig, nominal: CaseBlock):
+    def finish(self, b: NlpBuilder, config: NlpConfig, nominal: CaseBlock):
         """Costs and limits of the input; returns the leg state (r0, r0') at
         the start apex, as a 2-vector expression."""
         raise NotImplementedError
 
 
-def build_problem(config: PlannerConfig) -> Problem:
+def build_problem(config: NlpConfig) -> Problem:
     config.validate()
     b = NlpBuilder()
     specs = config.cases
@@ -306,7 +303,7 @@ def build_problem(config: PlannerConfig) -> Problem:
     return Problem(config, b, nlp, bounds, inp.basis, n_cases)
 
 
-def _case_variables(b: NlpBuilder, config: PlannerConfig, c, spec, compliant, inp) -> CaseBlock:
+def _case_variables(b: NlpBuilder, config: NlpConfig, c, spec, compliant, inp) -> CaseBlock:
     p = config.model
     theta = b.var(f"c{c}_theta", (1, 1), -1.2, 1.2)
     ground = mdl.Ground(spec["ground_stiffness"], spec["ground_damping"]) if compliant else None
@@ -346,7 +343,7 @@ def _stance_eval(p, ground, state, sp):
     return ca.vertcat(*derivative), force, length
 
 
-def _dynamics(b: NlpBuilder, config: PlannerConfig, case: CaseBlock, inp: NlpInput) -> None:
+def _dynamics(b: NlpBuilder, config: NlpConfig, case: CaseBlock, inp: NlpInput) -> None:
     p = config.model
     for phase in case.phases.values():
         h = phase.spacing()
@@ -397,7 +394,7 @@ def _guards_and_paths(b: NlpBuilder, p, case: CaseBlock) -> None:
         b.constrain(f, 0.0, np.inf)
 
 
-def _gait_limits(b: NlpBuilder, config: PlannerConfig, case: CaseBlock) -> None:
+def _gait_limits(b: NlpBuilder, config: NlpConfig, case: CaseBlock) -> None:
     """config.limits at the stance nodes and midpoints of a case (gait.GaitLimits)."""
     lim, p = config.limits, config.model
     if not lim.active:
@@ -414,7 +411,7 @@ def _gait_limits(b: NlpBuilder, config: PlannerConfig, case: CaseBlock) -> None:
             b.constrain(sp[0] - r, -np.inf, lim.max_compression)
 
 
-def _apex_leg_cost(config: PlannerConfig, nominal: CaseBlock):
+def _apex_leg_cost(config: NlpConfig, nominal: CaseBlock):
     """Preference for a set point at the goal apex (0 when none is set)."""
     lim = config.limits
     if not lim.apex_leg_length:
@@ -487,7 +484,7 @@ def sag(accel_max: float, h):
     return accel_max * h**2 / 8
 
 
-def stop_in_range(b: NlpBuilder, config: PlannerConfig, r0, dr0) -> None:
+def stop_in_range(b: NlpBuilder, config: NlpConfig, r0, dr0) -> None:
     """After its end the plan brakes the set point to rest (setpoint.braking_tail);
     where it comes to rest must be inside the range."""
     brake = config.tail_brake * config.model.accel_max

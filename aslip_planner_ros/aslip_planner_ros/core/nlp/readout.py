@@ -11,9 +11,9 @@ from .. import gait
 from ..plan import CaseTrajectory, Plan, SetpointProfile
 from ..setpoint import braking_tail, held_from, rest_then_join, steered_to
 from .problem import PHASES
+from .spec import NlpConfig
 
-if TYPE_CHECKING:  # the config refers to the methods, which build on this module
-    from ..config import PlannerConfig
+if TYPE_CHECKING:
     from .ipopt import RawSolution
 
 # How long the published set point shows the held leg state after its tail [sqrt(l0/g)].
@@ -29,7 +29,7 @@ APEX_HOLD_TRIES = 60  # brake start times tried, from the window's end back to i
 APEX_STEER_ACCEL = (0.25, 0.5, 0.75, 1.0)
 
 
-def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
+def extract_plan(config: NlpConfig, raw: RawSolution, start, goal) -> Plan:
     problem, x = raw.problem, raw.x
     cases = [problem.read_case(x, c) for c in range(problem.n_cases)]
     specs = config.cases
@@ -53,7 +53,7 @@ def extract_plan(config: PlannerConfig, raw: RawSolution, start, goal) -> Plan:
     )
 
 
-def gait_record(config: PlannerConfig, cases: list) -> dict:
+def gait_record(config: NlpConfig, cases: list) -> dict:
     """gait.METRICS at the stance nodes of every case, and their worst."""
     per_case = [
         gait.stance_figures(config.model, *_stance_arrays(spec, c["stance"]))
@@ -77,7 +77,7 @@ def nominal_accel(case: dict):
     return times[keep], values[keep]
 
 
-def published_profile(config: PlannerConfig, acc, r0_start, dr0_start) -> SetpointProfile:
+def published_profile(config: NlpConfig, acc, r0_start, dr0_start) -> SetpointProfile:
     """The published profile: the plan's acceleration, then its braking tail."""
     decel = config.tail_brake * config.model.accel_max
     plan_end = float(acc.x[-1])
@@ -91,7 +91,7 @@ def published_profile(config: PlannerConfig, acc, r0_start, dr0_start) -> Setpoi
     )
 
 
-def apex_hold(config: PlannerConfig, sp: SetpointProfile, trajectories) -> SetpointProfile:
+def apex_hold(config: NlpConfig, sp: SetpointProfile, trajectories) -> SetpointProfile:
     """The profile with its leg brought to rest between the last case's
     lift-off and the first case's apex, so the leg state at the next apex,
     (held r0, 0), is known when the plan is made, whichever case the ground
@@ -162,7 +162,7 @@ START_HOLD_MARGIN = 0.05
 START_HOLD_TRIES = (1.0, 2.0 / 3.0, 1.0 / 3.0)
 
 
-def start_hold(config: PlannerConfig, sp: SetpointProfile, trajectories) -> SetpointProfile:
+def start_hold(config: NlpConfig, sp: SetpointProfile, trajectories) -> SetpointProfile:
     """The profile with the leg at rest, at the state it starts from, for
     config.start_hold after the apex, then joining the plan's own profile
     before the first case's touchdown. A plan that reaches the actuator

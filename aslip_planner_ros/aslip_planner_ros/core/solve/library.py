@@ -5,13 +5,20 @@ File format (one NumPy .npz, loaded with np.load; no pickle):
     format_version   int, 1
     config_json      JSON of the PlannerConfig the entries were solved with
     keys             (N, 4) float: start height, start speed, goal height, goal speed
-    <m>_ok           (N,) bool, for m in robust, min_effort: solved
+    methods          (M,) str: the plan methods the file holds (files written
+                     before 0.20 have no list: the methods with an <m>_ok array)
+    <m>_ok           (N,) bool, for each method m the file holds: solved
     <m>_x            (N, nx_m) decision vectors (NaN rows where not solved)
     <m>_lam_x        (N, nx_m) bound multipliers
     <m>_lam_g        (N, ng_m) constraint multipliers
     <m>_span         (N,) control-point span of the solution (robust; 1.0 otherwise)
     <m>_plan_blob    (B,) uint8: the zlib-compressed plan JSONs, one after another
     <m>_plan_offsets (N+1,) int: entry i is blob[offsets[i]:offsets[i+1]] (empty if unsolved)
+
+A method the file does not hold (it was written before the method existed,
+or by a build of one method) is read as one with no solved entry, and
+entries added for it are saved; a method this planner does not know is kept
+as it is, row for row, and never served.
 
 Lookups normalise each coordinate by the grid's range and search a k-d tree.
 """
@@ -91,14 +98,35 @@ class LibraryEntry:
     index: int = -1  # row in the library
 
 
-def _check_arrays(data: dict) -> None:
+def methods_held(data: dict) -> tuple:
+    """The methods a library file holds: its list, or (a file written before
+    the list) those with an <m>_ok array."""
+    if "methods" in data:
+        return tuple(str(m) for m in np.atleast_1d(data["methods"]))
+    return tuple(k[: -len("_ok")] for k in data if k.endswith("_ok"))
+
+
+def _no_entries(n: int) -> dict:
+    """The arrays of a method with none of n entries solved (before its first
+    solution, the decision vectors' width is 0)."""
+    empty = np.full((n, 0), np.nan)
+    arrays = {"ok": np.zeros(n, bool), "x": empty, "lam_x": empty, "lam_g": empty}
+    arrays["span"] = np.full(n, np.nan)
+    arrays["plan_blob"] = np.zeros(0, np.uint8)
+    arrays["plan_offsets"] = np.zeros(n + 1, np.int64)
+    return arrays
+
+
+def _check_arrays(data: dict, methods: tuple) -> None:
     """ValueError unless the arrays have the layout of the module docstring,
-    with finite values wherever an entry is marked solved."""
+    for each of methods, with finite values wherever an entry is marked solved."""
     keys = np.asarray(data["keys"])
     if keys.ndim != 2 or keys.shape[1] != 4 or not np.isfinite(keys).all():
         raise ValueError(f"keys must be finite, (N, 4); got shape {keys.shape}")
     n = len(keys)
-    for m in METHODS:
+    for m in methods:
+        if f"{m}_ok" not in data:
+            raise ValueError(f"the file lists the method {m} but holds no {m}_ok")
         ok = np.asarray(data[f"{m}_ok"])
         if ok.dtype != bool or ok.shape != (n,):
             raise ValueError(f"{m}_ok must be ({n},) bool; got {ok.dtype} {ok.shape}")
@@ -173,6 +201,7 @@ def consolidate(folder: Path, n_points: int, config: PlannerConfig, out: Path) -
         "format_version": np.int64(FORMAT_VERSION),
         "config_json": np.array(json.dumps(config.to_dict())),
         "keys": np.stack([s["key"] for s in shards]),
+        "methods": np.array(METHODS),
     }
     for m in METHODS:
         ok = np.array([bool(s[f"{m}_ok"]) for s in shards])
@@ -202,9 +231,16 @@ class GaitLibrary:
         self.path = path
         try:
             self.config = PlannerConfig.from_dict(json.loads(str(data["config_json"])))
-            _check_arrays(data)
+            held = methods_held(data)
+            _check_arrays(data, held)
         except (KeyError, TypeError, ValueError) as exc:
             raise LibraryError(f"gait library {path or '(new)'}: {exc}") from None
+        # Every method this planner knows, then the file's others (kept, never served).
+        self.methods = tuple(METHODS) + tuple(m for m in held if m not in METHODS)
+        data = dict(data, methods=np.array(self.methods))
+        for m in METHODS:
+            if m not in held:
+                data.update({f"{m}_{f}": a for f, a in _no_entries(len(data["keys"])).items()})
         self._data = data
         self._on_disk = _identity(path) if path else None  # the file as read
         self._index()
@@ -229,14 +265,10 @@ class GaitLibrary:
             "format_version": np.int64(FORMAT_VERSION),
             "config_json": np.array(json.dumps(config.with_(method="robust").to_dict())),
             "keys": np.zeros((0, 4)),
+            "methods": np.array(METHODS),
         }
         for m in METHODS:
-            data[f"{m}_ok"] = np.zeros(0, bool)
-            for f in ("x", "lam_x", "lam_g"):
-                data[f"{m}_{f}"] = np.zeros((0, 0))
-            data[f"{m}_span"] = np.zeros(0)
-            data[f"{m}_plan_blob"] = np.zeros(0, np.uint8)
-            data[f"{m}_plan_offsets"] = np.zeros(1, np.int64)
+            data.update({f"{m}_{f}": a for f, a in _no_entries(0).items()})
         return cls(data)
 
     def add(self, method: str, key, raw, plan: Plan) -> None:
@@ -247,7 +279,7 @@ class GaitLibrary:
         d["keys"] = np.vstack([d["keys"].reshape(-1, 4), np.asarray(key, float)])
         row = {"x": raw.x, "lam_x": raw.lam_x, "lam_g": raw.lam_g}
         blob = np.frombuffer(zlib.compress(json.dumps(plan.to_dict()).encode()), np.uint8)
-        for m in METHODS:
+        for m in self.methods:  # every method's arrays keep one row per key
             mine = m == method
             d[f"{m}_ok"] = np.append(d[f"{m}_ok"], mine)
             for f in ("x", "lam_x", "lam_g"):

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import FALLBACKS, METHODS, PlannerConfig
-from ..methods.min_effort import MinEffort, solve_min_effort
+from ..methods.min_effort import solve_min_effort
 from ..model import FREE_LEG
 from ..nlp import ipopt
 from ..nlp.ipopt import (
@@ -142,14 +142,14 @@ def plan_step_raw(
     start, goal = check_apex("start", start), check_apex("goal", goal)
     if leg is not None:
         leg = check_leg(leg, config.model)
-    robust = config.plan_method.has_fallback
-    reserve = FALLBACK_RESERVE_S if robust and fallback != "none" else 0.0
+    stand_in = fallback in config.plan_method.fallbacks  # the method offers that one
+    reserve = FALLBACK_RESERVE_S if stand_in else 0.0
     final = Deadline(budget_s)
     deadline = Deadline(None if budget_s is None else budget_s - reserve)
     try:
         return _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset)
     except PlanningError as exc:
-        if robust and exc.code == ErrorCode.TIMEOUT and fallback != "none":
+        if stand_in and exc.code == ErrorCode.TIMEOUT:
             left = Deadline(max(final.left(), FALLBACK_MIN_S))
             cfg = config.with_(fixed_start_leg=leg is not None)
             exc.fallback = _fallback(cfg, start, goal, library, fallback, left, leg)
@@ -231,9 +231,9 @@ def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=N
         if not entries:
             return None
         plan = library.plan(config.method, entries[0].index)
-    else:
-        cfg = config.with_(method=MinEffort.name)
-        raw = solve_min_effort(cfg, start, goal, leg=leg, deadline=deadline)
+    else:  # another method's cold solve (methods.PlanMethod.fallbacks)
+        cfg = config.with_(method=kind)
+        cfg, raw = cfg.plan_method.solve_cold(cfg, start, goal, deadline, leg)
         if not raw.stats.success:
             return None
         plan = extract_plan(cfg, raw, start, goal)

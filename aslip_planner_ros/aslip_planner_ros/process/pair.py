@@ -3,7 +3,7 @@
 A solver process that dies (a crash in IPOPT, a kill) is replaced, and its
 replacement builds every solver again: up to a minute on a busy 2-core
 machine, a hundred steps of a running robot with nothing new solved. So a
-second process (a node.worker.SolverWorker, each with its own supervisor)
+second process (a supervisor.SolverWorker, each with its own reader thread)
 warms up beside the serving one and waits: when the serving process dies,
 the next job goes to the reserve at once, and the dead one's replacement,
 warming up, becomes the reserve. A reserve warms up at RESERVE_NICE, on the
@@ -23,10 +23,10 @@ from __future__ import annotations
 import threading
 from concurrent.futures import Future
 
-from .worker import SILENT_S, SolverWorker
+from .supervisor import SILENT_S, SolverWorker
 
 RESERVE_NICE = 10  # a reserve's warm-up: about a tenth of a core beside busy ones
-# A reserve's warm-up (worker.prepare's arguments): at RESERVE_NICE, and where
+# A reserve's warm-up (child.prepare's arguments): at RESERVE_NICE, and where
 # the node plans from leg states only their solvers (half the builds; a
 # request without one, rare there, builds its own after a swap).
 RESERVE_WARM_UP = {"nice": RESERVE_NICE, "stateless": False}
