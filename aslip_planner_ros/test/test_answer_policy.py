@@ -391,10 +391,86 @@ def test_a_step_that_leads_where_nothing_is_solved_gives_way_to_a_hold_step(owne
     assert policy.to_publish(owner.key, TOL) is hold
     solve(policy.chain[0])
     assert policy.to_publish(owner.key, TOL) is None
-    # The step after it solved (from x): it continues, and is answered.
-    policy.after_answer(policy.answered(), owner.key, predicted(x, (1.25, 1.3)), TOL, 1)
+    # The step after it solved (from x to y): it leads to y, where nothing
+    # is solved, so the step to x does not continue either; the chain being
+    # full (ahead 1), the step that holds y is prepared (once), and once it is
+    # solved both continue, and the step to x is answered.
+    y = (1.25, 1.3)
+    policy.after_answer(policy.answered(), owner.key, predicted(x, y), TOL, 1)
     solve(policy.chain[0])
+    assert not policy.continues(owner.key, towards, TOL)
+    assert policy.hold_instead(owner.key, towards, GOAL, LEG, TOL) is hold
+    assert policy.extend(owner.key, 1, TOL) is None
+    (y_hold,) = policy.holding
+    assert y_hold.prediction.start == y and y_hold.prediction.goal == y
+    policy.extend(owner.key, 1, TOL)
+    assert policy.holding == [y_hold]  # being solved: not again
+    solve(y_hold)
+    policy.settle(y_hold)
     assert policy.continues(owner.key, towards, TOL)
     assert policy.hold_instead(owner.key, towards, GOAL, LEG, TOL) is None
     # Other settings' steps do not count.
     assert not policy.continues(("other",), towards, TOL)
+
+
+def test_the_interim_answer_is_a_step_that_leads_where_a_solved_step_is_held(owner):
+    """interim_for ranks the steps that may stand in: one that continues
+    before one that leads where nothing is solved (the robot would reach an
+    apex with one step's time for a solve: a fall on a busy machine), then
+    the goal nearest the request's, then the nearest start."""
+    policy = owner.policy()
+    a, b, c = (1.2, 1.1), (1.15, 1.0), (1.1, 1.2)
+    to_c = policy.submit(owner.key, predicted(a, c))  # to c, where nothing is solved
+    here_hold = policy.submit(owner.key, predicted(a, a))  # holds a: runs again and again
+    to_b = policy.submit(owner.key, predicted(a, b))  # to b, whose hold is solved
+    b_hold = policy.submit(owner.key, predicted(b, b))
+    for prep in (to_c, here_hold, to_b, b_hold):
+        solve(prep)
+    assert not policy.continues(owner.key, to_c.ready[0], TOL)
+    assert policy.continues(owner.key, to_b.ready[0], TOL)
+    # The step to c is the nearest to the goal asked for, but leads nowhere
+    # solved: of the others, the one whose goal is nearest the request's.
+    assert policy.interim_for(owner.key, a, LEG, TOL, goal=c) is here_hold
+    assert policy.interim_for(owner.key, a, LEG, TOL, goal=(1.14, 1.0)) is to_b
+    # Only the step to c may stand in (the others are held no more): it does,
+    # as the one plan held (better than none).
+    policy.kept = [to_c]
+    policy.chain = []
+    assert policy.interim_for(owner.key, a, LEG, TOL, goal=a) is to_c
+    # Two holds of one goal from starts near the request: the nearer start.
+    policy.kept = []
+    near = policy.submit(owner.key, predicted((1.2, 1.1 + 0.004), a))
+    farther = policy.submit(owner.key, predicted((1.2, 1.1 + 0.02), a))
+    solve(farther, plan_to(a, start=farther.prediction.start))
+    solve(near, plan_to(a, start=near.prediction.start))
+    policy.chain = [farther, near]
+    assert policy.interim_for(owner.key, a, LEG, TOL, goal=b) is near
+    assert policy.branch(owner.key, a, LEG, TOL, b) is near
+
+
+def test_a_step_continues_where_the_held_steps_after_it_reach_a_hold_or_a_loop(owner):
+    """continues follows the solved steps held from where a plan arrives: a
+    step continues where they reach a step that holds its goal, or come back
+    to a step on the way (a loop the robot can run); not where they end at
+    an apex with nothing solved."""
+    policy = owner.policy()
+    a, b, c = (1.2, 1.1), (1.15, 1.0), (1.1, 1.2)
+    a_to_b = policy.submit(owner.key, predicted(a, b))
+    b_to_c = policy.submit(owner.key, predicted(b, c))
+    for prep in (a_to_b, b_to_c):
+        solve(prep)
+    assert not policy.continues(owner.key, b_to_c.ready[0], TOL)
+    assert not policy.continues(owner.key, a_to_b.ready[0], TOL)  # c: nothing solved
+    assert not policy.safe_from(owner.key, a, LEG, TOL)
+    c_to_a = policy.submit(owner.key, predicted(c, a))  # back to a: a loop a, b, c
+    solve(c_to_a)
+    assert policy.continues(owner.key, a_to_b.ready[0], TOL)
+    assert policy.continues(owner.key, b_to_c.ready[0], TOL)
+    assert policy.safe_from(owner.key, a, LEG, TOL)
+    # The loop broken, a hold at c serves as well.
+    policy.chain = [a_to_b, b_to_c]
+    policy.kept = [a_to_b, b_to_c]
+    assert not policy.continues(owner.key, a_to_b.ready[0], TOL)
+    c_hold = policy.submit(owner.key, predicted(c, c))
+    solve(c_hold)
+    assert policy.continues(owner.key, a_to_b.ready[0], TOL)

@@ -484,7 +484,7 @@ class PlannerNode(LifecycleNode):
         steps (AnswerPolicy.extend). Not while a request is served: its solve
         would wait behind this one."""
         if not self._busy.locked():
-            self._policy.extend(settings, settings.prepare_ahead)
+            self._policy.extend(settings, settings.prepare_ahead, settings.prediction_tolerance)
 
     def _prepare_soon(self, settings, answered, goal_seq: int, publish=(), stand_in=False) -> None:
         """Publish the messages publish on the latched topics and _prepare the
@@ -580,12 +580,13 @@ class PlannerNode(LifecycleNode):
         executor.create_task(settle)
 
     async def _answer_prepared(
-        self, prep: Prepared, settings, request, stamp, budget, seq, wait_s=None
+        self, prep: Prepared, settings, request, stamp, budget, seq, wait_s=None, t0=None
     ):
         """The prepared plan as the answer to request (start, goal, leg) when its
-        prediction holds (waiting for it within the budget, or wait_s where
-        given, when it is still being solved), or None."""
-        t0 = time.perf_counter()
+        prediction holds (waiting for it within the budget, or for wait_s
+        where given, when it is still being solved), or None. t0: when the
+        request came (perf_counter; None: now), for the latency."""
+        t0 = time.perf_counter() if t0 is None else t0
         start, goal, leg = request
         tol = settings.prediction_tolerance
         if not prep.prediction.holds(start, leg, goal, tol):
@@ -593,8 +594,8 @@ class PlannerNode(LifecycleNode):
         if not prep.future.done():
             try:
                 wait = budget if budget is not None else _unbounded_s(settings)
-                if wait_s is not None:
-                    wait = min(wait, wait_s)
+                if wait_s is not None:  # in place of the budget
+                    wait = wait_s
                 await self._wait_for(prep.future, wait)
             except TimeoutError:
                 return None
@@ -735,11 +736,33 @@ class PlannerNode(LifecycleNode):
                 if answer is not None:
                     return answer
                 waited = time.perf_counter() - t_request
+                asked = budget
                 budget, spent = budget_left(budget, waited, timing.MIN_DEADLINE_S)
+                unsolved = not prep.future.done()
+                if spent and unsolved and wait_s is None and settings.fallback == "none":
+                    # Nothing stands in and the wait took the budget: the step
+                    # being solved for this apex is nearer its answer than a
+                    # new solve (which would start behind it, with no time
+                    # left), so it keeps the answer's margin, the bound of a
+                    # solve; past that, nothing is held.
+                    margin = max(ANSWER_MARGIN_S - (waited - asked), 0.0)
+                    answer = await self._answer_prepared(
+                        prep, settings, request, stamp, asked, seq, margin, t_request
+                    )
+                    if answer is not None:
+                        return answer
+                    self._policy.branch(settings, start, leg, tol, goal)
+                    why = "the step prepared for this apex was not solved within the budget"
+                    return Answer(
+                        ErrorCode.TIMEOUT,
+                        f"TIMEOUT: {why} ({asked:.3f} s + {ANSWER_MARGIN_S} s), and no "
+                        "solved step stands in",
+                        stamp,
+                    )
                 spent = spent or (wait_s is not None and not prep.future.done())
             errors = prep.prediction.errors(start, leg)
             source = "replanned"
-        interim = self._policy.branch(settings, start, leg, tol)
+        interim = self._policy.branch(settings, start, leg, tol, goal)
         args = (settings, request, stamp, budget, seq, t_request)
         if interim is not None and spent:  # the wait for the prepared step took the budget
             return self._answer_interim(interim, *args, "the step prepared was not ready in time")

@@ -148,14 +148,13 @@ class AnswerPolicy:
                     best, far = prep, off
         return best
 
-    def branch(self, context, start, leg, tol: Tolerance) -> Prepared | None:
-        """No prepared step answers the request (start, leg): the solved steps
-        held become the spares and the chain is dropped. The interim answer
-        for the request if its own plan is not ready in time: a spare of
-        context's key from whose start the request's is within
-        interim_tolerance(tol), or None."""
+    def branch(self, context, start, leg, tol: Tolerance, goal=None) -> Prepared | None:
+        """No prepared step answers the request (start, leg, towards goal): the
+        solved steps held become the spares and the chain is dropped. The
+        interim answer for the request if its own plan is not ready in time
+        (interim_for), or None."""
         self.spares = self.solved_steps()
-        interim = self.interim_for(context, start, leg, tol)
+        interim = self.interim_for(context, start, leg, tol, goal)
         self.drop()
         return interim
 
@@ -168,15 +167,36 @@ class AnswerPolicy:
                 held.append(prep)
         return held[: self._spare_count]
 
-    def interim_for(self, context, start, leg, tol: Tolerance) -> Prepared | None:
-        """A spare, else a kept step, of context's key from whose start the
-        request's is within interim_tolerance(tol) (its own goal), or None."""
+    def interim_for(self, context, start, leg, tol: Tolerance, goal=None) -> Prepared | None:
+        """The interim answer for a request from start and leg (towards goal;
+        None: any): of the spares and the kept steps of context's key from
+        whose start the request's is within interim_tolerance(tol) (each
+        towards its own goal), the best by interim_rank; or None."""
         wide, key = interim_tolerance(tol), self.key_of(context)
         self._keep_solved()
+        best, best_rank = None, None
         for prep in (*self.spares, *self.kept):
             if prep.key == key and prep.prediction.holds(start, leg, prep.prediction.goal, wide):
-                return prep
-        return None
+                rank = self.interim_rank(context, prep, start, leg, tol, goal)
+                if best_rank is None or rank < best_rank:
+                    best, best_rank = prep, rank
+        return best
+
+    def interim_rank(self, context, prep: Prepared, start, leg, tol: Tolerance, goal) -> tuple:
+        """How good prep is as the interim answer for a request from start and
+        leg towards goal, lowest best: first a step that continues (where it
+        leads, the solved steps held go on: an interim answer that leads
+        where they do not leaves the next apex one step's time for a solve,
+        and a busy machine may not have it); then one whose start is
+        the request's within tol (as good a start as a prepared step's); then
+        the goal nearest the request's (progress towards it); then the
+        nearest start (the start error an open-loop step passes on)."""
+        p = prep.prediction
+        dh, dv, _, _ = p.errors(start, leg)
+        off = abs(dh) / max(tol.height, 1e-12) + abs(dv) / max(tol.speed, 1e-12)
+        to_goal = 0.0 if goal is None else sum(abs(a - b) for a, b in zip(p.goal, goal))
+        leads_on = self.continues(context, prep.ready[0], tol)
+        return (not leads_on, off > 1.0, to_goal, off)
 
     def steps_from(self, context, start, leg, tol: Tolerance) -> list:
         """The solved steps of context's key a robot may run from start and
@@ -189,14 +209,19 @@ class AnswerPolicy:
             if p.prediction.holds(start, leg, p.prediction.goal, wide)
         ]
 
-    def continues(self, context, plan, tol: Tolerance) -> bool:
-        """Whether a robot that runs plan reaches an apex it has a solved step
-        for: one held from its goal (steps_from: within the interim tolerance,
-        which also covers the start error a run from another apex passes
-        on, so no simulation is needed on an answer's path), or plan itself
-        where it holds its goal (from its own end, with its own start leg). A
-        plan whose next leg state is not known (no apex hold, not robust) is
-        not judged: True."""
+    def continues(self, context, plan, tol: Tolerance, _seen=None) -> bool:
+        """Whether a robot that runs plan can go on from where it arrives for
+        as long as it runs, on the solved steps held: plan holds its own goal
+        (a hold step, which it may run again and again), or a held step from
+        plan's goal (steps_from: within the interim tolerance, which also
+        covers the start error a run from another apex passes on, so no
+        simulation is needed on an answer's path) itself continues, or leads
+        back to a step on the way there (a loop of solved steps). A step
+        whose next apex has only steps that lead where nothing is solved
+        does not continue: the robot would get there with one step's time
+        for a solve, and a busy machine may not have it. A plan whose next
+        leg state is not known (no apex hold, not robust) is not judged:
+        True."""
         nxt = Prediction.of(plan, plan.goal)
         if nxt is None:
             return True
@@ -204,17 +229,34 @@ class AnswerPolicy:
         own = Prediction(tuple(plan.start), (sp.r0_start, sp.dr0_start), tuple(plan.goal))
         if own.holds(nxt.start, nxt.leg, own.goal, interim_tolerance(tol)):
             return True
-        return bool(self.steps_from(context, nxt.start, nxt.leg, tol))
+        # Depth first over the held steps; one met again on the way is a loop.
+        seen = {} if _seen is None else _seen  # id(step) -> True: on the way, False: leads nowhere
+        for prep in self.steps_from(context, nxt.start, nxt.leg, tol):
+            if id(prep) in seen:
+                if seen[id(prep)]:
+                    return True
+                continue
+            seen[id(prep)] = True
+            if self.continues(context, prep.ready[0], tol, seen):
+                return True
+            seen[id(prep)] = False
+        return False
+
+    def safe_from(self, context, start, leg, tol: Tolerance) -> bool:
+        """Whether a held step from start and leg (within the interim
+        tolerance) continues."""
+        steps = self.steps_from(context, start, leg, tol)
+        return any(self.continues(context, p.ready[0], tol) for p in steps)
 
     def hold_instead(self, context, plan, apex, leg, tol: Tolerance, exclude=None):
-        """Where plan leads to an apex with no solved step for it (a goal
-        change whose next step is still being solved, on a busy machine): a
+        """Where plan does not continue (a goal change whose next steps are
+        still being solved, on a busy machine): a
         solved step that may answer a request from apex and leg as a prepared
         step does (within tol, not the interim tolerance: it stands in for a
         plan, not for none) and does continue (a goal's hold step, which the
-        robot may run again and again), to answer in its place until the step
-        after plan is solved too. None where plan continues or no such step is
-        held."""
+        robot may run again and again), to answer in its place until the steps
+        after plan are solved too. None where plan continues or no such step
+        is held."""
         if self.continues(context, plan, tol):
             return None
         return self.hold_from(context, apex, leg, tol, exclude)
@@ -289,7 +331,7 @@ class AnswerPolicy:
             if first.prediction.holds(start, leg, goal, tol):
                 close = tol.scaled(KEEP_FRACTION)
                 if not first.future.done() or first.prediction.holds(start, leg, goal, close):
-                    self.extend(context, ahead)
+                    self.extend(context, ahead, tol)
                     return
                 if self._reuse(context, prediction, tol, ahead):
                     return
@@ -345,7 +387,7 @@ class AnswerPolicy:
         asked for not be solved by then (a goal changed at every apex, a busy
         machine). Owner's first job, so before the chain's step; kept once
         solved (settle). The step, or None where none is needed."""
-        if prediction is None or self.steps_from(context, prediction.start, prediction.leg, tol):
+        if prediction is None or self.safe_from(context, prediction.start, prediction.leg, tol):
             return None
         wide = interim_tolerance(tol)
         start, leg, goal = prediction.start, prediction.leg, prediction.goal
@@ -380,15 +422,23 @@ class AnswerPolicy:
         future.add_done_callback(lambda f: self._on_done(prep, context, f))
         return True
 
-    def extend(self, context, ahead: int) -> Prepared | None:
+    def extend(self, context, ahead: int, tol: Tolerance | None = None) -> Prepared | None:
         """Prepare the step after the chain's last, once that one is solved, up
         to ahead steps: a slow solve (a new pair of apexes, a busy machine)
-        then has more than one step's time."""
+        then has more than one step's time. With tol, a full chain whose last
+        step does not continue gets the step that holds that one's goal
+        (prepare_hold): without it no step of the chain continues, and
+        hold_instead would keep the robot where it is."""
         chain = self.chain
-        if not chain or len(chain) >= ahead:
+        if not chain:
             return None
         last = chain[-1]
         if last.ready is None or last.key != self.key_of(context):
+            return None
+        if len(chain) >= ahead:
+            if tol is not None and not self.continues(context, last.ready[0], tol):
+                plan = last.ready[0]
+                self.prepare_hold(context, Prediction.of(plan, plan.goal), tol)
             return None
         prediction = Prediction.of(last.ready[0], last.prediction.goal)
         if prediction is None:
@@ -465,7 +515,7 @@ class AnswerPolicy:
             return False
         self.drop()
         self.chain.append(kept)
-        self.extend(context, ahead)
+        self.extend(context, ahead, tol)
         return True
 
     # -- what a robot with no answer runs --------------------------------------
