@@ -6,7 +6,9 @@
 # A controller runs it at an apex when `follows` is the apex_stamp of the
 # plan it is running (the step it continues) and its apex estimate is within
 # the tolerances below of `start`; otherwise it is for another step and is
-# left alone. Its times count from the apex it is run from.
+# left alone. Its times count from the apex it is run from. One that comes
+# after that apex (the step the planner answered there) takes over until
+# touchdown, as an answer does.
 
 std_msgs/Header header          # stamp: the predicted time of that apex; frame_id as the answer's start
 

@@ -21,7 +21,11 @@ is that plan's apex stamp) and the apex is within its tolerances of its
 `start`; the answer takes over when it comes before that step's earliest
 touchdown (the first time of its touchdown schedule; a robot with a contact
 sensor uses that), and is dropped after it: the prepared step is robust
-through its stance, a set point switched mid-stance is not.
+through its stance, a set point switched mid-stance is not. A step published
+for that apex after it (the planner publishes there the step it answered,
+where that is not the one published before) takes over in the same way, so
+a robot whose answer is lost runs the step the planner prepares the next
+one after.
 """
 
 from __future__ import annotations
@@ -114,11 +118,29 @@ class LegController(Node):
         # While a prepared step runs: the time after which an answer for its
         # apex is dropped (its earliest touchdown); None otherwise.
         self.takeover_until: Time | None = None
+        # The latest apex and the apex stamp of the plan run into it: a step
+        # published for that apex after it takes over until touchdown.
+        self.last_apex: tuple[Time, ApexState] | None = None
+        self.answered: Time | None = None  # the apex stamp of the answer in force
         self.last_code = ""  # the name of the last answer's error code
         self.create_timer(1.0 / rate, self.on_tick)
 
     def on_prepared(self, msg: PreparedStep) -> None:
-        self.prepared = msg
+        self.prepared, last = msg, self.last_apex
+        if last is None or Time.from_msg(msg.follows) != last[0] or not _near(last[1], msg):
+            return
+        origin = Time.from_msg(last[1].header.stamp)
+        if self.answered == origin:
+            return  # the answer for that apex is in force
+        # Until the touchdown of the step run from that apex; where none was
+        # (the plan in force runs on), this step's earliest one.
+        until = self.takeover_until if self.origin == origin else None
+        if until is None:
+            until = origin + Duration(seconds=_seconds(msg.touchdown.points[0].time_from_start))
+        if self.get_clock().now() > until:
+            return
+        self.follower = SetpointFollower(msg.setpoint)
+        self.origin, self.takeover_until = origin, until
 
     def on_apex(self, apex: ApexState) -> None:
         request = PlanStep.Request()
@@ -132,12 +154,9 @@ class LegController(Node):
         # Run the step prepared after the plan in force from this apex until
         # the answer comes: it starts at rest where that plan holds the leg.
         prepared = self.prepared
+        self.last_apex = (self.origin, apex) if self.origin is not None else None
         if prepared is not None and self.origin is not None:
-            near = (
-                abs(apex.height - prepared.start.height) <= prepared.height_tolerance
-                and abs(apex.speed - prepared.start.speed) <= prepared.speed_tolerance
-            )
-            if near and Time.from_msg(prepared.follows) == self.origin:
+            if _near(apex, prepared) and Time.from_msg(prepared.follows) == self.origin:
                 self.follower = SetpointFollower(prepared.setpoint)
                 self.origin = Time.from_msg(apex.header.stamp)
                 touchdown = _seconds(prepared.touchdown.points[0].time_from_start)
@@ -170,7 +189,7 @@ class LegController(Node):
                 self.get_logger().warning("answer after touchdown: the prepared step runs on")
                 return
             self.follower = SetpointFollower(response.setpoint)
-            self.origin = stamp
+            self.origin = self.answered = stamp
         elif self.last_code in RETRY_NEXT_APEX:
             self.get_logger().warning(f"{response.message}: following the plan in force")
         else:
@@ -184,6 +203,14 @@ class LegController(Node):
         msg = JointState(name=[self.joint], position=[r], velocity=[dr])
         msg.header.stamp = now.to_msg()
         self.command.publish(msg)
+
+
+def _near(apex: ApexState, prepared: PreparedStep) -> bool:
+    """Whether apex is within prepared's tolerances of its start."""
+    return (
+        abs(apex.height - prepared.start.height) <= prepared.height_tolerance
+        and abs(apex.speed - prepared.start.speed) <= prepared.speed_tolerance
+    )
 
 
 def main(args=None):

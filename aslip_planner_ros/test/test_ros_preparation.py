@@ -5,6 +5,7 @@ solved for itself, and a new goal prepares again."""
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from types import SimpleNamespace
@@ -284,7 +285,8 @@ def test_the_example_controller_runs_the_prepared_step_when_no_answer_comes(plan
             ),
             timeout=60,
         )
-        prepared = [p.positions[0] for p in controller.prepared.setpoint.points]
+        published = controller.prepared
+        prepared = [p.positions[0] for p in published.setpoint.points]
         controller.plan = lost
         nxt = stamp + 700_000_000
         client.pub_state.publish(PlannerClient.apex(1.1, V, stamp_ns=nxt))
@@ -292,6 +294,21 @@ def test_the_example_controller_runs_the_prepared_step_when_no_answer_comes(plan
         assert controller.follower is not answered and controller.follower.r == prepared
         held = answered.sample(answered.t[-1])[0]
         assert controller.follower.sample(0.0)[0] == pytest.approx(held, abs=1e-9)
+        # A step published for this apex after it (after the same answer: the
+        # planner's answer there, where another step was published) takes
+        # over as an answer does: before the running step's touchdown, not
+        # after it (the clock is past these stamps' touchdown).
+        running, until = controller.follower, controller.takeover_until
+        after = copy.deepcopy(published)
+        for point in after.setpoint.points:
+            point.positions = [point.positions[0] + 1e-3]
+        controller.on_prepared(after)
+        assert controller.follower is running
+        controller.takeover_until = controller.get_clock().now() + Duration(seconds=60.0)
+        controller.on_prepared(after)
+        assert controller.follower is not running and controller.origin.nanoseconds == nxt
+        assert controller.follower.r == pytest.approx([r + 1e-3 for r in prepared], abs=1e-12)
+        controller.takeover_until = until
         # An answer for this apex after the prepared step's earliest touchdown
         # is dropped (the step runs on through its stance); before it, taken.
         running = controller.follower

@@ -187,6 +187,8 @@ class PlannerNode(LifecycleNode):
         # is published on prepared_step once solved, for a robot whose answer
         # is late or lost (_publish_prepared).
         self._follows = None
+        # (follows, plan) of the latest step published on prepared_step.
+        self._published_step = None
         self._frame = ""  # the latest request's start frame
         self._health = Health()
         self._last = {}
@@ -497,9 +499,13 @@ class PlannerNode(LifecycleNode):
         stand-in answer (stand_in: an interim one), the step that holds its
         goal is solved first where nothing solved starts there."""
 
+        before = self._follows
+
         async def publish_now():
             self._pub_setpoint.publish(publish[0])
             self._pub_touchdown.publish(publish[1])
+            if before is not None:
+                self._publish_answered(settings, answered[0], answered[1], before)
 
         policy = self._policy
         answer_no = policy.answered()
@@ -549,6 +555,35 @@ class PlannerNode(LifecycleNode):
             interim_tolerance(settings.prediction_tolerance),
         )
         self._pub_prepared.publish(msg)
+        self._published_step = (self._follows, plan)
+
+    def _publish_answered(self, settings, plan: Plan, start, follows) -> None:
+        """Publish plan, just answered for a request from start, on
+        prepared_step as the step for that apex (after the answer before it,
+        follows), unless it is the step last published for it: the step
+        published there may have been replaced after the robot's apex, or
+        another answered (a step solved during the wait), and a robot whose
+        answer is lost runs the step published for its apex that reaches it
+        before its touchdown (the law in docs/ros.md). Without this, such a
+        robot runs another step than the planner prepares the next one after."""
+        if not (settings.prepare_next and settings.plan_from_leg_state):
+            return
+        if not plan.robust or plan.fallback:
+            return
+        last = self._published_step
+        if last is not None and last[0] == follows and last[1] is plan:
+            return
+        units, names, sp = settings.units, settings.names, plan.setpoint
+        setpoint = convert.setpoint_message(plan, units, 0, names)
+        touchdown = convert.touchdown_message(plan, units, 0, names)
+        prediction = Prediction(tuple(start), (sp.r0_start, sp.dr0_start), tuple(plan.goal))
+        tol = interim_tolerance(settings.prediction_tolerance)
+        stamp, frame = follows
+        msg = convert.prepared_step_msg(
+            prediction, plan, setpoint, touchdown, stamp, frame, units, tol
+        )
+        self._pub_prepared.publish(msg)
+        self._published_step = (follows, plan)
 
     def _on_prepared(self, prep: Prepared, settings, future) -> None:
         """(From the solver's reader thread.) Keep the prepared plan with its

@@ -42,6 +42,7 @@ from .spinning import StartRefused, run_node
 
 EXIT_OK, EXIT_FALL, EXIT_PLAN = 0, 1, 2
 BUSY_RETRIES = 5  # another caller's solve in progress: ask again, this many times
+PREPARED_KEPT = 4  # prepared steps kept, the latest per answer they follow
 PLANNER = "aslip_planner"  # the planner node, whose lifecycle events are watched
 CLOCKS = ("waiting", "clocked")
 
@@ -200,8 +201,9 @@ class SimulatorNode(Node):
         self.create_subscription(
             TransitionEvent, f"/{PLANNER}/transition_event", self._on_transition, EVENTS_QOS
         )
-        # The planner's latest prepared step (run_prepared), from the executor thread.
-        self._prepared: PreparedStep | None = None
+        # The planner's latest prepared step per answer it follows (its
+        # follows stamp [ns]; run_prepared), from the executor thread.
+        self._prepared: dict[int, PreparedStep] = {}
         self.create_subscription(PreparedStep, "prepared_step", self._on_prepared, LATCHED)
         self.results = []
         self.overruns = 0  # clocked: apexes this simulator reached after the robot's time
@@ -255,7 +257,11 @@ class SimulatorNode(Node):
             raise ValueError(f"summary_path {summary!r}: its directory does not exist")
 
     def _on_prepared(self, msg: PreparedStep) -> None:
-        self._prepared = msg
+        prepared = dict(self._prepared)  # replaced whole: the loop's thread reads it
+        prepared[convert.stamp_to_ns(msg.follows)] = msg
+        for old in sorted(prepared)[:-PREPARED_KEPT]:
+            del prepared[old]
+        self._prepared = prepared
 
     def _on_transition(self, msg):
         if msg.goal_state.id == State.PRIMARY_STATE_ACTIVE:
@@ -331,6 +337,7 @@ class SimulatorNode(Node):
         for step, bump_m in enumerate(self.bumps()):
             goal = self._nondim(self.schedule.at(step))
             ran = None  # the planner's prepared step, run from this apex
+            late_msg = None  # one published for this apex after it, run from then
             if plan is None:  # the first step: planned while the robot stands
                 t0 = time.perf_counter()
                 answer, arrived = self._plan_for(apex, goal, t_ns, leg), 0.0
@@ -341,7 +348,7 @@ class SimulatorNode(Node):
                 # this step's bump): an answer after that is of no use to it.
                 # (Found before the apex: the loop's own work does not delay
                 # the answer's arrival.)
-                liftoff_s = self._phase_s(plan, shift, apex, goal, bump_m)[1]
+                touchdown_s, liftoff_s = self._phase_s(plan, shift, apex, goal, bump_m)
                 if time.perf_counter() > wall_apex:
                     # This simulator's own work (the step before, and the
                     # lift-off just found) took longer than the robot's step,
@@ -359,6 +366,7 @@ class SimulatorNode(Node):
                 # With no answer yet, the step the planner prepared after the
                 # plan in force runs from this apex (run_prepared): its set
                 # point starts at rest where the plan in force holds it.
+                follows, seen = since_ns, self._prepared.get(since_ns)
                 ran = self._prepared_after(since_ns, apex, reported)
                 if ran is not None:
                     plan, shift, since_ns = ran, 0.0, t_ns
@@ -366,17 +374,28 @@ class SimulatorNode(Node):
                     # stance: an answer after its touchdown would take over
                     # mid-stance (a set point the plan never met there), so it
                     # is dropped (the law in docs/ros.md).
-                    td_s, _ = self._phase_s(ran, 0.0, apex, goal, bump_m)
-                    wait_until = wall_apex + td_s / rate
-                answer, got_at = self._await(future, wait_until)
-                latency = (got_at - request_at) if got_at is not None else math.nan
-                if answer is not None:
+                    touchdown_s, _ = self._phase_s(ran, 0.0, apex, goal, bump_m)
+                    wait_until = wall_apex + touchdown_s / rate
+                # A step published for this apex after it (replaced, or the
+                # one answered) takes over as an answer does, until touchdown.
+                late = (follows, seen, wall_apex + touchdown_s / rate)
+                answer, got_at, late_msg = self._await(future, wait_until, late)
+                latency = (got_at - request_at) if answer is not None else math.nan
+                if got_at is not None:
                     arrived = u.from_si((got_at - wall_apex) * rate, "time")
             if self.p("goal_ahead"):
                 self._publish_next_goal(step)
             until = "the prepared step's touchdown" if ran is not None else "lift-off"
             new, why = self._usable(answer, apex, goal, f"no answer before {until}")
             rec = self._record(step, bump_m, goal, latency, clock="clocked")
+            if late_msg is not None:
+                new = self._prepared_plan(late_msg, apex, reported)
+                if new is not None:
+                    ran, rec.planning_error = new, why
+                    self.get_logger().warning(
+                        f"step {step}: {why}; ran the step published for this apex "
+                        f"{u.to_si(arrived, 'time'):.3f} s after it, from then"
+                    )
             rec.ran_prepared = ran is not None
             if new is not None:
                 t_switch = arrived
@@ -428,11 +447,17 @@ class SimulatorNode(Node):
         it follows the answer the plan in force began at (since_ns: that
         apex's stamp) and the apex as the robot knows it (reported) is within
         its tolerances of its start; else None. Its goal: the apex it plans to."""
-        msg = self._prepared
-        if not self.p("run_prepared") or msg is None or since_ns is None:
+        if not self.p("run_prepared") or since_ns is None:
             return None
-        if convert.stamp_to_ns(msg.follows) != since_ns:
-            return None  # prepared after another answer than the one followed
+        msg = self._prepared.get(since_ns)  # None: prepared after another answer only
+        if msg is None:
+            return None
+        return self._prepared_plan(msg, apex, reported)
+
+    def _prepared_plan(self, msg: PreparedStep, apex, reported):
+        """The prepared step msg as a plan from apex where the apex as the
+        robot knows it (reported) is within its tolerances of its start; else
+        None."""
         u = self.units
         dh = abs(u.to_si(reported[0], "length") - msg.start.height)
         dv = abs(u.to_si(reported[1], "speed") - msg.start.speed)
@@ -474,18 +499,36 @@ class SimulatorNode(Node):
         future.add_done_callback(stamp)
         return future
 
-    def _await(self, future, until: float):
-        """(answer, the wall time it came) once it is there, or (None, None)
-        at wall time until (the request is then abandoned)."""
-        while not future.done() and time.perf_counter() < until:
+    def _await(self, future, until: float, late=None):
+        """(answer, the wall time it came, None) once it is there, or (None,
+        None, None) at wall time until (the request is then abandoned). late:
+        (follows, the prepared step seen at the apex, a wall time): with
+        run_prepared, a prepared step after the answer stamped follows other
+        than that one, come before that time, ends the wait as (None, the
+        wall time it came, the step)."""
+        lost = False
+        if late is not None and (not self.p("run_prepared") or late[0] is None):
+            late = None
+        while True:
+            now = time.perf_counter()
+            if future.done() and not lost:
+                loss = self.p("answer_loss")
+                if loss > 0.0 and self._loss.random() < loss:
+                    lost = True  # lost on the way (answer_loss)
+                else:
+                    return future.result(), future.arrived or now, None
+            if late is not None and now < late[2]:
+                msg = self._prepared.get(late[0])
+                if msg is not None and msg is not late[1]:
+                    return None, now, msg
+            elif lost:
+                return None, None, None
+            if now >= until:
+                break
             time.sleep(0.0005)
         if not future.done():
             self.client.remove_pending_request(future)
-            return None, None
-        loss = self.p("answer_loss")
-        if loss > 0.0 and self._loss.random() < loss:
-            return None, None  # lost on the way (answer_loss)
-        return future.result(), future.arrived or time.perf_counter()
+        return None, None, None
 
     def _usable(self, answer, apex, goal, missing="no answer before lift-off"):
         """(plan, "") from a SUCCESS answer, its goal the apex it plans to
