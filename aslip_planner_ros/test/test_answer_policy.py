@@ -413,7 +413,7 @@ def test_a_step_that_leads_where_nothing_is_solved_gives_way_to_a_hold_step(owne
     assert not policy.continues(("other",), towards, TOL)
 
 
-def test_the_interim_answer_is_a_step_that_leads_where_a_solved_step_is_held(owner):
+def test_interim_answers_rank_a_step_that_continues_then_the_goal_then_the_start(owner):
     """interim_for ranks the steps that may stand in: one that continues
     before one that leads where nothing is solved (the robot would reach an
     apex with one step's time for a solve: a fall on a busy machine), then

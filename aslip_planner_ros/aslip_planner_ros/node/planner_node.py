@@ -794,7 +794,7 @@ class PlannerNode(LifecycleNode):
                         "solved step stands in",
                         stamp,
                     )
-                spent = spent or (wait_s is not None and not prep.future.done())
+                spent = spent or (wait_s is not None and unsolved)
             errors = prep.prediction.errors(start, leg)
             source = "replanned"
         interim = self._policy.branch(settings, start, leg, tol, goal)
