@@ -11,6 +11,7 @@ from types import SimpleNamespace
 import pytest
 
 from aslip_planner_ros.core.clock.answer_policy import (
+    HOLDING,
     INTERIM_CODES,
     SPARES,
     AnswerPolicy,
@@ -257,6 +258,37 @@ def test_a_missed_request_keeps_the_solved_steps_as_interim_answers(owner):
     policy.planned()
     assert policy.spares == []
     assert ErrorCode.TIMEOUT in INTERIM_CODES and ErrorCode.BUSY not in INTERIM_CODES
+
+
+def test_a_goals_hold_step_being_solved_goes_on_when_the_chain_is_dropped(owner):
+    """A chain towards a goal, then that goal's hold step (start = goal), both
+    being solved: a request off the prediction drops the chain. The step
+    towards the goal is stopped; the hold step, the stand-in at that goal,
+    goes on (at most HOLDING of them), is kept once solved, and answers a
+    later request from near the goal as its interim answer."""
+    policy = owner.policy()
+    s = (1.05, 1.0)
+    policy.after_answer(policy.answered(), owner.key, predicted(s), TOL, ahead=2)
+    to_goal = policy.chain[0]
+    solve(to_goal)
+    policy.extend(owner.key, 2)
+    hold = policy.chain[1]
+    assert hold.prediction.start == hold.prediction.goal == GOAL
+    policy.after_answer(policy.answered(), owner.key, predicted((1.0, 1.1), s), TOL, ahead=2)
+    again = policy.chain[0]  # another step, being solved: the chain is dropped for it
+    assert owner.cancelled == [] and policy.holding == [hold]
+    assert policy.branch(owner.key, (1.2, 1.3), LEG, TOL) is None
+    assert owner.cancelled == [again.future] and policy.holding == [hold]
+    solve(hold)
+    policy.settle(hold)
+    assert policy.holding == [] and policy.kept[0] is hold
+    assert policy.interim_for(owner.key, (1.1 + 0.01, 1.0 - 0.02), LEG, TOL, (1.3, 1.3)) is hold
+    # At most HOLDING go on; the rest are stopped as before.
+    for k in range(HOLDING + 1):
+        goal = (1.0 + 0.01 * k, 1.0)
+        policy.submit(owner.key, predicted(goal, goal))
+    policy.drop(owner.key)
+    assert len(policy.holding) == HOLDING and len(owner.cancelled) == 2
 
 
 def test_the_hold_step_is_solved_first_where_nothing_solved_starts_at_the_next_apex(owner):

@@ -130,6 +130,46 @@ def test_a_deadline_keeps_a_feasible_iterate_of_the_robust_nlp():
             assert r.success and max(abs(r.apex_height_error), abs(r.apex_speed_error)) < 1e-3
 
 
+class _GivesWayOnce(ipopt.Monitor):
+    """Asks the solve to pause once, at its `after`-th question, and runs
+    work (another plan, on the same solvers) at that pause."""
+
+    def __init__(self, after: int, work):
+        self.asked, self.after, self.work = 0, after, work
+        self.paused_at, self.done = None, []
+
+    def gives_way(self) -> bool:
+        self.asked += 1
+        return self.paused_at is None and self.asked > self.after
+
+    def checkpoint(self) -> None:
+        if self.gives_way():
+            self.paused_at = self.asked
+            with ipopt.monitored(ipopt.Monitor()):  # its own, as a solver process's urgent job
+                self.done.append(self.work())
+
+
+def test_a_solve_paused_for_urgent_work_resumes_to_a_solution():
+    """A solver process's urgent job runs at a pause of the job it interrupts
+    (process.child): IPOPT is stopped, the work solves with the very same
+    solvers, and the stopped solve runs again. Both plans must be plans:
+    every constraint met, and simulated, the goal apex reached at each
+    ground offset within the 1e-3 the plans are held to."""
+    cfg = PlannerConfig()
+    paused, other = ((1.0, 1.2), (1.1, 1.6)), ((1.1, 1.0), (1.15, 1.1))
+    monitor = _GivesWayOnce(5, lambda: plan_step_raw(cfg, *other))
+    with ipopt.monitored(monitor):
+        plan, raw = plan_step_raw(cfg, *paused)
+    assert monitor.paused_at is not None and len(monitor.done) == 1
+    assert raw.stats.success and raw.stats.constraint_violation <= ipopt.SOLVED_VIOLATION
+    for (start, goal), got in ((paused, plan), (other, monitor.done[0][0])):
+        assert tuple(got.start) == start and tuple(got.goal) == goal
+        for offset in (-0.1, -0.05, 0.0, 0.05, 0.1):
+            r = simulate(got, offset)
+            assert r.success, (start, goal, offset, r.reason)
+            assert max(abs(r.apex_height_error), abs(r.apex_speed_error)) < 1e-3
+
+
 def test_a_timeout_can_carry_a_flagged_min_effort_fallback():
     with pytest.raises(PlanningError) as err:
         plan_step(PlannerConfig(), *SLOW, budget_s=0.2, fallback="min_effort")

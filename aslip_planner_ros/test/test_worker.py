@@ -6,6 +6,7 @@ dies."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import signal
 import time
@@ -13,6 +14,9 @@ import time
 import pytest
 
 from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.plan import Plan
+from aslip_planner_ros.core.requests import ErrorCode
+from aslip_planner_ros.core.simulate import simulate
 from aslip_planner_ros.process.pair import RESERVE_NICE, SolverPair
 from aslip_planner_ros.process.protocol import SOLVE, JobResult, SolveProgress
 from aslip_planner_ros.process.supervisor import SILENT_S, SolverWorker, WorkerDied
@@ -45,6 +49,44 @@ def test_the_child_beats_through_its_warm_up(warm_worker):
     # A cold solve iterates: its first iteration is reported, typed, in order.
     assert progress and all(isinstance(p, SolveProgress) for p in progress), progress
     assert all(a.elapsed <= b.elapsed for a, b in zip(progress, progress[1:]))
+
+
+def test_an_urgent_job_runs_inside_the_job_before_it_and_a_canceled_one_never_runs(warm_worker):
+    """A request's own solve (urgent) is sent while a step prepared ahead is
+    solved and another waits: it is answered first, at a checkpoint of the
+    running job, which then ends with its own plan; the waiting job,
+    canceled meanwhile, is answered CANCELED though a job sent after it ran
+    before it. Every plan must be a plan: simulated, it reaches its goal
+    apex within 1e-3."""
+    worker, config, _ = warm_worker
+    running = worker.submit(SOLVE, {"config": config, "start": (1.0, 1.2), "goal": (1.1, 1.6)})
+    waiting = worker.submit(SOLVE, {"config": config, "start": (1.0, 1.2), "goal": (1.1, 1.5)})
+    worker.cancel(waiting)
+    urgent = worker.submit(SOLVE, {"config": config, **STEADY}, urgent=True)
+    first, _ = concurrent.futures.wait([running, urgent], 120, concurrent.futures.FIRST_COMPLETED)
+    assert first == {urgent} and not running.done()
+    assert waiting.result(timeout=120).code == ErrorCode.CANCELED
+    for future in (running, urgent):
+        out = future.result(timeout=120)
+        assert out.plan is not None and not out.failed, out
+        plan = Plan.from_dict(out.plan)
+        for offset in (-0.1, 0.0, 0.1):
+            res = simulate(plan, offset)
+            assert res.success, res.reason
+            assert max(abs(res.apex_height_error), abs(res.apex_speed_error)) < 1e-3
+
+
+def test_a_promoted_job_runs_before_those_sent_before_it(warm_worker):
+    """A step prepared ahead that a request now waits for is promoted: it is
+    answered before the job running when it was promoted and the one queued
+    before it, each of which still ends with its plan."""
+    worker, config, _ = warm_worker
+    pairs = [((1.0, 1.2), (1.1, 1.6)), ((1.0, 1.2), (1.1, 1.5)), (STEADY["start"], STEADY["goal"])]
+    jobs = [worker.submit(SOLVE, {"config": config, "start": s, "goal": g}) for s, g in pairs]
+    worker.promote(jobs[2])
+    first, _ = concurrent.futures.wait(jobs, 120, concurrent.futures.FIRST_COMPLETED)
+    assert first == {jobs[2]}
+    assert all(job.result(timeout=120).plan is not None for job in jobs)
 
 
 def test_a_stopped_child_is_killed_its_job_failed_and_it_is_replaced(warm_worker):

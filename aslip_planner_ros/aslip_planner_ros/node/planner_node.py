@@ -627,6 +627,8 @@ class PlannerNode(LifecycleNode):
         if not prep.prediction.holds(start, leg, goal, tol):
             return None
         if not prep.future.done():
+            if self._worker is not None:  # the robot waits for it: before the other jobs
+                self._worker.promote(prep.future)
             try:
                 wait = budget if budget is not None else _unbounded_s(settings)
                 if wait_s is not None:  # in place of the budget
@@ -882,7 +884,7 @@ class PlannerNode(LifecycleNode):
         else:
             bound = budget + margin
         try:
-            future = self._worker.submit(SOLVE, job, on_progress)
+            future = self._worker.submit(SOLVE, job, on_progress, urgent=True)
             out = await self._wait_for(future, bound)
         except TimeoutError:
             self._abandon(future, hung=budget is None)

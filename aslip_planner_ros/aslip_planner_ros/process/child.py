@@ -1,13 +1,18 @@
 """The solver process itself (no ROS here): it serves process.protocol's
-messages, one job at a time, in the order they came, with a heartbeat
-thread and a listening thread beside the jobs (supervisor.SolverWorker
-starts it and reads its replies)."""
+messages, one job at a time in the order they came, urgent ones (a
+request's own solve) first and inside a running job that is not urgent, at
+its next checkpoint (ipopt.Monitor.checkpoint: an IPOPT iteration, a Newton
+or chord step, between a solve, its factorisation and its readout), with a
+heartbeat thread and a listening thread beside the jobs
+(supervisor.SolverWorker starts it and reads its replies). Without that, a
+request's solve waited behind a step prepared ahead, up to 94 ms, and one
+waited past the robot's touchdown."""
 
 from __future__ import annotations
 
+import collections
 import faulthandler
 import os
-import queue
 import signal
 import sys
 import threading
@@ -24,6 +29,7 @@ from .protocol import (
     Done,
     JobResult,
     Progress,
+    Promote,
     SolveProgress,
 )
 
@@ -35,45 +41,123 @@ def serve(req, rep) -> None:
     faulthandler.enable()  # a crash in CasADi or IPOPT prints where it was (the node's log)
     send = _Sender(rep)
     threading.Thread(target=_beat, args=(send,), daemon=True).start()
-    jobs: queue.Queue = queue.Queue()
-    cancel = threading.Event()
-    current = [None]
-    canceled = set()  # jobs canceled before they started: answered at once
-
-    def listen():
-        while True:
-            try:
-                msg = req.recv()
-            except (EOFError, OSError):
-                os._exit(0)  # the parent is gone or closed us: nothing left to serve
-            if isinstance(msg, Cancel):
-                if msg.job_id == current[0]:
-                    cancel.set()
-                else:
-                    canceled.add(msg.job_id)
-            else:
-                jobs.put(msg)
-
-    threading.Thread(target=listen, daemon=True).start()
+    jobs = _Jobs()
     state = _ChildState()
+    threading.Thread(target=_listen, args=(req, jobs), daemon=True).start()
     while True:
-        run = jobs.get()
-        job_id = run.job_id
-        if job_id in canceled:  # its caller has had its answer
-            canceled.difference_update([i for i in canceled if i <= job_id])  # (ids ascend)
-            send(Done(job_id, JobResult(ErrorCode.CANCELED, "canceled")))
-            continue
-        current[0] = job_id
-        cancel.clear()
-        monitor = _PipeMonitor(send, job_id, cancel)
+        _execute(jobs.take(), jobs, state, send)
+
+
+def _listen(req, jobs) -> None:
+    """The listening thread: jobs and cancels from the parent."""
+    while True:
         try:
-            result = _run(state, run.kind, run.kwargs, monitor)
-        except Exception as exc:  # reported, the child keeps serving
-            result = JobResult(ErrorCode.INTERNAL, f"{type(exc).__name__}: {exc}")
-        if cancel.is_set() and result.plan is None:
-            result = JobResult(ErrorCode.CANCELED, "canceled by the caller")
-        current[0] = None
-        send(Done(job_id, result))
+            msg = req.recv()
+        except (EOFError, OSError):
+            os._exit(0)  # the parent is gone or closed us: nothing left to serve
+        if isinstance(msg, Cancel):
+            jobs.cancel(msg.job_id)
+        elif isinstance(msg, Promote):
+            jobs.promote(msg.job_id)
+        else:
+            jobs.put(msg)
+
+
+def _execute(run, jobs, state, send) -> None:
+    """Run one job and send its Done (in the main thread; an urgent one also
+    at a checkpoint of the job it interrupts)."""
+    cancel = jobs.start(run.job_id)
+    if cancel is None:  # canceled before it started: its caller has had its answer
+        send(Done(run.job_id, JobResult(ErrorCode.CANCELED, "canceled")))
+        return
+    serve_urgent = None if run.urgent else lambda: _serve_urgent(jobs, state, send)
+    monitor = _PipeMonitor(send, run.job_id, cancel, jobs, serve_urgent)
+    try:
+        result = _run(state, run.kind, run.kwargs, monitor)
+    except Exception as exc:  # reported, the child keeps serving
+        result = JobResult(ErrorCode.INTERNAL, f"{type(exc).__name__}: {exc}")
+    finally:
+        jobs.end(run.job_id)
+    if cancel.is_set() and result.plan is None:
+        result = JobResult(ErrorCode.CANCELED, "canceled by the caller")
+    send(Done(run.job_id, result))
+
+
+def _serve_urgent(jobs, state, send) -> None:
+    """Every urgent job waiting, run now (a checkpoint of a job that is not)."""
+    while (run := jobs.take_urgent()) is not None:
+        _execute(run, jobs, state, send)
+
+
+class _Jobs:
+    """The jobs sent and not yet started, urgent ones (a request's own solve,
+    protocol.Run.urgent, and promoted ones) first, each kind in the order
+    sent; and the cancel events of the jobs running (an urgent one may run
+    inside another)."""
+
+    def __init__(self):
+        self._lock = threading.Condition()
+        self._urgent: collections.deque = collections.deque()
+        self._other: collections.deque = collections.deque()
+        self._waiting: set = set()  # ids of the queued jobs
+        self._canceled: set = set()  # queued ones canceled: answered CANCELED at their turn
+        self._running: dict = {}  # job id -> its cancel event
+
+    def put(self, run) -> None:
+        with self._lock:
+            (self._urgent if run.urgent else self._other).append(run)
+            self._waiting.add(run.job_id)
+            self._lock.notify()
+
+    def take(self):
+        """The next job, urgent first (blocks until there is one)."""
+        with self._lock:
+            while not (self._urgent or self._other):
+                self._lock.wait()
+            return (self._urgent or self._other).popleft()
+
+    def take_urgent(self):
+        """The next urgent job, or None."""
+        with self._lock:
+            return self._urgent.popleft() if self._urgent else None
+
+    def urgent_waiting(self) -> bool:
+        return bool(self._urgent)  # a read of a deque's length: no lock needed
+
+    def cancel(self, job_id: int) -> None:
+        """Stop job_id: a running one at its next check, a queued one before
+        it starts; any other (ended meanwhile) is left alone."""
+        with self._lock:
+            if job_id in self._running:
+                self._running[job_id].set()
+            elif job_id in self._waiting:
+                self._canceled.add(job_id)
+
+    def promote(self, job_id: int) -> None:
+        """A queued job_id runs next, as an urgent one does (at the running
+        job's next checkpoint), and still gives way to urgent ones: the
+        caller that waits for it may stop waiting and send its own solve.
+        A running or ended one is left alone."""
+        with self._lock:
+            for run in self._other:
+                if run.job_id == job_id:
+                    self._other.remove(run)
+                    self._urgent.append(run)
+                    return
+
+    def start(self, job_id: int):
+        """job_id's cancel event, now that it runs; None where it was canceled."""
+        with self._lock:
+            self._waiting.discard(job_id)
+            if job_id in self._canceled:
+                self._canceled.discard(job_id)
+                return None
+            event = self._running[job_id] = threading.Event()
+            return event
+
+    def end(self, job_id: int) -> None:
+        with self._lock:
+            self._running.pop(job_id, None)
 
 
 class _Sender:
@@ -110,12 +194,21 @@ def _run(state, kind: str, kwargs: dict, monitor) -> JobResult:
 
 
 class _PipeMonitor:
-    """ipopt.Monitor that sends throttled progress over the reply pipe."""
+    """ipopt.Monitor that sends throttled progress over the reply pipe. A job
+    that is not urgent gives way to urgent ones (serve_urgent runs them)."""
 
-    def __init__(self, send, job_id: int, cancel: threading.Event):
+    def __init__(self, send, job_id: int, cancel: threading.Event, jobs=None, serve_urgent=None):
         self._send, self._job, self._cancel = send, job_id, cancel
+        self._jobs, self._serve_urgent = jobs, serve_urgent
         self._t0 = time.perf_counter()
         self._last = 0.0
+
+    def gives_way(self) -> bool:
+        return self._serve_urgent is not None and self._jobs.urgent_waiting()
+
+    def checkpoint(self) -> None:
+        if self.gives_way():
+            self._serve_urgent()
 
     def due(self) -> bool:
         return time.perf_counter() - self._last >= PROGRESS_PERIOD_S

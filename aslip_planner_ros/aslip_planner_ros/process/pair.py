@@ -110,12 +110,16 @@ class SolverPair:
         self._log(why)
 
     # -- SolverWorker's interface ---------------------------------------------
-    def submit(self, kind: str, kwargs: dict, on_progress=None) -> Future:
-        return self._serving_now().submit(kind, kwargs, on_progress)
+    def submit(self, kind: str, kwargs: dict, on_progress=None, urgent=False) -> Future:
+        return self._serving_now().submit(kind, kwargs, on_progress, urgent)
 
     def cancel(self, future: Future) -> None:
         for worker in self._workers():
             worker.cancel(future)
+
+    def promote(self, future: Future) -> None:
+        for worker in self._workers():
+            worker.promote(future)
 
     def cancel_all(self) -> None:
         """Ask the running job to stop (the reserve's warm-up goes on)."""

@@ -1,6 +1,6 @@
 """The messages between the planner's process and its solver process, typed.
 
-Two pipes: the parent sends Run and Cancel; the child sends Progress while a
+Two pipes: the parent sends Run, Cancel and Promote; the child sends Progress while a
 job runs, Done when it ends, and Alive every HEARTBEAT_S whatever it
 does. A job's answer is a JobResult. All of them pickle (the spawn
 context sends them through multiprocessing pipes).
@@ -20,17 +20,30 @@ PROGRESS_PERIOD_S = 0.05  # at most one Progress per this interval [s]
 @dataclass(frozen=True)
 class Run:
     """Parent -> child: run a job (kind: PREPARE or SOLVE; kwargs: that
-    function's arguments)."""
+    function's arguments). An urgent one (a request's own solve, which a
+    robot waits for) runs before the jobs queued, and inside a running job
+    that is not urgent, at its next checkpoint (process.child)."""
 
     job_id: int
     kind: str
     kwargs: dict
+    urgent: bool = False
 
 
 @dataclass(frozen=True)
 class Cancel:
     """Parent -> child: stop this job (answered CANCELED, or with its plan
     when it was already done)."""
+
+    job_id: int
+
+
+@dataclass(frozen=True)
+class Promote:
+    """Parent -> child: a caller now waits for this job (a step prepared
+    ahead that a request's prediction holds): queued, it runs next, as an
+    urgent one does, and still gives way to urgent ones (the caller may stop
+    waiting and send its own solve)."""
 
     job_id: int
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 from ..core.nlp.threads import one_thread_per_solver
 from .child import serve
-from .protocol import PREPARE, Alive, Cancel, Done, JobResult, Progress, Run
+from .protocol import PREPARE, Alive, Cancel, Done, JobResult, Progress, Promote, Run
 
 RESPAWN_WAIT_S = 5.0  # longest wait of a job for the replacement of a dead child
 # Liveness, on the steady clock. A child beats every HEARTBEAT_S (protocol); one that has
@@ -148,10 +148,11 @@ class SolverWorker:
                 return False
         return process.is_alive() and self.prepared.done()
 
-    def submit(self, kind: str, kwargs: dict, on_progress=None) -> Future:
-        """Send a job. A child that has just died (killed, not yet replaced)
-        gets none: the job waits up to RESPAWN_WAIT_S for its replacement and
-        goes to it (queued behind the new child's warm-up)."""
+    def submit(self, kind: str, kwargs: dict, on_progress=None, urgent=False) -> Future:
+        """Send a job (urgent: before the jobs sent before it, protocol.Run).
+        A child that has just died (killed, not yet replaced) gets none: the
+        job waits up to RESPAWN_WAIT_S for its replacement and goes to it
+        (queued behind the new child's warm-up)."""
         job = Job(on_progress)
         deadline = time.monotonic() + RESPAWN_WAIT_S
         while True:
@@ -163,7 +164,7 @@ class SolverWorker:
                     self._next += 1
                     self._jobs[self._next] = job
                     try:
-                        self._req.send(Run(self._next, kind, kwargs))
+                        self._req.send(Run(self._next, kind, kwargs, urgent))
                         return job.future
                     except OSError:  # the child is gone; the supervisor replaces it
                         self._jobs.pop(self._next)
@@ -174,11 +175,18 @@ class SolverWorker:
     def cancel(self, future: Future) -> None:
         """Ask the job of future to stop (its answer comes back CANCELED, or
         its plan when it was already done)."""
+        self._send_about(future, Cancel)
+
+    def promote(self, future: Future) -> None:
+        """Run the job of future as an urgent one from now (protocol.Promote)."""
+        self._send_about(future, Promote)
+
+    def _send_about(self, future: Future, message) -> None:
         with self._lock:
             job_id = next((i for i, job in self._jobs.items() if job.future is future), None)
             if job_id is not None:
                 try:
-                    self._req.send(Cancel(job_id))
+                    self._req.send(message(job_id))
                 except OSError:
                     pass
 

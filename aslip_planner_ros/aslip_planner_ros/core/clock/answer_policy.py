@@ -50,6 +50,7 @@ INTERIM_CODES = (
 SPARES = 4  # solved steps kept for interim answers (a chain of prepare_ahead 3, a stand-by)
 KEPT = 8  # solved steps kept for any later request (a few goals' holds and the steps between)
 RESUBMITS = 1  # solves of a prepared step started again after a lost one (resubmit)
+HOLDING = 2  # hold steps solved on beside the chain (drop: a goal's, the goal before's)
 # A kept step whose start is this one's (to the goal match) is the same step:
 # the step after a goal's hold step is that hold step again.
 EXACT = Tolerance(height=GOAL_MATCH, speed=GOAL_MATCH)
@@ -64,6 +65,12 @@ class Prepared:
     future: object  # the solve's future
     ready: tuple | None = None  # (plan, ...what the owner built for it) once solved
     solves: int = 1  # solves started for it (resubmit: one more where one was lost)
+
+
+def _holds_its_goal(prep: Prepared) -> bool:
+    """Whether prep is a goal's hold step: its start is its goal."""
+    p = prep.prediction
+    return all(abs(a - b) <= GOAL_MATCH for a, b in zip(p.start, p.goal))
 
 
 def interim_tolerance(tol: Tolerance) -> Tolerance:
@@ -130,7 +137,7 @@ class AnswerPolicy:
         self._keep_solved()  # prep too: it may answer a later apex again
         self._use(prep)
         if prep is self.standby or all(p is not prep for p in self.chain):
-            self.drop()
+            self.drop(prep.key)
         else:
             self.chain.remove(prep)
             self.standby = None
@@ -155,7 +162,7 @@ class AnswerPolicy:
         (interim_for), or None."""
         self.spares = self.solved_steps()
         interim = self.interim_for(context, start, leg, tol, goal)
-        self.drop()
+        self.drop(self.key_of(context))
         return interim
 
     def solved_steps(self) -> list:
@@ -354,7 +361,7 @@ class AnswerPolicy:
         prediction = replace(first.prediction, goal=tuple(goal))
         kept = self._kept_close(context, prediction, None)
         if kept is not None:  # a goal met before: its step from here is at hand
-            self.drop()
+            self.drop(self.key_of(context))
             self.chain.append(kept)
             return True
         self.prepare(context, prediction)
@@ -364,7 +371,7 @@ class AnswerPolicy:
 
     def prepare(self, context, prediction) -> None:
         """Solve the step prediction describes, in place of the chain."""
-        self.drop()
+        self.drop(self.key_of(context))
         self.submit(context, prediction)
 
     def submit(self, context, prediction) -> Prepared | None:
@@ -456,14 +463,24 @@ class AnswerPolicy:
         owner then extends the chain and publishes)."""
         return any(p is prep for p in self.chain)
 
-    def drop(self) -> None:
+    def drop(self, key=None) -> None:
         """Drop the chain and the stand-by (the solved ones stay kept); steps
-        still being solved are stopped."""
+        still being solved are stopped, but for a goal's hold step (start =
+        goal) of key (the settings in force; None: none), which goes on as a
+        hold step (prepare_hold, at most HOLDING):
+        the stand-in at that goal whatever comes next. (With estimate noise
+        every request missed its prediction and dropped the chain, the hold
+        step in it was stopped twice, and after a goal change whose step took
+        0.85 s of IPOPT the robot had nothing to run.)"""
         self._keep_solved()
         self.standby = None
         chain, self.chain = self.chain, []
         for prep in chain:
-            if not prep.future.done():
+            if prep.future.done():
+                continue
+            if prep.key == key and _holds_its_goal(prep) and len(self.holding) < HOLDING:
+                self.holding.append(prep)
+            else:
                 self._cancel(prep.future)
 
     def forget(self) -> None:
@@ -513,7 +530,7 @@ class AnswerPolicy:
         kept = self._kept_close(context, prediction, tol)
         if kept is None:
             return False
-        self.drop()
+        self.drop(self.key_of(context))
         self.chain.append(kept)
         self.extend(context, ahead, tol)
         return True

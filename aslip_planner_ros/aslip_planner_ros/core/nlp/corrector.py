@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 import scipy.sparse.linalg as sla
+from scipy.sparse import csc_matrix
 
 from .problem import violation
 
@@ -94,6 +95,14 @@ SCHUR_RCOND = 1e-10
 # all (threshold 0) was unstable on the 1e-14 block.
 CHORD_ORDERING = "MMD_AT_PLUS_A"
 CHORD_PIVOT_THRESHOLD = 0.1
+
+
+def _csc(dm: ca.DM):
+    """A sparse CasADi matrix as scipy's CSC, from its own pattern arrays
+    (DM.sparse() took 12-14 ms on the robust problem's KKT matrix, this 5)."""
+    pattern = dm.sparsity()
+    rows, starts = np.array(pattern.row()), np.array(pattern.colind())
+    return csc_matrix((np.array(dm.nonzeros()), rows, starts), shape=dm.shape)
 
 
 @dataclass
@@ -149,15 +158,21 @@ class NewtonCorrector:
         self._jac_g = ca.Function("newton_jac_g", [x, p], [ca.jacobian(g, x)])
         self._n, self.regularisation = n, regularisation
 
-    def factorise(self, x, params) -> ChordCorrector:
+    def factorise(self, x, params, pause=None) -> ChordCorrector:
         """The chord corrector of the point x (a solution for params): the
-        KKT matrix of the equality rows, evaluated and factorised there."""
+        KKT matrix of the equality rows, evaluated and factorised there.
+        pause (a callable, or None) is called between the parts (each tens
+        of ms that cannot stop: ipopt.checkpoint)."""
         t0 = time.perf_counter()
-        kkt = self._kkt_eq(x, params).sparse().tocsc()
+        kkt = _csc(self._kkt_eq(x, params))
         lu = sla.splu(kkt, permc_spec=CHORD_ORDERING, diag_pivot_thresh=CHORD_PIVOT_THRESHOLD)
-        jac = self._jac_g(x, params).sparse().tocsr()  # every row: the border of held limits
+        spent = time.perf_counter() - t0
+        if pause is not None:
+            pause()
+        t1 = time.perf_counter()
+        jac = _csc(self._jac_g(x, params)).tocsr()  # every row: the border of held limits
         x0 = np.asarray(x, float).copy()
-        return ChordCorrector(self, x0, lu, jac, time.perf_counter() - t0)
+        return ChordCorrector(self, x0, lu, jac, spent + time.perf_counter() - t1)
 
     def violation(self, x, g) -> float:
         return violation(x, g, self.lbx, self.ubx, self.lbg, self.ubg)

@@ -201,15 +201,39 @@ class Monitor:
     def stop_requested(self) -> bool:
         return False
 
+    def gives_way(self) -> bool:
+        """Whether more urgent work waits for the solve to pause (then run at
+        its next checkpoint)."""
+        return False
+
+    def checkpoint(self) -> None:
+        """Run the urgent work that waits (gives_way), here and now. Called
+        only where no solver call is in progress on this thread (IPOPT gives
+        way by stopping, and its solve runs again after this), so that the
+        work may use the very solvers of the job it interrupts."""
+
 
 _MONITOR: contextvars.ContextVar = contextvars.ContextVar("ipopt_monitor", default=None)
 _SOLVES: contextvars.ContextVar = contextvars.ContextVar("ipopt_solves", default=0)
 
 
 def stop_requested() -> bool:
-    """Whether the installed Monitor asks the request's solves to stop."""
+    """Whether the installed Monitor asks the request's solves to stop, after
+    its checkpoint (where a solve asks, it may pause: Monitor.checkpoint;
+    callers ask only between solver calls)."""
     monitor = _MONITOR.get()
-    return monitor is not None and monitor.stop_requested()
+    if monitor is None:
+        return False
+    monitor.checkpoint()
+    return monitor.stop_requested()
+
+
+def checkpoint() -> None:
+    """The installed Monitor's checkpoint, between the parts of a job that
+    cannot pause inside (a factorisation, a readout)."""
+    monitor = _MONITOR.get()
+    if monitor is not None:
+        monitor.checkpoint()
 
 
 @contextlib.contextmanager
@@ -239,6 +263,7 @@ class _StopAtDeadline(ca.Callback):
         self.feasible_tol = None
         self.x_bounds = (np.full(nx, -np.inf), np.full(nx, np.inf))
         self.feasible = False  # this solve stopped at a feasible iterate
+        self.paused = False  # stopped to give way (Monitor.gives_way): run again after
         self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
         self.construct(name, {})
 
@@ -275,6 +300,9 @@ class _StopAtDeadline(ca.Callback):
                 self.feasible = True
                 return [1]
         stop = self.deadline.passed() or self.capped()
+        if monitor is not None and not stop and monitor.gives_way():
+            self.paused = True  # solve() runs the urgent work, then this solve again
+            return [1]
         return [1 if stop or (monitor is not None and monitor.stop_requested()) else 0]
 
 
@@ -331,20 +359,30 @@ def solve(config, params, x0, lam=None, mode=None, deadline: Deadline | None = N
     Maximum_Iterations_Exceeded), with the same solver object."""
     mode = mode or (COLD if lam is None else WARM)
     problem, solver, stop = solver_for(config, mode)
-    stop.deadline, stop.cap = deadline or Deadline(), cap
     bnd = problem.bounds
-    stop.bounds, stop.iteration = (bnd["lbg"], bnd["ubg"]), 0
-    stop.x_bounds, stop.feasible = (bnd["lbx"], bnd["ubx"]), False
     feasible_stop = config.stop_when_feasible and not problem.has_cost
-    stop.feasible_tol = config.tol if feasible_stop else None
     _SOLVES.set(_SOLVES.get() + 1)
+    deadline = deadline or Deadline()
     args = dict(x0=x0, p=params, **bnd)
     if lam is not None:
         args.update(lam_x0=lam[0], lam_g0=lam[1])
-    t0 = time.perf_counter()
-    sol = solver(**args)
-    wall = time.perf_counter() - t0
-    st = solver.stats()
+    while True:
+        # Set per run: urgent work run at a pause may solve with this solver.
+        stop.deadline, stop.cap = deadline, cap
+        stop.bounds, stop.iteration = (bnd["lbg"], bnd["ubg"]), 0
+        stop.x_bounds, stop.feasible, stop.paused = (bnd["lbx"], bnd["ubx"]), False, False
+        stop.feasible_tol = config.tol if feasible_stop else None
+        t0 = time.perf_counter()
+        sol = solver(**args)
+        wall = time.perf_counter() - t0
+        st = solver.stats()
+        if not stop.paused:
+            break
+        # Paused to give way: the urgent work runs, then this solve runs again
+        # from its own start, so that its result is the one it would have had
+        # (resumed from its iterate, IPOPT would start its barrier parameter
+        # and filter again there, on another path).
+        checkpoint()
     x = np.asarray(sol["x"]).ravel()
     g = np.asarray(sol["g"]).ravel()
     viol = violation(x, g, bnd["lbx"], bnd["ubx"], bnd["lbg"], bnd["ubg"])

@@ -78,8 +78,10 @@ class Planner:
         seconds it took (0 where the NLP has a cost: no chord steps there)."""
         if raw.problem.has_cost or raw.problem.config.chord_steps == 0:
             return 0.0
+        ipopt.checkpoint()  # urgent work waiting runs before the factorisation
         with ipopt.using(self.solvers):
-            chord = ipopt.corrector_for(raw.problem.config).factorise(raw.x, raw.params)
+            corrector = ipopt.corrector_for(raw.problem.config)
+            chord = corrector.factorise(raw.x, raw.params, pause=ipopt.checkpoint)
         self.recent.keep_factorised(raw, start, goal, chord)
         return chord.factorise_s
 

@@ -332,4 +332,5 @@ def _corrected(config, params, fix, success: bool, status: str) -> RawSolution:
 def finish(config, raw: RawSolution, start, goal) -> Plan:
     if not raw.stats.success:
         raise solve_failure(raw.stats, "", "solver did not converge")
+    ipopt.checkpoint()  # the readout (10-20 ms) cannot pause inside
     return extract_plan(config, raw, start, goal)
