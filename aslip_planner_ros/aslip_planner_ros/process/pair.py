@@ -135,14 +135,17 @@ class SolverPair:
 
     @property
     def process(self):
-        """The serving child (multiprocessing.Process)."""
-        with self._lock:
-            return self._serving.process
+        """The serving child (multiprocessing.Process): the one the next job
+        goes to (the swap submit makes, made here too, so that what the
+        diagnostics name as serving is where the next solve runs; it named
+        a warming-up process while the next solve went to the warm reserve)."""
+        return self._serving_now().process
 
     @property
     def reserve_process(self):
-        """The reserve child, None without one."""
+        """The reserve child, None without one (after the swap of `process`)."""
         with self._lock:
+            self._swap_if_down()
             return None if self._reserve is None else self._reserve.process
 
     def reserve_ready(self) -> bool:
