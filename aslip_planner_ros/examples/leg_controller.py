@@ -118,7 +118,7 @@ class LegController(Node):
         # While a prepared step runs: the time after which an answer for its
         # apex is dropped (its earliest touchdown); None otherwise.
         self.takeover_until: Time | None = None
-        # The latest apex and the apex stamp of the plan run into it: a step
+        # The apex stamp of the plan run into the latest apex, and that apex: a step
         # published for that apex after it takes over until touchdown.
         self.last_apex: tuple[Time, ApexState] | None = None
         self.answered: Time | None = None  # the apex stamp of the answer in force

@@ -27,12 +27,15 @@ STEADY = {"start": (1.1, 1.0), "goal": (1.1, 1.0)}
 @pytest.fixture(scope="module")
 def warm_worker():
     """A worker whose child warmed up for the default config (every solver
-    built: seconds of CasADi work in C++), watched meanwhile."""
+    built: seconds of CasADi work in C++), watched meanwhile from its first
+    beat on (before it, Python starting in the child is judged against
+    START_S: on a loaded machine it takes over 0.25 s)."""
     config = PlannerConfig().to_dict()
     worker = SolverWorker({"config": config})
     longest = 0.0
     while not worker.prepared.done():
-        longest = max(longest, worker.silent_s())
+        if worker.beating:  # read first: a beat then has set the silence's start
+            longest = max(longest, worker.silent_s())
         time.sleep(0.01)
     yield worker, config, longest
     worker.close()

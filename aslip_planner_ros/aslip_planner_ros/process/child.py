@@ -49,7 +49,7 @@ def serve(req, rep) -> None:
 
 
 def _listen(req, jobs) -> None:
-    """The listening thread: jobs and cancels from the parent."""
+    """The listening thread: jobs, cancels and promotes from the parent."""
     while True:
         try:
             msg = req.recv()

@@ -210,6 +210,13 @@ class SolverWorker:
         """Seconds since the child last sent anything (a beat, progress, an answer)."""
         return time.monotonic() - self._heard
 
+    @property
+    def beating(self) -> bool:
+        """Whether the current child has sent its first message: its silence
+        is then judged against SILENT_S, before that (Python starting,
+        imports) against START_S."""
+        return self._beating
+
     def _read(self, conn) -> None:
         last_look = time.monotonic()
         while True:

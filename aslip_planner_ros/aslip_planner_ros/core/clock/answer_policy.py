@@ -467,8 +467,8 @@ class AnswerPolicy:
         """Drop the chain and the stand-by (the solved ones stay kept); steps
         still being solved are stopped, but for a goal's hold step (start =
         goal) of key (the settings in force; None: none), which goes on as a
-        hold step (prepare_hold, at most HOLDING):
-        the stand-in at that goal whatever comes next. (With estimate noise
+        hold step (prepare_hold, at most HOLDING): the stand-in at that goal
+        whatever comes next. (With estimate noise
         every request missed its prediction and dropped the chain, the hold
         step in it was stopped twice, and after a goal change whose step took
         0.85 s of IPOPT the robot had nothing to run.)"""
