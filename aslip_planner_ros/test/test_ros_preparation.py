@@ -247,6 +247,19 @@ def test_a_request_not_planned_in_time_gets_the_step_prepared_for_its_apex(plann
     assert code_name(res) == "SUCCESS" and res.statistics.source == "interim", res.message
     assert res.statistics.prediction_height_error == pytest.approx(0.01, abs=1e-4)
     assert res.statistics.prediction_speed_error == pytest.approx(-0.05, abs=1e-4)
+
+    # The step after it is prepared from where the interim plan runs to from
+    # that apex (a simulation, beside the executor): published after this
+    # answer, it starts where the start's speed error takes the robot, not at
+    # the interim plan's goal (the plan run from 5 cm/s slow: 1.5 cm higher
+    # and 7.5 cm/s slower).
+    def after_noisy():
+        return [m for m in client.prepared if m.follows.sec == 18]
+
+    assert wait_until(after_noisy, timeout=30), log.read_text()[-2000:]
+    nxt = after_noisy()[-1].start
+    assert 0.005 < nxt.height - res.statistics.step_goal_height < 0.03, nxt
+    assert -0.12 < nxt.speed - res.statistics.step_goal_speed < -0.03, nxt
     # Beyond the interim tolerance (10 cm): no interim, the failure as it is.
     fourth = client.call(_apex(1.0, 1.5 * V, 19_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
     assert code_name(fourth) == "SUCCESS", fourth.message

@@ -51,7 +51,7 @@ from ..core.clock.answer_policy import (
     budget_left,
     interim_tolerance,
 )
-from ..core.clock.prediction import Prediction
+from ..core.clock.prediction import Prediction, next_apex, runs_off_start
 from ..core.config import FALLBACKS, METHODS
 from ..core.plan import Plan
 from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
@@ -183,6 +183,8 @@ class PlannerNode(LifecycleNode):
             on_done=self._on_prepared,
             key_of=prepared_key,
         )
+        # Where an answered plan leads (a simulation, off the executor's thread).
+        self._predicting = concurrent.futures.ThreadPoolExecutor(1, "aslip-predict")
         # The latest answer's (apex_stamp, frame): the step prepared after it
         # is published on prepared_step once solved, for a robot whose answer
         # is late or lost (_publish_prepared).
@@ -409,6 +411,7 @@ class PlannerNode(LifecycleNode):
 
     def destroy_node(self):
         self._release()
+        self._predicting.shutdown(wait=False, cancel_futures=True)
         self._actions.destroy()
         return super().destroy_node()
 
@@ -512,17 +515,43 @@ class PlannerNode(LifecycleNode):
         if publish:
             self._follows = (publish[0].header.stamp, self._frame)
 
+        def stale() -> bool:  # a request is served, or another plan was answered since
+            return self._busy.locked() or policy.answers != answer_no
+
         def prepare_now():
             self.destroy_timer(timer)
-            if self._busy.locked() or policy.answers != answer_no:
-                return  # a request is served, or another plan was answered since
-            if not (settings.prepare_next and settings.plan_from_leg_state):
+            if stale() or not (settings.prepare_next and settings.plan_from_leg_state):
                 return
             plan, apex, goal = answered
             goal = self._next_goal(goal, goal_seq, settings)
-            prediction = Prediction.of(plan, goal, apex)
+            if not runs_off_start(plan, apex):
+                chain_up(plan, goal, plan.goal)
+                return
+            # Where the plan runs to from an apex off its start (an interim
+            # answer's) is a simulation of 0.2-0.5 s: in a thread of its own,
+            # so that the executor takes a request meanwhile at once (it had
+            # waited up to 0.67 s behind it, and the next step's solve too).
+            work = self._predicting.submit(next_apex, plan, apex)
+
+            def done(f):  # in the prediction's thread
+                executor = self.executor
+                if executor is not None and not f.cancelled():
+                    executor.create_task(chain_up_when, f, plan, goal)
+
+            work.add_done_callback(done)
+
+        async def chain_up_when(f, plan, goal):
+            if f.exception() is not None:
+                self.get_logger().error(f"no prediction of the next step: {f.exception()!r}")
+                return
+            if not stale():
+                chain_up(plan, goal, f.result())
+
+        def chain_up(plan, goal, reached):
+            """The chain after this answer, its plan reaching reached."""
+            prediction = Prediction.of(plan, goal, reached=reached)
             tol = settings.prediction_tolerance
-            hold = Prediction.of(plan, plan.goal, apex) if stand_in else None
+            hold = Prediction.of(plan, plan.goal, reached=reached) if stand_in else None
             ahead = settings.prepare_ahead
             policy.after_answer(answer_no, settings, prediction, tol, ahead, hold=hold)
             self._publish_prepared(settings)

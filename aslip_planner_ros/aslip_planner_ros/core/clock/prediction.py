@@ -62,14 +62,17 @@ class Prediction:
     goal: tuple  # goal the prepared plan is made towards
 
     @classmethod
-    def of(cls, plan, goal, apex=None) -> Prediction | None:
+    def of(cls, plan, goal, apex=None, reached=None) -> Prediction | None:
         """The prediction a plan makes when run from apex (None: from its own
-        start), towards goal. None: its leg state at the next apex is not
-        known (no apex hold), or it is a stand-in plan, which is not robust."""
+        start), towards goal; reached: next_apex(plan, apex) where already
+        found (it is a simulation where apex is off the plan's start). None:
+        its leg state at the next apex is not known (no apex hold), or it is
+        a stand-in plan, which is not robust."""
         leg = plan.setpoint.held_leg
         if leg is None or not plan.robust:
             return None
-        return cls(next_apex(plan, apex), leg, tuple(goal))
+        reached = next_apex(plan, apex) if reached is None else tuple(reached)
+        return cls(reached, leg, tuple(goal))
 
     def errors(self, start, leg) -> tuple:
         """(height, speed, set point, rate) of a request minus the prediction;
@@ -94,6 +97,12 @@ class Prediction:
         return abs(dh) <= tol.height and abs(dv) <= tol.speed
 
 
+def runs_off_start(plan, apex) -> bool:
+    """Whether plan is run from an apex other than its own start: next_apex
+    then simulates it (0.2-0.5 s of Python on a machine of this kind)."""
+    return apex is not None and tuple(apex) != tuple(plan.start)
+
+
 def next_apex(plan, apex=None) -> tuple:
     """The apex plan reaches on the ground it expects when run from apex (the
     measured one, which may differ a little from the plan's start; None: its
@@ -103,7 +112,7 @@ def next_apex(plan, apex=None) -> tuple:
     from ..requests import PlanningError, check_apex
     from ..simulate import simulate
 
-    if apex is None or tuple(apex) == tuple(plan.start):
+    if not runs_off_start(plan, apex):
         return tuple(plan.goal)
     error = (apex[0] - plan.start[0], apex[1] - plan.start[1])
     res = simulate(plan, 0.0, start_error=error)
