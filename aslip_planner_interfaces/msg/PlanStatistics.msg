@@ -21,7 +21,8 @@ string start_leg              # free (the plan chose the leg state at the start 
 bool warm_start               # solved from a stored solution (a gait-library entry, the last step's, a prepared step's)
 string hessian                # exact | lbfgs (IPOPT Hessian of the final NLP) | none (Newton corrector, chord steps)
 string solver_status          # IPOPT return status of the final NLP (a Newton correction: Feasible_Point_Found;
-                              # chord steps from a prepared step's factorised matrix: Chord_Solved)
+                              # chord steps from a prepared step's factorised matrix: Chord_Solved;
+                              # Newton steps continued from a recent solution: Continuation_Solved)
 uint32 iterations             # IPOPT iterations of the final NLP (hessian none: Newton or chord steps)
 float64 solve_time            # wall time of the final NLP's solve (IPOPT or the corrector) [s]
 float64 latency               # the whole call inside the planner node [s]

@@ -13,6 +13,7 @@ import pytest
 from aslip_planner_ros.core.clock.answer_policy import (
     HOLDING,
     INTERIM_CODES,
+    ONWARD,
     SPARES,
     AnswerPolicy,
     budget_left,
@@ -289,6 +290,43 @@ def test_a_goals_hold_step_being_solved_goes_on_when_the_chain_is_dropped(owner)
         policy.submit(owner.key, predicted(goal, goal))
     policy.drop(owner.key)
     assert len(policy.holding) == HOLDING and len(owner.cancelled) == 2
+
+
+def test_a_step_towards_the_goal_asked_for_goes_on_when_a_request_misses_it(owner):
+    """A step towards the goal being solved (a cold solve into a new region,
+    longer than a step) and a request off its prediction (estimate noise)
+    towards the same goal: the chain is dropped but that step goes on (at
+    most ONWARD of them), is kept once solved, and is the interim answer
+    near its start; a request towards another goal stops it."""
+    policy = owner.policy()
+    far = (1.2, 1.3)
+    policy.after_answer(policy.answered(), owner.key, predicted(GOAL, far), TOL, ahead=1)
+    onward = policy.chain[0]
+    near = (1.1 + 0.01, 1.0 - 0.02)
+    assert policy.branch(owner.key, near, LEG, TOL, far) is None
+    assert owner.cancelled == [] and policy.onward == [onward] and policy.chain == []
+    # The chain set up after the request's answer solves beside it; a second
+    # miss drops that one (ONWARD is held), not the first.
+    policy.after_answer(policy.answered(), owner.key, predicted(near, far), TOL, ahead=1)
+    again = policy.chain[0]
+    policy.branch(owner.key, (1.1 - 0.01, 1.0), LEG, TOL, far)
+    assert len(policy.onward) == ONWARD and owner.cancelled == [again.future]
+    solve(onward)
+    policy.settle(onward)
+    assert policy.onward == [] and policy.kept[0] is onward
+    assert policy.interim_for(owner.key, near, LEG, TOL, far) is onward
+    # Without the goal (or towards another), the step is stopped as before.
+    elsewhere = (1.14, 1.0)  # not the kept step's start: solved anew
+    policy.after_answer(policy.answered(), owner.key, predicted(elsewhere, far), TOL, ahead=1)
+    other = policy.chain[0]
+    policy.branch(owner.key, near, LEG, TOL, far)
+    assert policy.onward == [other]
+    policy.branch(owner.key, near, LEG, TOL, (1.0, 0.8))
+    assert policy.onward == [] and owner.cancelled[-1] is other.future
+    policy.after_answer(policy.answered(), owner.key, predicted(elsewhere, far), TOL, ahead=1)
+    third = policy.chain[0]
+    policy.branch(owner.key, near, LEG, TOL)
+    assert policy.onward == [] and owner.cancelled[-1] is third.future
 
 
 def test_the_hold_step_is_solved_first_where_nothing_solved_starts_at_the_next_apex(owner):

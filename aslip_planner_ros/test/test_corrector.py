@@ -12,17 +12,29 @@ import pytest
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.nlp.corrector import NewtonCorrector
+from aslip_planner_ros.core.nlp.ipopt import Deadline
 from aslip_planner_ros.core.simulate import default_offsets, simulate_many
 from aslip_planner_ros.core.solve.library import GaitLibrary
 from aslip_planner_ros.core.solve.planner import Planner
-from aslip_planner_ros.core.solve.recent import CHORD_NEAR, FACTORISED, RecentSolutions
+from aslip_planner_ros.core.solve.recent import (
+    CHORD_NEAR,
+    FACTORISED,
+    KEPT_PER_LAYOUT,
+    RecentSolutions,
+)
 from aslip_planner_ros.core.solve.solver import (
     CHORD_SOLVED,
+    CONTINUATION,
+    CONTINUATION_STEP,
+    CONTINUATION_SUBSTEPS,
+    CONTINUED,
     NEWTON,
+    _continued,
     _newton_used,
     _warm_attempts,
     plan_step,
     plan_step_raw,
+    substeps,
 )
 
 STORED = ((1.1, 0.9), (1.15, 1.1))  # the stored solution's start and goal
@@ -120,7 +132,10 @@ def test_only_nlps_without_cost_are_corrected_and_the_corrector_goes_first():
     near = ["nearest", "next", "third"]
     order = _warm_attempts(cfg, near[:2], near)
     assert order[:3] == [(NEWTON, e) for e in near]
-    assert [m for m, _ in order[3:]] == [ipopt.WARM_LBFGS] * 2 + [ipopt.WARM] * 2
+    assert order[3] == (CONTINUATION, None)  # from the nearest recent solution
+    assert [m for m, _ in order[4:]] == [ipopt.WARM_LBFGS] * 2 + [ipopt.WARM] * 2
+    no_newton = _warm_attempts(cfg.with_(newton_warm_steps=0), near[:2], near)
+    assert all(m != CONTINUATION for m, _ in no_newton)  # the caller sends no near ones
     with pytest.raises(ValueError, match="newton_warm_steps"):
         PlannerConfig(newton_warm_steps=-1).validate()
 
@@ -178,10 +193,7 @@ def test_a_request_near_a_factorised_step_is_solved_by_chord_steps():
     got, graw = planner.plan_raw(*noisy, library=planner.recent)
     s = got.solver
     assert s.status == CHORD_SOLVED and s.warm_start and s.constraint_violation <= cfg.tol
-    nlp, bnd = graw.problem.nlp, graw.problem.bounds
-    g = np.asarray(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(graw.x, graw.params)).ravel()
-    assert np.all(g >= bnd["lbg"] - cfg.tol) and np.all(g <= bnd["ubg"] + cfg.tol)
-    assert np.all(graw.x >= bnd["lbx"] - cfg.tol) and np.all(graw.x <= bnd["ubx"] + cfg.tol)
+    _meets_its_constraints(graw, cfg)
     assert got.start == noisy[0] and got.goal == noisy[1]
     offsets = default_offsets(21)
     chord_res = simulate_many(got, offsets)
@@ -211,3 +223,60 @@ def test_a_factorised_step_serves_only_near_requests_of_its_own_nlp():
     assert recent.factorised_for(cfg, (1.1, 1.0), (1.1, 1.0)).chord == 2  # 0 and 1 dropped
     with pytest.raises(ValueError, match="chord_steps"):
         PlannerConfig(chord_steps=-1).validate()
+
+
+def _meets_its_constraints(raw, cfg) -> None:
+    """raw's point meets the NLP's own constraints and bounds within tol
+    (checked with the NLP's constraint function, not a corrector's)."""
+    nlp, bnd = raw.problem.nlp, raw.problem.bounds
+    g = np.asarray(ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])(raw.x, raw.params)).ravel()
+    assert np.all(g >= bnd["lbg"] - cfg.tol) and np.all(g <= bnd["ubg"] + cfg.tol)
+    assert np.all(raw.x >= bnd["lbx"] - cfg.tol) and np.all(raw.x <= bnd["ubx"] + cfg.tol)
+
+
+def test_a_step_far_from_every_warm_start_is_reached_by_continuation():
+    """The step into a new goal's region and that goal's hold step lie
+    farther from the latest solution than a warm start reaches (recent.NEAR):
+    the continuation from the nearest kept solution, in substeps of at most
+    CONTINUATION_STEP, solves it from the leg state the node plans from; the
+    point meets the NLP's own constraints and the plan passes the independent
+    simulation at 21 ground offsets."""
+    cfg = PlannerConfig()
+    leg = (cfg.apex_hold_length, 0.0)
+    planner = Planner(cfg)
+    into = ((1.1, 0.8), (1.15, 1.3))  # a speed change of 0.5 sqrt(g l0)
+    plan, raw = planner.plan_raw(*into, leg=leg)
+    planner.recent.remember(raw, plan.start, plan.goal)
+    hold = (into[1], into[1])
+    latest = planner.recent.kept(raw.problem.config)[0]
+    assert not planner.recent.is_near(latest, *hold)
+    assert substeps(latest.key, *hold) == 2
+    got, graw = planner.plan_raw(*hold, library=planner.recent, leg=leg)
+    s = got.solver
+    assert s.status == CONTINUED and s.warm_start and s.constraint_violation <= cfg.tol
+    _meets_its_constraints(graw, cfg)
+    assert got.start == hold[0] and got.goal == hold[1] and got.start_leg == "given"
+    results = simulate_many(got, default_offsets(21))
+    assert all(r.success for r in results)
+    assert max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results) < 1e-3
+
+
+def test_a_continuation_is_tried_only_within_its_substeps_and_on_nlps_without_cost():
+    cfg = PlannerConfig()
+    key = (1.1, 1.0, 1.1, 1.0)
+    assert substeps(key, (1.1, 1.0), (1.1, 1.0)) == 1
+    assert substeps(key, (1.1, 1.0 + 2 * CONTINUATION_STEP[1]), (1.1, 1.0)) == 2
+    assert substeps(key, (1.1, 1.0), (1.1 + 2.5 * CONTINUATION_STEP[0], 1.0)) == 3
+    entry = SimpleNamespace(key=key, x=None, span=1.0)
+    kept = SimpleNamespace(kept=lambda c: [entry], is_near=lambda e, s, g: False)
+    too_far = (1.1, 1.0 + (CONTINUATION_SUBSTEPS + 0.5) * CONTINUATION_STEP[1])
+    # Nothing is solved on the way to None (x None would fail a correction).
+    assert _continued(cfg, too_far, (1.1, 1.0), kept, Deadline()) is None
+    assert _continued(cfg.with_(method="min_effort"), key[:2], key[2:], kept, Deadline()) is None
+    assert _continued(cfg, key[:2], key[2:], SimpleNamespace(), Deadline()) is None
+    recent = RecentSolutions()
+    problem = SimpleNamespace(config=cfg, param=lambda params, name: 1.0)
+    for k in range(KEPT_PER_LAYOUT + 2):  # bounded, latest first
+        raw = SimpleNamespace(problem=problem, params=None, x=k, lam_x=None, lam_g=None)
+        recent.remember(raw, (1.1, 1.0), (1.1, 1.0 + 0.01 * k))
+    assert [e.x for e in recent.kept(cfg)] == list(range(KEPT_PER_LAYOUT + 1, 1, -1))

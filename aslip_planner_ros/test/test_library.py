@@ -267,6 +267,7 @@ def test_warm_attempts_try_the_quick_one_from_every_entry_before_an_exact_one():
 
     entries = ["nearest", "next"]
     order = _warm_attempts(PlannerConfig(), entries)
+    order = [a for a in order if a[0] in (WARM, WARM_LBFGS)]  # IPOPT's (Newton's first)
     assert order == [
         (WARM_LBFGS, "nearest"),
         (WARM_LBFGS, "next"),

@@ -51,6 +51,12 @@ SPARES = 4  # solved steps kept for interim answers (a chain of prepare_ahead 3,
 KEPT = 8  # solved steps kept for any later request (a few goals' holds and the steps between)
 RESUBMITS = 1  # solves of a prepared step started again after a lost one (resubmit)
 HOLDING = 2  # hold steps solved on beside the chain (drop: a goal's, the goal before's)
+# Steps towards the goal asked for solved on beside the chain when a request
+# off the prediction drops it (drop(goal=)): the first step into a new goal's
+# region is often a cold solve of 0.3-0.9 s, longer than a step; stopped at
+# every apex and started again from the next prediction, none was ever solved,
+# the robot ran interim answers apex after apex until it fell.
+ONWARD = 1
 # A kept step whose start is this one's (to the goal match) is the same step:
 # the step after a goal's hold step is that hold step again.
 EXACT = Tolerance(height=GOAL_MATCH, speed=GOAL_MATCH)
@@ -71,6 +77,13 @@ def _holds_its_goal(prep: Prepared) -> bool:
     """Whether prep is a goal's hold step: its start is its goal."""
     p = prep.prediction
     return all(abs(a - b) <= GOAL_MATCH for a, b in zip(p.start, p.goal))
+
+
+def _goes_to(prep: Prepared, goal) -> bool:
+    """Whether prep is a step towards goal (None: no goal, False)."""
+    if goal is None:
+        return False
+    return all(abs(a - b) <= GOAL_MATCH for a, b in zip(prep.prediction.goal, goal))
 
 
 def interim_tolerance(tol: Tolerance) -> Tolerance:
@@ -103,6 +116,7 @@ class AnswerPolicy:
         self.spares: list[Prepared] = []
         self.kept: list[Prepared] = []
         self.holding: list[Prepared] = []  # hold steps being solved (prepare_hold)
+        self.onward: list[Prepared] = []  # steps towards the goal being solved (drop)
         self._spare_count, self._kept_count = spares, kept
         self.answers = 0  # plans answered so far
         self._chain_for = 0  # the answer the chain has been set up after
@@ -162,7 +176,7 @@ class AnswerPolicy:
         (interim_for), or None."""
         self.spares = self.solved_steps()
         interim = self.interim_for(context, start, leg, tol, goal)
-        self.drop(self.key_of(context))
+        self.drop(self.key_of(context), goal)
         return interim
 
     def solved_steps(self) -> list:
@@ -352,6 +366,7 @@ class AnswerPolicy:
         """A new goal (not while a request is served): the chain's first step,
         made towards another goal, is prepared again towards this one, the
         solved one kept on stand-by as the interim answer. Whether it was."""
+        self._stop_onward(goal)
         if not self.chain:
             return False
         first = self.chain[0]
@@ -410,10 +425,13 @@ class AnswerPolicy:
 
     def settle(self, prep: Prepared) -> None:
         """(The owner, once prep's solve ended.) A hold step (prepare_hold)
-        leaves the steps being solved, and is kept where it was solved."""
-        if any(p is prep for p in self.holding):
-            self.holding = [p for p in self.holding if p is not prep]
-            self.keep(prep)
+        or a step towards the goal solved on (drop) leaves the steps being
+        solved, and is kept where it was solved."""
+        for name in ("holding", "onward"):
+            solving = getattr(self, name)
+            if any(p is prep for p in solving):
+                setattr(self, name, [p for p in solving if p is not prep])
+                self.keep(prep)
 
     def resubmit(self, prep: Prepared, context) -> bool:
         """Solve prep's step again where its solve was lost without an answer
@@ -463,32 +481,48 @@ class AnswerPolicy:
         owner then extends the chain and publishes)."""
         return any(p is prep for p in self.chain)
 
-    def drop(self, key=None) -> None:
+    def drop(self, key=None, goal=None) -> None:
         """Drop the chain and the stand-by (the solved ones stay kept); steps
         still being solved are stopped, but for a goal's hold step (start =
         goal) of key (the settings in force; None: none), which goes on as a
         hold step (prepare_hold, at most HOLDING): the stand-in at that goal
-        whatever comes next. (With estimate noise
+        whatever comes next; and, with goal (the goal still asked for), the
+        first step towards it (at most ONWARD), whose solution and
+        factorisation then serve the next requests near its start, by chord
+        steps, where a new solve of it would be stopped again at the next
+        apex. (With estimate noise
         every request missed its prediction and dropped the chain, the hold
         step in it was stopped twice, and after a goal change whose step took
         0.85 s of IPOPT the robot had nothing to run.)"""
         self._keep_solved()
         self.standby = None
+        if goal is not None:
+            self._stop_onward(goal)
         chain, self.chain = self.chain, []
         for prep in chain:
             if prep.future.done():
                 continue
             if prep.key == key and _holds_its_goal(prep) and len(self.holding) < HOLDING:
                 self.holding.append(prep)
+            elif prep.key == key and _goes_to(prep, goal) and len(self.onward) < ONWARD:
+                self.onward.append(prep)
             else:
                 self._cancel(prep.future)
+
+    def _stop_onward(self, goal) -> None:
+        """Stop the steps solved on towards a goal other than goal."""
+        for prep in self.onward:
+            if not _goes_to(prep, goal):
+                self._cancel(prep.future)
+        self.onward = [p for p in self.onward if _goes_to(p, goal)]
 
     def forget(self) -> None:
         """Drop everything held, the kept steps too (the owner's solver and
         settings are gone)."""
         self.drop()
-        holding, self.spares, self.kept, self.holding = self.holding, [], [], []
-        for prep in holding:
+        solving = (*self.holding, *self.onward)
+        self.spares, self.kept, self.holding, self.onward = [], [], [], []
+        for prep in solving:
             if not prep.future.done():
                 self._cancel(prep.future)
 

@@ -28,6 +28,10 @@ NEAR = (0.1, 0.45)
 CHORD_NEAR = (0.05, 0.1)
 # Factorised steps kept (the chain prepared ahead, and a stand-by).
 FACTORISED = 4
+# Solutions kept per NLP layout, latest first, for the continuation from the
+# nearest (solver.CONTINUATION_STEP): the steps into the goals of the last few
+# changes and their hold steps.
+KEPT_PER_LAYOUT = 6
 
 
 def _near(a, b) -> bool:
@@ -54,6 +58,7 @@ class RecentSolutions:
     def __init__(self, library=None):
         self.library = library  # a GaitLibrary, or None
         self._last: dict = {}  # layout -> LibraryEntry (key: its start and goal)
+        self._kept: dict = {}  # layout -> [LibraryEntry], latest first
         self._factorised: list = []  # Factorised, latest first, at most FACTORISED
 
     def __len__(self) -> int:
@@ -64,8 +69,19 @@ class RecentSolutions:
         its layout's latest."""
         config = raw.problem.config
         span = float(raw.problem.param(raw.params, "span"))
-        key = (*start, *goal)
-        self._last[_layout(config)] = LibraryEntry(key, raw.x, raw.lam_x, raw.lam_g, span)
+        key, layout = (*start, *goal), _layout(config)
+        entry = LibraryEntry(key, raw.x, raw.lam_x, raw.lam_g, span)
+        self._last[layout] = entry
+        self._kept[layout] = [entry, *self._kept.get(layout, ())][:KEPT_PER_LAYOUT]
+
+    @staticmethod
+    def is_near(entry: LibraryEntry, start, goal) -> bool:
+        """Whether entry warm-starts a request from start to goal (NEAR)."""
+        return _near(entry.key, (*start, *goal))
+
+    def kept(self, config: PlannerConfig) -> list:
+        """The solutions kept of config's layout, latest first."""
+        return list(self._kept.get(_layout(config), ()))
 
     def keep_factorised(self, raw, start, goal, chord) -> None:
         """Keep chord (raw's ChordCorrector) for requests near start, goal."""

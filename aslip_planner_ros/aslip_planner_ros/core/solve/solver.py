@@ -9,6 +9,8 @@ the built solvers for a caller that keeps them).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..config import FALLBACKS, METHODS, PlannerConfig
@@ -53,6 +55,21 @@ CHORD_SOLVED = "Chord_Solved"
 # correction solved 173-180 of them, the next five the rest; a correction that
 # fails costs 16-18 ms (median), an IPOPT warm start 45-50.
 NEWTON_ENTRIES = 6
+
+# The warm attempt by continuation from a recent solution (_continued), and
+# the status of a request it solved.
+CONTINUATION = "continuation"
+CONTINUED = "Continuation_Solved"
+# The continuation: from the nearest recent solution, the request's start and
+# goal are reached in equal substeps of at most this per component (height
+# [l0], speed [sqrt(g l0)]), each corrected by Newton steps from the one
+# before. The first step into a new goal (a cold solve of 0.25-0.7 s here,
+# 1-2.6 s beside two busy processes) and its hold step are far from every
+# warm start (recent.NEAR). On 8 random goal changes, the hold step from the
+# step into its goal: Newton at once 6/8, in two substeps 8/8, 67-76 ms
+# against 254-483 ms cold; bench/continuation.py has the whole path's figures.
+CONTINUATION_STEP = (0.05, 0.25)
+CONTINUATION_SUBSTEPS = 4  # farthest continuation tried, in substeps
 
 # Time kept back from a request's budget for its fallback plan and read-out [s]:
 # a minimum-effort solve takes 25-65 ms here (the wide sample's large changes).
@@ -202,10 +219,15 @@ def _solve(config, start, goal, library, deadline, leg=None):
         if _newton_used(config):
             near = library.nearest(config.method, start, goal, k=NEWTON_ENTRIES, config=config)
         for mode, entry in _warm_attempts(config, entries, near):
-            try:
-                raw = solve_warm(config, start, goal, entry, mode, deadline, leg)
-            except RuntimeError:  # an entry CasADi refuses: the cold path still plans
-                continue
+            if mode == CONTINUATION:
+                raw = _continued(config, start, goal, library, deadline, leg)
+                if raw is None:
+                    continue
+            else:
+                try:
+                    raw = solve_warm(config, start, goal, entry, mode, deadline, leg)
+                except RuntimeError:  # an entry CasADi refuses: the cold path still plans
+                    continue
             if raw.stats.success:
                 return finish(config, raw, start, goal), raw
             _raise_if_past(deadline, raw)
@@ -250,12 +272,15 @@ def _newton_used(config: PlannerConfig) -> bool:
 
 def _warm_attempts(config: PlannerConfig, entries: list, near: list = ()) -> list:
     """(mode, entry) in the order tried: the Newton corrector from each of near
-    (NLPs without cost; the NEWTON_ENTRIES nearest), then from entries the
+    (NLPs without cost; the NEWTON_ENTRIES nearest), the continuation from the
+    nearest recent solution (the same NLPs; _continued), then from entries the
     quick L-BFGS attempt from each and exact-Hessian starts from each, nearest
     first. (One request of 200 wide ones failed its L-BFGS attempt from the
     nearest entry; the exact start from there took 59 iterations, 4.3 s, to
     fail, the next entry's converged in 11.)"""
     newton = [(NEWTON, e) for e in near]
+    if _newton_used(config):
+        newton.append((CONTINUATION, None))
     quick = [(WARM_LBFGS, e) for e in entries] if config.quick_warm_used else []
     return newton + quick + [(WARM, e) for e in entries]
 
@@ -291,6 +316,60 @@ def _chord_solve(config, start, goal, library, deadline, leg=None) -> RawSolutio
     if not fix.success:
         return None
     return _corrected(config, params, fix, True, CHORD_SOLVED)
+
+
+def substeps(key, start, goal) -> int:
+    """Equal substeps of at most CONTINUATION_STEP from a solution's (start,
+    goal) (key) to start and goal."""
+    steps = CONTINUATION_STEP + CONTINUATION_STEP
+    far = max(abs(a - b) / lim for a, b, lim in zip(key, (*start, *goal), steps))
+    return max(1, math.ceil(far - 1e-9))
+
+
+def _continued(config, start, goal, library, deadline, leg=None) -> RawSolution | None:
+    """The request's solution by Newton continuation from the nearest recent
+    solution (library: a recent.RecentSolutions), in at most
+    CONTINUATION_SUBSTEPS (at least two from the latest where that one was
+    near: its Newton correction in one has just failed; without a deadline
+    once more in twice as many where a substep fails); or None (an NLP
+    with a cost, nothing kept, too far, or a substep not corrected: the IPOPT
+    warm starts and the cold solve follow, on what is left of the deadline).
+    The warm starts' Newton correction reaches only from the latest and
+    within recent.NEAR: the first step into a new goal and its hold step are
+    farther."""
+    kept = getattr(library, "kept", None)
+    if kept is None or not _newton_used(config):
+        return None
+    entries = kept(config)
+    if not entries:
+        return None
+    entry = min(entries, key=lambda e: substeps(e.key, start, goal))
+    n = substeps(entry.key, start, goal)
+    if entry is entries[0] and library.is_near(entry, start, goal):
+        n = max(n, 2)
+    if n > CONTINUATION_SUBSTEPS:
+        return None
+    steps = wall = 0.0
+    # A substep not corrected: once more, in halves, where there is no
+    # deadline (a step prepared ahead); a request's budget goes to IPOPT then.
+    for tries in (n, 2 * n) if deadline.at is None else (n,):
+        x, key, target = entry.x, np.asarray(entry.key), np.asarray((*start, *goal))
+        for k in range(1, tries + 1):
+            s_h, s_v, g_h, g_v = key + (target - key) * k / tries
+            start_k, goal_k = (s_h, s_v), (g_h, g_v)
+            params = make_params(config, start_k, goal_k, span=entry.span, leg=leg or FREE_LEG)
+            raw = _correct(config, params, x, deadline)
+            steps, wall = steps + raw.stats.iterations, wall + raw.stats.wall_time
+            if not raw.stats.success:
+                break
+            x = raw.x
+        if raw.stats.success:
+            stats = raw.stats
+            stats.status, stats.iterations, stats.wall_time = CONTINUED, int(steps), wall
+            return raw
+        if deadline.passed():
+            break
+    return None
 
 
 def _correct(config, params, x0, deadline: Deadline) -> RawSolution:
