@@ -17,6 +17,7 @@ from aslip_planner_ros.core.simulate import default_offsets, simulate_many
 from aslip_planner_ros.core.solve.library import GaitLibrary
 from aslip_planner_ros.core.solve.planner import Planner
 from aslip_planner_ros.core.solve.recent import (
+    ANCHORS,
     CHORD_NEAR,
     FACTORISED,
     KEPT_PER_LAYOUT,
@@ -30,8 +31,8 @@ from aslip_planner_ros.core.solve.solver import (
     CONTINUED,
     NEWTON,
     _continued,
-    _newton_used,
     _warm_attempts,
+    newton_used,
     plan_step,
     plan_step_raw,
     substeps,
@@ -98,7 +99,7 @@ def test_a_corrected_plan_meets_every_constraint_and_passes_the_simulation():
     function (not the corrector's), and its plan by the independent forward
     simulation at 11 ground offsets, like every other plan."""
     cfg = PlannerConfig()
-    assert _newton_used(cfg)
+    assert newton_used(cfg)
     lib, _ = _library_of_one(cfg)
     plan, raw = plan_step_raw(cfg, *REQUEST, library=lib)
     s = plan.solver
@@ -126,9 +127,9 @@ def test_where_the_corrector_stops_short_ipopt_plans_the_request():
 
 def test_only_nlps_without_cost_are_corrected_and_the_corrector_goes_first():
     cfg = PlannerConfig()
-    assert _newton_used(cfg) and not _newton_used(cfg.with_(newton_warm_steps=0))
-    assert not _newton_used(cfg.with_(method="min_effort"))  # a cost: its optimum is wanted
-    assert not _newton_used(cfg.with_(robust_effort_weight=0.01))
+    assert newton_used(cfg) and not newton_used(cfg.with_(newton_warm_steps=0))
+    assert not newton_used(cfg.with_(method="min_effort"))  # a cost: its optimum is wanted
+    assert not newton_used(cfg.with_(robust_effort_weight=0.01))
     near = ["nearest", "next", "third"]
     order = _warm_attempts(cfg, near[:2], near)
     assert order[:3] == [(NEWTON, e) for e in near]
@@ -261,6 +262,39 @@ def test_a_step_far_from_every_warm_start_is_reached_by_continuation():
     assert max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results) < 1e-3
 
 
+def test_with_nothing_recent_a_step_is_reached_by_continuation_from_the_anchors():
+    """A solver process that has just warmed up holds no recent solution: the
+    anchors (hold steps across the envelope, solved at warm-up from the leg
+    state the node plans from) are where its first step starts. Its first
+    step at start-up, a speed change of 0.6 sqrt(g l0) (a cold solve before),
+    is reached by continuation; the point meets the NLP's own constraints and
+    the plan passes the independent simulation at 21 ground offsets."""
+    cfg = PlannerConfig()
+    leg = (cfg.apex_hold_length, 0.0)
+    planner = Planner(cfg)
+    assert planner.anchor(cfg, leg) == len(ANCHORS)
+    anchors = planner.recent.anchors(cfg)
+    assert [e.key for e in anchors] == [(*a, *a) for a in ANCHORS]
+    fresh = planner.recent.anchored()
+    assert fresh.kept(cfg) == [] and fresh.serves(cfg)
+    start, goal = (1.097, 0.612), (1.142, 1.211)
+    got, graw = planner.plan_raw(start, goal, library=fresh, leg=leg)
+    s = got.solver
+    assert s.status == CONTINUED and s.warm_start and s.constraint_violation <= cfg.tol
+    _meets_its_constraints(graw, cfg)
+    assert got.start == start and got.goal == goal and got.start_leg == "given"
+    results = simulate_many(got, default_offsets(21))
+    assert all(r.success for r in results)
+    assert max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results) < 1e-3
+    # Later solutions do not push the anchors out.
+    for _ in range(KEPT_PER_LAYOUT + 1):
+        fresh.remember(graw, start, goal)
+    assert len(fresh.kept(cfg)) == KEPT_PER_LAYOUT
+    assert [e.key for e in fresh.anchors(cfg)] == [e.key for e in anchors]
+    # An NLP with a cost is not corrected by Newton steps: no anchors.
+    assert Planner(cfg).anchor(cfg.with_(method="min_effort")) == 0
+
+
 def test_a_continuation_is_tried_only_within_its_substeps_and_on_nlps_without_cost():
     cfg = PlannerConfig()
     key = (1.1, 1.0, 1.1, 1.0)
@@ -280,3 +314,21 @@ def test_a_continuation_is_tried_only_within_its_substeps_and_on_nlps_without_co
         raw = SimpleNamespace(problem=problem, params=None, x=k, lam_x=None, lam_g=None)
         recent.remember(raw, (1.1, 1.0), (1.1, 1.0 + 0.01 * k))
     assert [e.x for e in recent.kept(cfg)] == list(range(KEPT_PER_LAYOUT + 1, 1, -1))
+
+
+def test_the_warm_start_is_the_nearest_kept_solution_not_the_latest():
+    """After a goal change the latest solution is the goal's hold step; a
+    request from a noisy apex near the step prepared into the goal (kept one
+    before it) warm-starts from that step. Nothing within recent.NEAR: none."""
+    cfg = PlannerConfig()
+    recent = RecentSolutions()
+    problem = SimpleNamespace(config=cfg, param=lambda params, name: 1.0)
+    into, hold = ((1.18, 0.77), (1.24, 1.18)), ((1.24, 1.18), (1.24, 1.18))
+    for x, (start, goal) in enumerate((into, hold)):
+        raw = SimpleNamespace(problem=problem, params=None, x=x, lam_x=None, lam_g=None)
+        recent.remember(raw, start, goal)
+    assert recent.kept(cfg)[0].key == (*hold[0], *hold[1])
+    assert recent.is_near(recent.kept(cfg)[0], (1.19, 0.74), into[1])  # the latest is near too
+    assert [e.x for e in recent.nearest("robust", (1.19, 0.74), into[1], config=cfg)] == [0]
+    assert [e.x for e in recent.nearest("robust", *hold, config=cfg)] == [1]
+    assert recent.nearest("robust", (1.05, 0.6), (1.05, 0.6), config=cfg) == []

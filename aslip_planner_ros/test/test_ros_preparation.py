@@ -18,6 +18,10 @@ pytest.importorskip("rclpy")
 
 import rclpy  # noqa: E402
 
+from aslip_planner_ros.core.model import Units  # noqa: E402
+from aslip_planner_ros.core.simulate import simulate  # noqa: E402
+from aslip_planner_ros.node import convert  # noqa: E402
+
 from .ros_harness import (  # noqa: E402
     PlannerClient,
     code_name,
@@ -250,16 +254,28 @@ def test_a_request_not_planned_in_time_gets_the_step_prepared_for_its_apex(plann
 
     # The step after it is prepared from where the interim plan runs to from
     # that apex (a simulation, beside the executor): published after this
-    # answer, it starts where the start's speed error takes the robot, not at
-    # the interim plan's goal (the plan run from 5 cm/s slow: 1.5 cm higher
-    # and 7.5 cm/s slower).
+    # answer, it starts where the start's error takes the robot, not at the
+    # interim plan's goal (higher and slower: 1.5-3 cm, 7.5-10 cm/s so far),
+    # and where an independent simulation of the answer's own trajectories
+    # from that apex goes (sampled trajectories: within 2 mm, 5 mm/s).
     def after_noisy():
         return [m for m in client.prepared if m.follows.sec == 18]
 
     assert wait_until(after_noisy, timeout=30), log.read_text()[-2000:]
     nxt = after_noisy()[-1].start
-    assert 0.005 < nxt.height - res.statistics.step_goal_height < 0.03, nxt
-    assert -0.12 < nxt.speed - res.statistics.step_goal_speed < -0.03, nxt
+    goal_h, goal_v = res.statistics.step_goal_height, res.statistics.step_goal_speed
+    assert nxt.height - goal_h > 0.005 and nxt.speed - goal_v < -0.03, nxt
+    interim = convert.plan_from_messages(
+        res.setpoint,
+        res.touchdown,
+        Units(),
+        (s.step_goal_height, s.step_goal_speed / V),
+        (goal_h, goal_v / V),
+    )
+    run = simulate(interim, 0.0, start_error=(0.01, -0.05 / V))
+    assert run.success, run.reason
+    assert nxt.height == pytest.approx(run.apex_height, abs=2e-3), nxt
+    assert nxt.speed == pytest.approx(run.apex_speed * V, abs=5e-3), nxt
     # Beyond the interim tolerance (10 cm): no interim, the failure as it is.
     fourth = client.call(_apex(1.0, 1.5 * V, 19_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
     assert code_name(fourth) == "SUCCESS", fourth.message

@@ -9,10 +9,11 @@ the next job goes to the reserve at once, and the dead one's replacement,
 warming up, becomes the reserve. A reserve warms up at RESERVE_NICE, on the
 cores' spare time, so that it slows no solve, and builds only the solvers of
 requests with a start leg state where the node plans from those (half the
-work); its own warm starts are empty (its first solves start from the
-library, or cold). Where no reserve is warm (it died too, or has not
-finished its warm-up), the serving one's replacement builds only the cold
-path before it serves (REPLACEMENT_WARM_UP), and the rest on first use. It costs the memory of
+work); it holds no recent solution (its first solves start from its
+anchors, recent.ANCHORS, or the library, or cold). Where no reserve is
+warm (it died too, or has not finished its warm-up), the serving one's
+replacement builds only the cold path before it serves
+(REPLACEMENT_WARM_UP), and the rest on first use. It costs the memory of
 a second process (about 0.6 GB for the default problem) and its warm-up's
 CPU (half a minute of a core at each start and after each swap: off by
 default, `solver_reserve: true` on a robot).

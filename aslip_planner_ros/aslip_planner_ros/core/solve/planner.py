@@ -12,10 +12,11 @@ from __future__ import annotations
 import os
 
 from ..config import PlannerConfig
+from ..model import FREE_LEG
 from ..nlp import ipopt
 from . import sequence, solver
 from .library import GaitLibrary, check_path
-from .recent import RecentSolutions
+from .recent import ANCHORS, RecentSolutions
 
 
 class Planner:
@@ -27,7 +28,7 @@ class Planner:
         self.config = config or PlannerConfig()
         self.library = library
         self.solvers = ipopt.SolverCache(max_problems, max_solvers)
-        self.recent = RecentSolutions()  # the latest solution per NLP layout
+        self.recent = RecentSolutions()  # recent solutions and anchors per NLP layout
         self._libraries: dict = {}  # loaded gait libraries by path
         self._prepared: set = set()  # solver keys prepare_once has built
 
@@ -65,11 +66,44 @@ class Planner:
         self, config=None, library=None, leg_states=False, warm=False, stateless=True
     ) -> None:
         """solver.prepare on this planner's solvers: build every solver a
-        request may need."""
+        request may need; with warm (warm starts from recent solutions), also
+        the anchors (anchor)."""
         config = config or self.config
         library = self.library if library is None else library
         with ipopt.using(self.solvers):
             solver.prepare(config, library, leg_states, warm, stateless)
+        if warm:
+            # With leg_states, from the leg state a request starts from where
+            # every plan holds its apex set point (the continuation moves the
+            # apexes, not the leg), on the solvers built for it.
+            leg = None
+            if leg_states:
+                hold = config.apex_hold_length
+                leg = (hold, 0.0) if hold > 0 else FREE_LEG
+            self.anchor(config, leg)
+
+    def anchor(self, config=None, leg=None) -> int:
+        """Solve the hold steps at recent.ANCHORS on config's NLP, from leg
+        (r0, r0'; None: a free leg), the first cold, each next by continuation
+        from those solved, and keep them for good (RecentSolutions.anchor), so
+        that a step with nothing recent near it is reached by continuation,
+        not solved cold. The number kept: 0 where warm starts are not
+        corrected by Newton steps (an NLP with a cost); an anchor that is not
+        solved is left out."""
+        config = config or self.config
+        if not solver.newton_used(config):
+            return 0
+        kept = 0
+        for apex in ANCHORS:
+            try:
+                plan, raw = self.plan_raw(
+                    apex, apex, config=config, library=self.recent, leg=leg, leg_reset=False
+                )
+            except solver.PlanningError:
+                continue
+            self.recent.anchor(raw, plan.start, plan.goal)
+            kept += 1
+        return kept
 
     def factorise(self, raw, start, goal) -> float:
         """Keep raw (a solution of an NLP without cost, of a step from start

@@ -1,10 +1,12 @@
 """Warm starts from the planner's own recent solutions (no ROS here).
 
-Consecutive steps of a gait are close: the last solution of an NLP layout is a
-better starting point for the next step than most gait-library entries. A
-RecentSolutions stands where plan_step takes a library: it offers the latest
-solution first, then the library's nearest entries (it serves a config when
-either does).
+Consecutive steps of a gait are close: the last solutions of an NLP layout
+are better starting points for the next step than most gait-library entries.
+A RecentSolutions stands where plan_step takes a library: it offers the
+nearest of its own solutions first, then the library's nearest entries (it
+serves a config when either does, or when it holds anchors: hold steps across
+the envelope, solved at warm-up, that the continuation starts from where
+nothing recent is near).
 """
 
 from __future__ import annotations
@@ -32,10 +34,36 @@ FACTORISED = 4
 # nearest (solver.CONTINUATION_STEP): the steps into the goals of the last few
 # changes and their hold steps.
 KEPT_PER_LAYOUT = 6
+# Hold steps (start = goal) solved at warm-up and kept for good per NLP layout
+# (RecentSolutions.anchor; Planner.anchor), in the order solved, each within
+# two continuation substeps of one before it. From the nearest of them the
+# continuation reaches every step of the envelope (apex heights 1.0-1.3 l0,
+# speeds 0.5-1.5 sqrt(g l0), one-step changes up to 0.15 / 0.6) in at most 3
+# substeps: so the first steps after start-up, or after a swap to the reserve
+# solver process, are not cold solves with nothing kept (0.3-0.7 s, 1-2.6 s
+# beside two busy processes: past a step of 0.7 s). A grid of 0.1 l0 by 0.4
+# sqrt(g l0): a wider envelope wants more points.
+ANCHORS = (
+    (1.15, 1.0),
+    (1.05, 1.0),
+    (1.25, 1.0),
+    (1.15, 0.6),
+    (1.15, 1.4),
+    (1.05, 0.6),
+    (1.25, 0.6),
+    (1.05, 1.4),
+    (1.25, 1.4),
+)
+
+
+def _reach(a, b) -> float:
+    """How far apart two (start, goal) keys are, in units of NEAR (the
+    largest component): NEAR where at most 1."""
+    return max(abs(x - y) / lim for x, y, lim in zip(a, b, NEAR + NEAR))
 
 
 def _near(a, b) -> bool:
-    return all(abs(x - y) <= lim for x, y, lim in zip(a, b, NEAR + NEAR))
+    return _reach(a, b) <= 1.0
 
 
 @dataclass
@@ -54,34 +82,56 @@ def _layout(config: PlannerConfig) -> tuple:
     return config.with_(fixed_start_leg=False).structure_key()
 
 
+def _entry(raw, start, goal) -> tuple:
+    """(layout, LibraryEntry) of raw, a converged RawSolution of a step from
+    start to goal (the entry's key)."""
+    span = float(raw.problem.param(raw.params, "span"))
+    entry = LibraryEntry((*start, *goal), raw.x, raw.lam_x, raw.lam_g, span)
+    return _layout(raw.problem.config), entry
+
+
 class RecentSolutions:
     def __init__(self, library=None):
         self.library = library  # a GaitLibrary, or None
-        self._last: dict = {}  # layout -> LibraryEntry (key: its start and goal)
         self._kept: dict = {}  # layout -> [LibraryEntry], latest first
+        self._anchors: dict = {}  # layout -> [LibraryEntry] (ANCHORS), in the order solved
         self._factorised: list = []  # Factorised, latest first, at most FACTORISED
 
     def __len__(self) -> int:
-        return len(self._last)
+        """Solutions kept, recent and anchors."""
+        return sum(map(len, self._kept.values())) + sum(map(len, self._anchors.values()))
 
     def remember(self, raw, start, goal) -> None:
         """Keep raw (a converged RawSolution of a step from start to goal) as
         its layout's latest."""
-        config = raw.problem.config
-        span = float(raw.problem.param(raw.params, "span"))
-        key, layout = (*start, *goal), _layout(config)
-        entry = LibraryEntry(key, raw.x, raw.lam_x, raw.lam_g, span)
-        self._last[layout] = entry
+        layout, entry = _entry(raw, start, goal)
         self._kept[layout] = [entry, *self._kept.get(layout, ())][:KEPT_PER_LAYOUT]
+
+    def anchor(self, raw, start, goal) -> None:
+        """Keep raw (as remember takes it) for good: an anchor of its layout,
+        which later solutions do not push out."""
+        layout, entry = _entry(raw, start, goal)
+        self._anchors.setdefault(layout, []).append(entry)
 
     @staticmethod
     def is_near(entry: LibraryEntry, start, goal) -> bool:
         """Whether entry warm-starts a request from start to goal (NEAR)."""
         return _near(entry.key, (*start, *goal))
 
+    def anchored(self) -> RecentSolutions:
+        """A RecentSolutions with these anchors and nothing else: what a
+        solver process holds before its first step."""
+        fresh = RecentSolutions(self.library)
+        fresh._anchors = {layout: list(a) for layout, a in self._anchors.items()}
+        return fresh
+
     def kept(self, config: PlannerConfig) -> list:
-        """The solutions kept of config's layout, latest first."""
+        """The recent solutions kept of config's layout, latest first."""
         return list(self._kept.get(_layout(config), ()))
+
+    def anchors(self, config: PlannerConfig) -> list:
+        """The anchors of config's layout, in the order solved."""
+        return list(self._anchors.get(_layout(config), ()))
 
     def keep_factorised(self, raw, start, goal, chord) -> None:
         """Keep chord (raw's ChordCorrector) for requests near start, goal."""
@@ -103,16 +153,24 @@ class RecentSolutions:
         return min(near, key=lambda f: max(abs(a - b) for a, b in zip(f.key, key)), default=None)
 
     def serves(self, config: PlannerConfig) -> bool:
-        own = _layout(config) in self._last
+        layout = _layout(config)
+        own = layout in self._kept or layout in self._anchors
         return own or (self.library is not None and self.library.serves(config))
 
     def nearest(self, method: str, start, goal, k: int = 2, config=None) -> list:
-        """The latest solution of config's layout (when config is given, one
-        is kept and it is NEAR), then the library's k nearest entries."""
-        found = []
-        own = self._last.get(_layout(config)) if config is not None else None
-        if own is not None and _near(own.key, (*start, *goal)):
-            found.append(own)
+        """The nearest of config's layout's recent solutions and anchors (when
+        config is given and one of them is NEAR; the latest on a tie), then
+        the library's k nearest entries. Not the latest alone: after a goal
+        change the latest is often the new goal's hold step, and the step
+        prepared into the goal, which a request from a noisy apex is nearest,
+        one before it (its Newton correction from the hold step failed where
+        one from the step into the goal needs a single substep)."""
+        found, key = [], (*start, *goal)
+        if config is not None:
+            own = self.kept(config) + self.anchors(config)
+            best = min(own, key=lambda e: _reach(e.key, key), default=None)
+            if best is not None and _near(best.key, key):
+                found.append(best)
         lib = self.library
         if lib is not None and (config is None or lib.serves(config)):
             found += lib.nearest(method, start, goal, k)

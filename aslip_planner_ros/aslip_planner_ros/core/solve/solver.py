@@ -104,7 +104,7 @@ def prepare(
         if warm or (library is not None and library.serves(cfg)):
             for mode in (WARM_LBFGS, WARM) if cfg.quick_warm_used else (WARM,):
                 ipopt.solver_for(cfg, mode)
-            if _newton_used(cfg):
+            if newton_used(cfg):
                 ipopt.corrector_for(cfg)
 
 
@@ -216,7 +216,7 @@ def _solve(config, start, goal, library, deadline, leg=None):
     if library is not None and library.serves(config):
         entries = library.nearest(config.method, start, goal, config=config)
         near = []
-        if _newton_used(config):
+        if newton_used(config):
             near = library.nearest(config.method, start, goal, k=NEWTON_ENTRIES, config=config)
         for mode, entry in _warm_attempts(config, entries, near):
             if mode == CONTINUATION:
@@ -264,7 +264,7 @@ def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=N
     return plan
 
 
-def _newton_used(config: PlannerConfig) -> bool:
+def newton_used(config: PlannerConfig) -> bool:
     """Whether warm starts begin with the Newton corrector: on an NLP without
     cost (any feasible point solves it), where config.newton_warm_steps > 0."""
     return config.newton_warm_steps > 0 and not ipopt.problem_for(config).has_cost
@@ -279,7 +279,7 @@ def _warm_attempts(config: PlannerConfig, entries: list, near: list = ()) -> lis
     nearest entry; the exact start from there took 59 iterations, 4.3 s, to
     fail, the next entry's converged in 11.)"""
     newton = [(NEWTON, e) for e in near]
-    if _newton_used(config):
+    if newton_used(config):
         newton.append((CONTINUATION, None))
     quick = [(WARM_LBFGS, e) for e in entries] if config.quick_warm_used else []
     return newton + quick + [(WARM, e) for e in entries]
@@ -328,24 +328,24 @@ def substeps(key, start, goal) -> int:
 
 def _continued(config, start, goal, library, deadline, leg=None) -> RawSolution | None:
     """The request's solution by Newton continuation from the nearest recent
-    solution (library: a recent.RecentSolutions), in at most
-    CONTINUATION_SUBSTEPS (at least two from the latest where that one was
-    near: its Newton correction in one has just failed; without a deadline
-    once more in twice as many where a substep fails); or None (an NLP
-    with a cost, nothing kept, too far, or a substep not corrected: the IPOPT
-    warm starts and the cold solve follow, on what is left of the deadline).
-    The warm starts' Newton correction reaches only from the latest and
-    within recent.NEAR: the first step into a new goal and its hold step are
-    farther."""
+    solution or anchor (library: a recent.RecentSolutions), in at most
+    CONTINUATION_SUBSTEPS (at least two from one within recent.NEAR: the
+    warm starts' Newton correction in one, from the nearest, has just
+    failed; without a deadline once more in twice as many where a substep
+    fails); or None (an NLP with a cost, nothing kept, too far, or a
+    substep not corrected: the IPOPT warm starts and the cold solve follow,
+    on what is left of the deadline).
+    The warm starts' Newton correction reaches only within recent.NEAR: the
+    first step into a new goal and its hold step are often farther."""
     kept = getattr(library, "kept", None)
-    if kept is None or not _newton_used(config):
+    if kept is None or not newton_used(config):
         return None
-    entries = kept(config)
+    entries = kept(config) + getattr(library, "anchors", lambda c: [])(config)
     if not entries:
         return None
-    entry = min(entries, key=lambda e: substeps(e.key, start, goal))
+    entry = min(entries, key=lambda e: substeps(e.key, start, goal))  # the latest on a tie
     n = substeps(entry.key, start, goal)
-    if entry is entries[0] and library.is_near(entry, start, goal):
+    if library.is_near(entry, start, goal):  # its Newton correction has just failed
         n = max(n, 2)
     if n > CONTINUATION_SUBSTEPS:
         return None
