@@ -18,6 +18,8 @@ from ..tools.closed_loop import run_closed_loop
 # Soft patches among rigid ground: 10x, 2x and 5x the leg's stiffness.
 SOFT_CYCLE = (0.0, 200.0, 0.0, 40.0, 0.0, 0.0, 100.0)
 GROUND_DAMPING = ModelParams.damping  # the leg's
+SOLVE_TIME_LIMIT_S = 60.0  # the planner's solve_time_limit
+BUILD_ALLOWANCE_S = 240.0  # solvers built on first use (warm_up false)
 
 
 def sim_params(steps: int, seed: int = 0) -> dict:
@@ -41,12 +43,18 @@ def run(
     every solver, takes about a minute)."""
     # A cold solve of the combined set took up to 13 s (bench/compliant_ground.py),
     # more than the node's default per-solve limit; the simulation waits.
-    planner = {"method": "robust", "case_set": case_set, "solve_time_limit": 60.0}
+    planner = {"method": "robust", "case_set": case_set, "solve_time_limit": SOLVE_TIME_LIMIT_S}
     planner["warm_up"] = warm_up
     if library:
         planner["library"] = str(library)
+    sim = sim_params(steps, seed)
+    # The wait for an answer covers the planner's own limit on the solve and,
+    # without warm-up, the build of the solvers the step needs first (20-30 s
+    # for the combined set here; a slower machine took over 30 s more).
+    sim["plan_timeout"] = SOLVE_TIME_LIMIT_S + BUILD_ALLOWANCE_S
+    sim["reask_after"] = sim["plan_timeout"] / 2
     return run_closed_loop(
-        Path(out), planner, sim_params(steps, seed), domain=domain, timeout=60.0 * steps + 300
+        Path(out), planner, sim, domain=domain, timeout=sim["plan_timeout"] * steps + 300
     )
 
 
