@@ -189,3 +189,27 @@ def test_a_warm_reserve_serves_at_once_when_the_serving_process_dies():
             assert RESERVE_NICE in niceness, niceness
     finally:
         pair.close()
+
+
+def test_a_reserve_warm_first_waits_for_the_first_warm_up():
+    """A reserve builds only the solvers of requests with a leg state (half
+    the builds) and may be warm first; the serving process's first warm-up,
+    which configure waits for, builds every solver, and it serves the first
+    step of a run, which has no leg state: the reserve takes over only from
+    a serving process that is down."""
+    config = PlannerConfig(method="min_effort").to_dict()
+    pair = SolverPair({"config": config, "leg_states": True})
+    try:
+        first = pair.process.pid
+        reserve_first = False
+        while not pair.prepared.done():
+            reserve_first |= pair.reserve_ready()
+            assert pair.process.pid == first, "the reserve served a first warm-up"
+            time.sleep(0.005)
+        assert pair.process.pid == first
+        out = pair.submit(SOLVE, {"config": config, **STEADY}).result(timeout=60)
+        assert out.plan is not None, out
+        assert pair.process.pid == first
+        print(f"reserve warm first: {reserve_first}")
+    finally:
+        pair.close()

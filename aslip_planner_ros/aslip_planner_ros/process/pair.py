@@ -75,6 +75,13 @@ class SolverPair:
         reserve = self._reserve
         if reserve is None or self._serving.ready() or not reserve.ready():
             return False
+        if self._serving.first_warm_up():
+            # Not down: the first warm-up, which configure waits for, builds
+            # every solver; a reserve warm before it has only those of requests
+            # with a leg state, and the first step of a run has none (it built
+            # its own solver at the first apex: 4.5 s here, 12-31 s beside two
+            # busy processes).
+            return False
         self._replaced = self._serving
         self._serving, self._reserve = reserve, self._serving
         self._serving.warm_up, self._reserve.warm_up = {}, dict(RESERVE_WARM_UP)

@@ -139,6 +139,15 @@ class SolverWorker:
                 )
         return rep_r
 
+    def first_warm_up(self) -> bool:
+        """Whether the first child is alive and still warming up (no kill,
+        no restart yet): what configure waits for, not a worker that is down."""
+        with self._lock:
+            process = self.process
+            if self._closing or self._killed or process is None or self.restarts:
+                return False
+        return process.is_alive() and not self.prepared.done()
+
     def ready(self) -> bool:
         """Whether the child is alive and warmed up: a job sent now starts
         at once (behind the jobs sent before it)."""
