@@ -24,7 +24,8 @@ prepared step run in their place).
 
 Prints per mode: late steps, steps without a new plan (and of those, the
 steps that ran the planner's prepared step from the apex: run_prepared), falls, the latency at
-the apex (median / p95 / max, the simulator's call), answers by source, the
+the apex (median / p95 / max, the simulator's call; the medians of the planner
+node's own time on the call and of what the call took beyond it), answers by source, the
 largest set-point jump at a handover (all, and of prepared answers in force
 while their set point still rested), prepared answers in force only after
 that rest (moved: they take over with a jump), the largest apex errors, the
@@ -167,7 +168,8 @@ def line(name: str, c: dict) -> str:
         f"{name:<30} {c['steps']:>5} {c['late']:>4} {c['no_plan']:>7} "
         f"{c.get('no_plan_prepared', 0):>8} {c['falls']:>5} "
         f"{1e3 * c['latency_median_s']:>8.1f} {1e3 * c['latency_p95_s']:>8.1f} "
-        f"{1e3 * c['latency_max_s']:>8.1f} {c['largest_jump_m']:>9.1e} "
+        f"{1e3 * c['latency_max_s']:>8.1f} {1e3 * c['node_latency_median_s']:>8.1f} "
+        f"{1e3 * c['outside_latency_median_s']:>8.1f} {c['largest_jump_m']:>9.1e} "
         f"{c['largest_unflagged_jump_m']:>9.1e} {c['prepared_after_rest']:>5} "
         f"{c['largest_height_error_m']:>9.1e} "
         f"{c['largest_speed_error_mps']:>9.1e} "
@@ -232,9 +234,11 @@ def main():
     runs = [(m, hog, nz) for nz in noises for hog in ns.hog for m in ns.modes]
     print(
         f"{'mode':<30} {'steps':>5} {'late':>4} {'no plan':>7} {'ran prep':>8} {'falls':>5} "
-        f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'jump':>9} {'jump prep':>9} "
+        f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'node med':>8} {'out med':>8} "
+        f"{'jump':>9} {'jump prep':>9} "
         f"{'moved':>5} {'height e':>9} {'speed e':>9} {'goals met':>9} {'delay':>5} "
-        f"{'max':>4} {'overr':>5} {'crash':>5}  answers   (ms, m, m/s; delay: steps to meet a "
+        f"{'max':>4} {'overr':>5} {'crash':>5}  answers   (ms, m, m/s; node med: the planner "
+        "node's own time on a call, out med: the call's time beyond it; delay: steps to meet a "
         "goal; overr: apexes the simulator reached late, the world waiting for it; crash: solver "
         "processes killed by --crash-every)",
         flush=True,

@@ -315,6 +315,9 @@ def test_clocked_loop_with_preparation_is_never_late(tmp_path):
     assert len(steps) == 100 and all(s.success for s in steps)
     late = [s.step for s in steps if s.late]
     assert not late, (late, _logs(res))
+    # The planner's own time on each call lies within the call's.
+    for s in steps[1:]:
+        assert 0.0 < s.planner_latency_s <= s.latency_s, s
     prepared = [s for s in steps if s.source == "prepared"]
     assert len(prepared) >= 60, [s.source for s in steps]
     # A prepared answer starts from the leg state the actuator holds at the

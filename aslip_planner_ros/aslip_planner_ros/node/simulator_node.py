@@ -349,6 +349,16 @@ class SimulatorNode(Node):
                 # (Found before the apex: the loop's own work does not delay
                 # the answer's arrival.)
                 touchdown_s, liftoff_s = self._phase_s(plan, shift, apex, goal, bump_m)
+                # So are the apex as the robot will report it and the
+                # planner's prepared step from it, with its touchdown: after
+                # the request, this thread's work would hold the interpreter
+                # the answer's callback needs (30-40 ms of simulation here,
+                # counted as the planner's latency).
+                reported = self._estimate(apex)
+                seen_early = self._prepared.get(since_ns)
+                ran_early = self._prepared_after(since_ns, apex, reported)
+                if ran_early is not None:
+                    ran_touchdown_s, _ = self._phase_s(ran_early, 0.0, apex, goal, bump_m)
                 if time.perf_counter() > wall_apex:
                     # This simulator's own work (the step before, and the
                     # lift-off just found) took longer than the robot's step,
@@ -361,20 +371,24 @@ class SimulatorNode(Node):
                 wait_until = wall_apex + liftoff_s / rate
                 _sleep_until(wall_apex)
                 request_at = time.perf_counter()
-                reported = self._estimate(apex)
                 future = self._request(reported, goal, t_ns, leg)
                 # With no answer yet, the step the planner prepared after the
                 # plan in force runs from this apex (run_prepared): its set
                 # point starts at rest where the plan in force holds it.
                 follows, seen = since_ns, self._prepared.get(since_ns)
-                ran = self._prepared_after(since_ns, apex, reported)
+                if seen is seen_early:
+                    ran = ran_early
+                else:  # published again between the look above and the apex
+                    ran = self._prepared_after(since_ns, apex, reported)
+                    if ran is not None:
+                        ran_touchdown_s, _ = self._phase_s(ran, 0.0, apex, goal, bump_m)
                 if ran is not None:
                     plan, shift, since_ns = ran, 0.0, t_ns
                     # The prepared step is robust from this apex through its
                     # stance: an answer after its touchdown would take over
                     # mid-stance (a set point the plan never met there), so it
                     # is dropped (the law in docs/ros.md).
-                    touchdown_s, _ = self._phase_s(ran, 0.0, apex, goal, bump_m)
+                    touchdown_s = ran_touchdown_s
                     wait_until = wall_apex + touchdown_s / rate
                 # A step published for this apex after it (replaced, or the
                 # one answered) takes over as an answer does, until touchdown.
@@ -780,6 +794,7 @@ class SimulatorNode(Node):
         if answer is not None:
             s = answer.statistics
             rec.solve_time_s, rec.warm, rec.fallback = s.solve_time, s.warm_start, s.fallback
+            rec.planner_latency_s = s.latency
             rec.steps_to_goal, rec.start_leg = int(s.steps_to_goal), s.start_leg
             rec.source, rec.error_code = s.source, int(answer.error_code)
             rec.prediction_height_error_m = _finite(s.prediction_height_error)

@@ -163,6 +163,13 @@ def clocked_summary(steps: list) -> dict:
     for s in clocked:
         sources[s.source or "none"] = sources.get(s.source or "none", 0) + 1
 
+    # The planner node's own time on each call, and what the call took
+    # beyond it (transport and the robot's side).
+    both = [(_or_nan(s.latency_s), _or_nan(s.planner_latency_s)) for s in clocked]
+    both = [(call, own) for call, own in both if math.isfinite(call + own)]
+    node = np.array([own for _, own in both], float)
+    outside = np.array([call - own for call, own in both], float)
+
     def q(p):
         return float(np.percentile(lat, p)) if lat.size else math.nan
 
@@ -178,6 +185,8 @@ def clocked_summary(steps: list) -> dict:
         "latency_median_s": q(50),
         "latency_p95_s": q(95),
         "latency_max_s": float(lat.max()) if lat.size else math.nan,
+        "node_latency_median_s": float(np.median(node)) if node.size else math.nan,
+        "outside_latency_median_s": float(np.median(outside)) if outside.size else math.nan,
         "sources": sources,
         "largest_jump_m": max(jumps, default=0.0),
         "largest_unflagged_jump_m": max(unflagged, default=0.0),

@@ -48,6 +48,9 @@ class StepRecord:
     max_compression_m: float | None = None
     # The answer's statistics (PlanStatistics), when an answer came.
     solve_time_s: float | None = None
+    # The planner node's own time on the call (PlanStatistics.latency): what
+    # latency_s has beyond it is the transport and the robot's side.
+    planner_latency_s: float | None = None
     warm: bool | None = None
     fallback: str | None = None
     steps_to_goal: int | None = None
