@@ -201,15 +201,12 @@ def test_a_reserve_warm_first_waits_for_the_first_warm_up():
     pair = SolverPair({"config": config, "leg_states": True})
     try:
         first = pair.process.pid
-        reserve_first = False
         while not pair.prepared.done():
-            reserve_first |= pair.reserve_ready()
             assert pair.process.pid == first, "the reserve served a first warm-up"
             time.sleep(0.005)
         assert pair.process.pid == first
         out = pair.submit(SOLVE, {"config": config, **STEADY}).result(timeout=60)
         assert out.plan is not None, out
         assert pair.process.pid == first
-        print(f"reserve warm first: {reserve_first}")
     finally:
         pair.close()

@@ -351,9 +351,9 @@ class SimulatorNode(Node):
                 touchdown_s, liftoff_s = self._phase_s(plan, shift, apex, goal, bump_m)
                 # So are the apex as the robot will report it and the
                 # planner's prepared step from it, with its touchdown: after
-                # the request, this thread's work would hold the interpreter
-                # the answer's callback needs (30-40 ms of simulation here,
-                # counted as the planner's latency).
+                # the request, this thread's work (a simulation of the step)
+                # would compete for the interpreter with the answer's callback,
+                # which stamps the answer's arrival.
                 reported = self._estimate(apex)
                 seen_early = self._prepared.get(since_ns)
                 ran_early = self._prepared_after(since_ns, apex, reported)
