@@ -31,20 +31,13 @@ import time
 import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.simulate import default_offsets, simulate_many
+from aslip_planner_ros.core.simulate import default_offsets, largest_apex_error
 from aslip_planner_ros.core.solve.planner import Planner
 from aslip_planner_ros.core.solve.solver import CONTINUED, PlanningError
 
 HEIGHTS, SPEEDS = (1.02, 1.25), (0.6, 1.4)
 CHANGE = (0.15, 0.6)  # largest one-step change asked (sequence.StepBounds)
 NOISE = (0.005, 0.01)  # apex estimate noise (std) of the step into a goal
-
-
-def worst_error(plan, offsets) -> float:
-    results = simulate_many(plan, offsets)
-    if not all(r.success for r in results):
-        return float("inf")
-    return max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results)
 
 
 def timed(planner, start, goal, leg, library):
@@ -85,8 +78,8 @@ def main() -> int:
             if raw is not None:
                 warm.recent.remember(raw, plan.start, plan.goal)
             cplan, _, t_cold, _ = timed(cold, start, new, leg, None)
-            e_warm = worst_error(plan, offsets) if plan else float("nan")
-            e_cold = worst_error(cplan, offsets) if cplan else float("nan")
+            e_warm = largest_apex_error(plan, offsets) if plan else float("nan")
+            e_cold = largest_apex_error(cplan, offsets) if cplan else float("nan")
             rows[kind].append((t_warm, t_cold, status, e_warm, e_cold))
             print(
                 f"{i:3d} {kind}  ({start[0]:.3f}, {start[1]:.3f}) -> ({new[0]:.3f}, "

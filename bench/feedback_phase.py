@@ -32,23 +32,13 @@ import time
 import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.simulate import default_offsets, simulate_many
+from aslip_planner_ros.core.simulate import default_offsets, largest_apex_error
 from aslip_planner_ros.core.solve.planner import Planner
 from aslip_planner_ros.core.solve.recent import RecentSolutions
 from aslip_planner_ros.core.solve.solver import CHORD_SOLVED, PlanningError
 from aslip_planner_ros.world.samples import wide_pairs
 
 PATHS = ("chord", "newton", "replan")
-
-
-def worst_error(plan, offsets) -> float:
-    """The largest apex error of plan over offsets (inf where one falls)."""
-    worst = 0.0
-    for res in simulate_many(plan, offsets):
-        if not res.success:
-            return float("inf")
-        worst = max(worst, abs(res.apex_height_error), abs(res.apex_speed_error))
-    return worst
 
 
 def answer(planner, path, cfg, start, goal):
@@ -96,7 +86,7 @@ def main() -> None:
                 s = (start[0] + rng.normal(0, lv[0]), start[1] + rng.normal(0, lv[1]))
                 for path in PATHS:
                     got, status, secs = answer(planner, path, cfg, s, goal)
-                    err = worst_error(got, offsets) if got is not None else float("nan")
+                    err = largest_apex_error(got, offsets) if got is not None else float("nan")
                     rows[lv][path].append((got is not None, secs, err, status))
         print(f"pair {i + 1}/{len(pairs)}: {start} -> {goal} done", file=sys.stderr, flush=True)
     print(

@@ -13,7 +13,7 @@ from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.nlp.corrector import NewtonCorrector
 from aslip_planner_ros.core.nlp.ipopt import Deadline
-from aslip_planner_ros.core.simulate import default_offsets, simulate_many
+from aslip_planner_ros.core.simulate import default_offsets, largest_apex_error, simulate_many
 from aslip_planner_ros.core.solve.library import GaitLibrary
 from aslip_planner_ros.core.solve.planner import Planner
 from aslip_planner_ros.core.solve.recent import (
@@ -112,7 +112,9 @@ def test_a_corrected_plan_meets_every_constraint_and_passes_the_simulation():
     assert plan.start == REQUEST[0] and plan.goal == REQUEST[1]
     results = simulate_many(plan)
     assert all(r.success for r in results)
-    assert max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results) < 1e-3
+    largest = max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results)
+    assert largest < 1e-3
+    assert largest_apex_error(plan) == largest  # the benches' figure, the same simulation
 
 
 def test_where_the_corrector_stops_short_ipopt_plans_the_request():

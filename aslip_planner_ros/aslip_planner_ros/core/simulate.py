@@ -312,3 +312,14 @@ def default_offsets(n: int = 11, limit: float = 0.1) -> list:
 
 def simulate_many(plan: Plan, offsets=None) -> list:
     return [simulate(plan, d) for d in (default_offsets() if offsets is None else offsets)]
+
+
+def largest_apex_error(plan: Plan, offsets=None) -> float:
+    """The largest apex error (height or speed, to the plan's goal) of plan
+    simulated at offsets (default_offsets where None); inf where a step falls."""
+    worst = 0.0
+    for res in simulate_many(plan, offsets):
+        if not res.success:
+            return math.inf
+        worst = max(worst, abs(res.apex_height_error), abs(res.apex_speed_error))
+    return worst
