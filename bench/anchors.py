@@ -25,23 +25,17 @@ largest apex error over all offsets.
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import time
 
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.simulate import default_offsets, simulate_many
+from aslip_planner_ros.core.simulate import default_offsets, largest_apex_error
 from aslip_planner_ros.core.solve.planner import Planner
 from aslip_planner_ros.core.solve.recent import ANCHORS
 from aslip_planner_ros.core.solve.solver import CONTINUED, PlanningError
 from aslip_planner_ros.world.samples import wide_pairs
-
-
-def worst_error(plan, offsets) -> float:
-    results = simulate_many(plan, offsets)
-    if not all(r.success for r in results):
-        return float("inf")
-    return max(max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in results)
 
 
 def timed(planner, start, goal, leg, library):
@@ -61,7 +55,7 @@ def summary(name, rows) -> str:
     worst = max((r[3] for r in solved), default=float("nan"))
     return (
         f"{name:8} {len(solved):3d}/{len(rows):<3d} {1e3 * statistics.median(t):8.0f} "
-        f"{1e3 * t[int(0.95 * (len(t) - 1))]:6.0f} {1e3 * t[-1]:6.0f} "
+        f"{1e3 * t[math.ceil(0.95 * len(t)) - 1]:6.0f} {1e3 * t[-1]:6.0f} "
         f"{warm:4d}/{len(rows):<4d} {continued:4d}/{len(rows):<4d} {worst:9.1e}"
     )
 
@@ -93,7 +87,7 @@ def main() -> int:
             ("cold", cold, None),
         ):
             plan, dt, status = timed(planner, start, goal, leg, library)
-            err = worst_error(plan, offsets) if plan else float("nan")
+            err = largest_apex_error(plan, offsets) if plan else float("nan")
             rows[name].append((dt, plan, status, err))
             how = "warm" if plan is not None and plan.solver.warm_start else "cold"
             line += f"  {name} {1e3 * dt:5.0f} ms {how} {status:<20} err {err:.1e}"
