@@ -202,7 +202,13 @@ def test_a_request_not_planned_in_time_gets_the_step_prepared_for_its_apex(plann
     before (source interim, the goal it plans to in step_goal_*), not
     TIMEOUT, and not a minimum-effort stand-in although the call allows one;
     also where the goal came as a message first, and where the apex estimate
-    is off the prediction within the interim tolerance, not beyond it."""
+    is off the prediction within the interim tolerance, not beyond it.
+
+    Every start here is within step_bounds of far, so the planner asks one
+    step first, and that one-step problem is infeasible (IPOPT's restoration
+    takes seconds on it) before any split: a start farther from far is split
+    at once, and the split's first step, warm from steps kept before, can be
+    solved within the budget on a fast machine."""
     client, proc, log = planner
     goal = PlannerClient.apex(1.0, 1.5 * V)
     first = client.call(_apex(1.0, 1.5 * V, 13_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
@@ -240,31 +246,31 @@ def test_a_request_not_planned_in_time_gets_the_step_prepared_for_its_apex(plann
     assert res.statistics.step_goal_speed == pytest.approx(1.5 * V, abs=1e-6)
     # An apex estimate off the prediction (1 cm, 5 cm/s: noise, not the 5 mm /
     # 1 mm/s a prepared answer takes), the leg state as held: still interim.
+    # (Faster, not slower: a slower start is over step_bounds from far.)
     third = client.call(_apex(1.0, 1.5 * V, 17_000_000_000, (0.9, 0.0)), goal, time_budget=[-1.0])
     assert code_name(third) == "SUCCESS", third.message
     assert wait_until(lambda: _prepared_steps(client) >= 1, timeout=30), log.read_text()[-2000:]
     s = third.statistics
     noisy = _apex(
-        s.step_goal_height + 0.01, s.step_goal_speed - 0.05, 18_000_000_000, _held_leg(third)
+        s.step_goal_height + 0.01, s.step_goal_speed + 0.05, 18_000_000_000, _held_leg(third)
     )
     res = client.call(noisy, far, time_budget=[0.3])
     assert code_name(res) == "SUCCESS" and res.statistics.source == "interim", res.message
     assert res.statistics.prediction_height_error == pytest.approx(0.01, abs=1e-4)
-    assert res.statistics.prediction_speed_error == pytest.approx(-0.05, abs=1e-4)
+    assert res.statistics.prediction_speed_error == pytest.approx(0.05, abs=1e-4)
 
     # The step after it is prepared from where the interim plan runs to from
     # that apex (a simulation, beside the executor): published after this
     # answer, it starts where the start's error takes the robot, not at the
-    # interim plan's goal (higher and slower: 1.5-3 cm, 7.5-10 cm/s so far),
-    # and where an independent simulation of the answer's own trajectories
-    # from that apex goes (sampled trajectories: within 2 mm, 5 mm/s).
+    # interim plan's goal: where an independent simulation of the answer's
+    # own trajectories from that apex goes (sampled trajectories: within
+    # 2 mm, 5 mm/s), which is farther from the goal than that.
     def after_noisy():
         return [m for m in client.prepared if m.follows.sec == 18]
 
     assert wait_until(after_noisy, timeout=30), log.read_text()[-2000:]
     nxt = after_noisy()[-1].start
     goal_h, goal_v = res.statistics.step_goal_height, res.statistics.step_goal_speed
-    assert nxt.height - goal_h > 0.005 and nxt.speed - goal_v < -0.03, nxt
     interim = convert.plan_from_messages(
         res.setpoint,
         res.touchdown,
@@ -272,8 +278,10 @@ def test_a_request_not_planned_in_time_gets_the_step_prepared_for_its_apex(plann
         (s.step_goal_height, s.step_goal_speed / V),
         (goal_h, goal_v / V),
     )
-    run = simulate(interim, 0.0, start_error=(0.01, -0.05 / V))
+    run = simulate(interim, 0.0, start_error=(0.01, 0.05 / V))
     assert run.success, run.reason
+    missed = (run.apex_height - goal_h, run.apex_speed * V - goal_v)
+    assert abs(missed[0]) > 0.005 or abs(missed[1]) > 0.02, missed
     assert nxt.height == pytest.approx(run.apex_height, abs=2e-3), nxt
     assert nxt.speed == pytest.approx(run.apex_speed * V, abs=5e-3), nxt
     # Beyond the interim tolerance (10 cm): no interim, the failure as it is.
