@@ -28,7 +28,11 @@ the apex (median / p95 / max, the simulator's call; the medians of the planner
 node's own time on the call and of what the call took beyond it), answers by source, the
 largest set-point jump at a handover (all, and of prepared answers in force
 while their set point still rested), prepared answers in force only after
-that rest (moved: they take over with a jump), the largest apex errors, the
+that rest (moved), the handovers after the set point in force had moved
+away from the new plan's and how many of those the simulator joined
+(join_handover: the difference taken out before the new plan's earliest
+touchdown; --sim join_handover=false: at once) and how many broke the
+actuator's acceleration limit, the largest join acceleration, the largest apex errors, the
 goals met (apex within 1e-3 m and 3.1e-3 m/s: 1e-3 of the default robot's
 units) of those asked for, and the steps each took to be met (median, max;
 1: met by the step it was first asked at), and the apexes the simulator
@@ -171,6 +175,8 @@ def line(name: str, c: dict) -> str:
         f"{1e3 * c['latency_max_s']:>8.1f} {1e3 * c['node_latency_median_s']:>8.1f} "
         f"{1e3 * c['outside_latency_median_s']:>8.1f} {c['largest_jump_m']:>9.1e} "
         f"{c['largest_unflagged_jump_m']:>9.1e} {c['prepared_after_rest']:>5} "
+        f"{c['handovers_joined']:>4}/{c['handovers_moved']:<4} {c['handovers_over_limit']:>4} "
+        f"{c['largest_join_accel_mps2']:>6.1f} "
         f"{c['largest_height_error_m']:>9.1e} "
         f"{c['largest_speed_error_mps']:>9.1e} "
         f"{c['goals_met']:>4}/{c['goals']:<4} {c['goal_delay_median']:>5.1f} "
@@ -236,9 +242,13 @@ def main():
         f"{'mode':<30} {'steps':>5} {'late':>4} {'no plan':>7} {'ran prep':>8} {'falls':>5} "
         f"{'lat med':>8} {'lat p95':>8} {'lat max':>8} {'node med':>8} {'out med':>8} "
         f"{'jump':>9} {'jump prep':>9} "
-        f"{'moved':>5} {'height e':>9} {'speed e':>9} {'goals met':>9} {'delay':>5} "
+        f"{'moved':>5} {'joined':>9} {'over':>4} {'join a':>6} "
+        f"{'height e':>9} {'speed e':>9} {'goals met':>9} {'delay':>5} "
         f"{'max':>4} {'overr':>5} {'crash':>5}  answers   (ms, m, m/s; node med: the planner "
-        "node's own time on a call, out med: the call's time beyond it; delay: steps to meet a "
+        "node's own time on a call, out med: the call's time beyond it; joined: handovers "
+        "after the set point had moved, taken over by a join of the set points; over: of those, "
+        "over the acceleration limit (a jump is); join a: largest join acceleration [m/s^2]; "
+        "delay: steps to meet a "
         "goal; overr: apexes the simulator reached late, the world waiting for it; crash: solver "
         "processes killed by --crash-every)",
         flush=True,

@@ -21,13 +21,16 @@ float64 max_compression       # largest spring compression [m]
 
 float64 latency               # simulator: plan call until both trajectories arrived [s]
 # Clocked runs (simulator parameter clock: clocked), robot time since the apex [s]:
-bool late                     # no new plan was in force at touchdown
+bool late                     # no new plan was in force at touchdown (an answer the join dropped that came before it: not late)
 bool ran_prepared             # no answer in force at the apex: the step ran the planner's prepared_step from it
 float64 plan_arrival          # when the answer was in force (NaN: it never was in this step)
 float64 plan_rest_until       # the new plan's set point rests at its start state until then (NaN: none)
 float64 deadline              # the touchdown that happened
 float64 setpoint_jump         # new plan's set point minus the one followed, at the handover [m]
 float64 setpoint_rate_jump    # the same for its rate [m/s]
+float64 join_duration         # how long the set point took to join the new plan's from the one followed (0: at once, a jump) [s]
+float64 join_peak_accel       # largest |set-point acceleration| over the join [m/s^2] (inf: a jump; NaN: no handover)
+bool join_within_limit        # the join kept the set point's acceleration within the actuator's limit
 uint16 error_code             # the planner's answer (PlanStep.Response constants)
 string planner_message        # the planner's message for people
 PlanStatistics planner

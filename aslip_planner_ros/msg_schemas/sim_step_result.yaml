@@ -22,13 +22,16 @@ fields:
   min_leg_length: {meaning: shortest body-to-foot distance of the simulated stance, units: m}
   max_compression: {meaning: largest spring compression of the simulated stance, units: m}
   latency: {meaning: the plan call as the simulator saw it, units: s}
-  late: {meaning: "clocked runs: no new plan was in force at this step's touchdown", units: "-"}
+  late: {meaning: "clocked runs: no new plan was in force at this step's touchdown, and no answer had come by then (one the join dropped, join_handover, had: not late)", units: "-"}
   ran_prepared: {meaning: "clocked runs: no answer was in force at the apex, and the step ran the planner's prepared_step (the step prepared after the plan in force) from it (simulator parameter run_prepared)", units: "-"}
   plan_arrival: {meaning: "clocked runs: robot time since the apex at which the answer took over (NaN: it never did in this step)", units: s}
   plan_rest_until: {meaning: "clocked runs: robot time since the apex until which the new plan's set point rests at its start state; an answer in force by then takes over without a jump (NaN: none, or it never moves)", units: s}
   deadline: {meaning: "clocked runs: robot time since the apex of the touchdown that happened", units: s}
   setpoint_jump: {meaning: "the new plan's leg set point minus the one the actuator followed, at the handover", units: m}
   setpoint_rate_jump: {meaning: the same for the set point's rate, units: m/s}
+  join_duration: {meaning: "clocked runs: how long the set point took to join the new plan's from the one followed, ended before the new plan's earliest touchdown (0: switched at once, a jump; simulator parameter join_handover)", units: s}
+  join_peak_accel: {meaning: "clocked runs: largest |set-point acceleration| over the join (inf: a jump; NaN: no handover)", units: m/s^2}
+  join_within_limit: {meaning: "clocked runs: the join kept the set point's acceleration within the actuator's limit (the simulated leg's accel_limit)", units: "-"}
   error_code: {meaning: the planner's answer (PlanStep constants), units: "-"}
   planner_message: {meaning: the planner's message, units: "-"}
   planner: {meaning: the planner's statistics (PlanStatistics), units: "-"}

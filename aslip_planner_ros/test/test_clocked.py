@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from aslip_planner_ros.core import simulate as simulate_module
-from aslip_planner_ros.core.clock.handover import handed_over, jump
+from aslip_planner_ros.core.clock.handover import handed_over, jump, plan_join
 from aslip_planner_ros.core.clock.prediction import INTERIM_TOLERANCE, Prediction, Tolerance
 from aslip_planner_ros.core.clock.timing import earliest_touchdown
 from aslip_planner_ros.core.config import PlannerConfig
@@ -147,6 +147,53 @@ def test_a_handover_continues_the_plan_in_force_until_the_new_one_arrives(plans)
     assert dr == pytest.approx(r_new - held.setpoint.held_leg[0], abs=1e-12)
     res = simulate(late, 0.0)
     assert res.touchdown_angle == pytest.approx(float(nxt.touchdown.angle(res.t_touchdown)))
+
+
+def test_a_late_plan_joins_within_the_actuator_limit_and_steps_as_itself(plans):
+    """A plan that arrives after the set point in force has moved (the step
+    prepared from the apex runs; the answer for a new goal comes later) takes
+    over by a join: the set point and its rate are continuous at the
+    handover, |r0''| stays within accel_max over the whole step where the join
+    says so, the join ends before the new plan's earliest touchdown, and from
+    there the set point is the new plan's, so on every ground offset of the
+    range the step is the new plan's (the leg is massless in flight)."""
+    held, _ = plans
+    limit = PlannerConfig().model.accel_max
+    leg = held.setpoint.held_leg
+    running = plan_step(PlannerConfig(), GOAL, GOAL, leg=leg)
+    other = (GOAL[0] - 0.05, GOAL[1] - 0.2)  # the goal changed at this apex
+    new = plan_step(PlannerConfig(), GOAL, other, leg=leg)
+    first_td = float(new.touchdown.times[0])
+    t = np.linspace(0.0, first_td, 4001)
+    within = 0
+    for t_switch in np.linspace(0.2, 0.9, 8) * first_td:
+        join = plan_join(running, 0.0, new, t_switch, limit)
+        dr, dv = jump(running, 0.0, new, t_switch)
+        assert (join.dr, join.dv) == pytest.approx((-dr, -dv), abs=1e-12)
+        assert abs(dr) > 1e-4  # the set point in force has moved away from the new one
+        step = handed_over(running, 0.0, new, t_switch, GOAL, other, join)
+        r, v, _ = step.setpoint.evaluate(np.array([t_switch - 1e-9, t_switch]))
+        assert r[1] == pytest.approx(r[0], abs=1e-8) and v[1] == pytest.approx(v[0], abs=1e-6)
+        assert 0.0 < join.duration and t_switch + join.duration <= first_td + 1e-12
+        after = np.linspace(t_switch + join.duration, first_td + 0.5, 50)
+        np.testing.assert_array_equal(
+            step.setpoint.evaluate(after)[0], new.setpoint.evaluate(after)[0]
+        )
+        window = np.linspace(t_switch, t_switch + join.duration, 2001)[:-1]
+        in_join = np.abs(step.setpoint.evaluate(window)[2]).max()
+        assert in_join == pytest.approx(join.peak_accel, rel=1e-3)
+        peak = np.abs(step.setpoint.evaluate(t)[2]).max()
+        if join.within_limit:
+            within += 1
+            assert peak <= limit + 1e-6, (t_switch, join)
+        for offset in default_offsets(11):  # the same step to the integrator's tolerance
+            a_run, b_run = simulate(step, offset), simulate(new, offset)
+            assert a_run.success and b_run.success
+            assert a_run.apex_height == pytest.approx(b_run.apex_height, abs=1e-6)
+            assert a_run.apex_speed == pytest.approx(b_run.apex_speed, abs=1e-6)
+    assert within >= 3  # the early handovers join within the limit
+    # At the earliest touchdown or after it there is no flight left: at once.
+    assert plan_join(running, 0.0, new, first_td, limit).duration == 0.0
 
 
 def test_the_touchdown_deadline():

@@ -328,5 +328,9 @@ def test_clocked_loop_with_preparation_is_never_late(tmp_path):
     for s in steps[1:]:
         if abs(s.setpoint_jump_m) > 1e-6:  # a jump comes with its flag
             assert s.source in ("replanned", "planned", "fallback") or not s.in_rest(), s
+            # ... and is joined (join_handover), not switched at once, where
+            # the flight before the new plan's earliest touchdown allows it.
+            if s.plan_arrival_s < 0.5 * s.deadline_s:
+                assert s.join_duration_s > 0.0, s
     h, v = _nondim_errors(steps)
     assert h.max() < 1e-3 and v.max() < 1e-3

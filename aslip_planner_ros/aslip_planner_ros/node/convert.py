@@ -267,6 +267,8 @@ STEP_FIELDS = {  # StepResult field: key of the simulator's record (SI, None = n
     "deadline": "deadline_s",
     "setpoint_jump": "setpoint_jump_m",
     "setpoint_rate_jump": "setpoint_rate_jump_mps",
+    "join_duration": "join_duration_s",
+    "join_peak_accel": "join_peak_accel_mps2",
 }
 
 
@@ -283,6 +285,7 @@ def step_result_msg(rec, stamp_ns: int, answer=None) -> StepResult:
     msg.latency = float(rec.latency_s)
     msg.late = bool(rec.late)
     msg.ran_prepared = bool(rec.ran_prepared)
+    msg.join_within_limit = bool(rec.join_within_limit)
     if answer is not None:
         msg.error_code, msg.planner_message = answer.error_code, answer.message
         msg.planner = answer.statistics

@@ -28,7 +28,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..core.clock.handover import handed_over
+from ..core.clock.handover import Join, handed_over, plan_join
 from ..core.clock.handover import jump as handover_jump
 from ..core.model import Ground, ModelParams, Units
 from ..core.simulate import simulate
@@ -128,6 +128,19 @@ PARAMETERS = {
     "ground_damping": (0.0, "true ground damping, nondimensional [m sqrt(g / l0)]"),
     "stiffness": (ModelParams.stiffness, "true leg stiffness, nondimensional"),
     "damping": (ModelParams.damping, "true leg damping, nondimensional"),
+    "accel_limit": (
+        ModelParams.accel_max,
+        "the actuator's set-point acceleration limit [g], nondimensional: what a join keeps "
+        "(join_handover)",
+    ),
+    "join_handover": (
+        True,
+        "clock clocked: an answer that arrives after the set point in force has moved takes "
+        "over by a join (core.clock.handover.plan_join: the difference taken out within "
+        "accel_limit, before the new plan's earliest touchdown; where no join keeps the limit, "
+        "the gentlest, flagged, or, while the prepared step runs, that step goes on and the "
+        "answer is dropped); false: at once (the set point jumps)",
+    ),
     "goal_ahead": (
         True,
         "clock clocked: publish each step's goal on goal as soon as the step before it has "
@@ -229,7 +242,11 @@ class SimulatorNode(Node):
         loss = self.p("answer_loss")
         if not (math.isfinite(loss) and 0.0 <= loss <= 1.0):
             raise ValueError(f"answer_loss must be in [0, 1], got {loss}")
-        self.model = ModelParams(stiffness=self.p("stiffness"), damping=self.p("damping"))
+        self.model = ModelParams(
+            stiffness=self.p("stiffness"),
+            damping=self.p("damping"),
+            accel_max=self.p("accel_limit"),
+        )
         self.units.validate()
         self.model.validate()
         self.names = trajectory_names({name: self.p(name) for name in TRAJECTORY_PARAMETERS})
@@ -411,9 +428,23 @@ class SimulatorNode(Node):
                         f"{u.to_si(arrived, 'time'):.3f} s after it, from then"
                     )
             rec.ran_prepared = ran is not None
+            join, dropped_at = None, None
+            if new is not None and plan is not None and self.p("join_handover"):
+                join = plan_join(plan, shift, new, arrived, self.model.accel_max)
+                if ran is not None and ran is not new and not join.within_limit:
+                    # A robust step runs (the prepared one, from this apex):
+                    # it goes on rather than a join beyond the actuator's limit.
+                    need = u.to_si(join.peak_accel, "accel")
+                    why = (
+                        f"the answer {u.to_si(arrived, 'time'):.3f} s after the apex could not "
+                        f"join the running step within accel_limit (it needed {need:.0f} m/s^2)"
+                    )
+                    new, join, dropped_at = None, None, arrived
             if new is not None:
                 t_switch = arrived
-                taking = handed_over(plan, shift, new, t_switch, apex, new.goal) if plan else new
+                taking = (
+                    handed_over(plan, shift, new, t_switch, apex, new.goal, join) if plan else new
+                )
             else:
                 t_switch = math.inf
                 aim = ran.goal if ran is not None else goal
@@ -426,7 +457,7 @@ class SimulatorNode(Node):
             res, offset_m, under_foot = self._land(taking, step, x0, level, bump_m)
             world += offset_m
             rec.offset_m, rec.ground_m = float(offset_m), float(world)
-            self._handover_record(rec, res, plan, shift, new, t_switch)
+            self._handover_record(rec, res, plan, shift, new, t_switch, join, dropped_at)
             self._publish_trace(res, t_ns, x0)
             self._report(rec, res, t_ns, answer)
             if not res.success:
@@ -596,10 +627,14 @@ class SimulatorNode(Node):
             ground_stiffness=None if ground_here.rigid else ground_here.stiffness,
         )
 
-    def _handover_record(self, rec, res, previous, shift, new, t_switch) -> None:
+    def _handover_record(
+        self, rec, res, previous, shift, new, t_switch, join=None, dropped_at=None
+    ) -> None:
         u = self.units
         in_force = new is not None and t_switch <= res.t_touchdown
-        rec.late = not in_force
+        # An answer the join dropped (dropped_at: its arrival) came in time.
+        came = dropped_at is not None and dropped_at <= res.t_touchdown
+        rec.late = not (in_force or came)
         rec.deadline_s = _si(u, res.t_touchdown, "time")
         rec.plan_arrival_s = _si(u, t_switch, "time") if math.isfinite(t_switch) else None
         # The new plan rests at its start state until then: one in force by then
@@ -611,6 +646,12 @@ class SimulatorNode(Node):
             dr, dv = handover_jump(previous, shift, new, t_switch)
             rec.setpoint_jump_m = _si(u, dr, "length")
             rec.setpoint_rate_jump_mps = _si(u, dv, "speed")
+            if join is None:  # switched at once
+                moved = dr != 0.0 or dv != 0.0
+                join = Join(t_switch, 0.0, -dr, -dv, math.inf if moved else 0.0, not moved)
+            rec.join_duration_s = _si(u, join.duration, "time")
+            rec.join_peak_accel_mps2 = _si(u, join.peak_accel, "accel")
+            rec.join_within_limit = join.within_limit
         else:
             rec.setpoint_jump_m = rec.setpoint_rate_jump_mps = 0.0
 

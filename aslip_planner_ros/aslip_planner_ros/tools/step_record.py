@@ -29,7 +29,8 @@ class StepRecord:
     planning_error: str | None = None  # why no (new) plan was in force
     # Clocked runs: whether the new plan came after touchdown, the touchdown
     # and the plan's arrival after the apex, the end of its start rest, and
-    # the set point's jump where it took over; whether, with no answer in
+    # the set point's jump where it took over (what the join took out);
+    # whether, with no answer in
     # force at the apex, the step ran the planner's prepared step from there.
     late: bool | None = None
     ran_prepared: bool | None = None
@@ -38,6 +39,12 @@ class StepRecord:
     plan_rest_until_s: float | None = None
     setpoint_jump_m: float | None = None
     setpoint_rate_jump_mps: float | None = None
+    # How the set point joined the new plan's from the one followed
+    # (core.clock.handover.Join): over join_duration_s (0: at once, a jump),
+    # its largest acceleration there, and whether that is within the limit.
+    join_duration_s: float | None = None
+    join_peak_accel_mps2: float | None = None
+    join_within_limit: bool | None = None
     # What the step did (simulate.SimResult, SI).
     apex_height_m: float | None = None
     apex_height_error_m: float | None = None
