@@ -646,9 +646,7 @@ class SimulatorNode(Node):
             dr, dv = handover_jump(previous, shift, new, t_switch)
             rec.setpoint_jump_m = _si(u, dr, "length")
             rec.setpoint_rate_jump_mps = _si(u, dv, "speed")
-            if join is None:  # switched at once
-                moved = dr != 0.0 or dv != 0.0
-                join = Join(t_switch, 0.0, -dr, -dv, math.inf if moved else 0.0, not moved)
+            join = join or Join.at_once(t_switch, -dr, -dv)
             rec.join_duration_s = _si(u, join.duration, "time")
             rec.join_peak_accel_mps2 = _si(u, join.peak_accel, "accel")
             rec.join_within_limit = join.within_limit

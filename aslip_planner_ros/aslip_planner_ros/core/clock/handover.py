@@ -45,6 +45,13 @@ class Join:
     peak_accel: float
     within_limit: bool
 
+    @classmethod
+    def at_once(cls, t_switch: float, dr: float, dv: float) -> Join:
+        """A switch at t_switch with no join: the set point jumps by -dr (an
+        unbounded acceleration unless there is nothing to take out)."""
+        moved = dr != 0.0 or dv != 0.0
+        return cls(t_switch, 0.0, dr, dv, math.inf if moved else 0.0, not moved)
+
     def correction(self, t):
         """(e, e', e'') at times t since the apex (zero outside the join)."""
         t = np.asarray(t, float)
@@ -70,8 +77,7 @@ def plan_join(previous: Plan, shift: float, new: Plan, t_switch: float, accel_ma
     dr, dv = (-d for d in jump(previous, shift, new, t_switch))
     left = float(new.touchdown.times[0]) - t_switch
     if left <= 0.0 or (dr == 0.0 and dv == 0.0):
-        within = dr == 0.0 and dv == 0.0
-        return Join(t_switch, 0.0, dr, dv, math.inf if not within else 0.0, within)
+        return Join.at_once(t_switch, dr, dv)
     best = None
     for T in JOIN_FRACTIONS * left:
         join = Join(t_switch, float(T), dr, dv, 0.0, False)
