@@ -175,7 +175,7 @@ def line(name: str, c: dict) -> str:
         f"{1e3 * c['latency_max_s']:>8.1f} {1e3 * c['node_latency_median_s']:>8.1f} "
         f"{1e3 * c['outside_latency_median_s']:>8.1f} {c['largest_jump_m']:>9.1e} "
         f"{c['largest_unflagged_jump_m']:>9.1e} {c['prepared_after_rest']:>5} "
-        f"{c['handovers_joined']:>4}/{c['handovers_moved']:<4} {c['handovers_over_limit']:>4} "
+        f"{c['handovers_joined']:>4}/{c['handovers_apart']:<4} {c['handovers_over_limit']:>4} "
         f"{c['largest_join_accel_mps2']:>6.1f} "
         f"{c['largest_height_error_m']:>9.1e} "
         f"{c['largest_speed_error_mps']:>9.1e} "

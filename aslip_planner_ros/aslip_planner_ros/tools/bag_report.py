@@ -161,8 +161,8 @@ def clocked_summary(steps: list) -> dict:
     # Handovers where the set point in force had left the new plan's: taken
     # over by a join (join_handover) or at once, and those whose set-point
     # acceleration broke the actuator's limit (a jump does).
-    moved = [s for s in clocked if abs(s.setpoint_jump_m or 0.0) > 1e-6]
-    joined = [s for s in moved if (s.join_duration_s or 0.0) > 0.0]
+    apart = [s for s in clocked if abs(s.setpoint_jump_m or 0.0) > 1e-6]
+    joined = [s for s in apart if (s.join_duration_s or 0.0) > 0.0]
     ok = [s for s in steps if s.success and s.apex_height_error_m is not None]
     sources = {}
     for s in clocked:
@@ -196,9 +196,9 @@ def clocked_summary(steps: list) -> dict:
         "largest_jump_m": max(jumps, default=0.0),
         "largest_unflagged_jump_m": max(unflagged, default=0.0),
         "prepared_after_rest": len(after_rest),
-        "handovers_moved": len(moved),
+        "handovers_apart": len(apart),
         "handovers_joined": len(joined),
-        "handovers_over_limit": sum(not s.join_within_limit for s in moved),
+        "handovers_over_limit": sum(not s.join_within_limit for s in apart),
         "largest_join_accel_mps2": max((s.join_peak_accel_mps2 for s in joined), default=0.0),
         "largest_height_error_m": max((abs(s.apex_height_error_m) for s in ok), default=math.nan),
         "largest_speed_error_mps": max((abs(s.apex_speed_error_mps) for s in ok), default=math.nan),
@@ -256,7 +256,7 @@ def clocked_line(c: dict) -> str:
         f"{1e3 * c['latency_median_s']:.1f} ms, p95 {1e3 * c['latency_p95_s']:.1f} ms, "
         f"max {1e3 * c['latency_max_s']:.1f} ms; answers: {sources}; largest set-point "
         f"jump at a handover {c['largest_jump_m']:.1e} m ({c['handovers_joined']} of "
-        f"{c['handovers_moved']} such handovers joined, {c['handovers_over_limit']} over the "
+        f"{c['handovers_apart']} such handovers joined, {c['handovers_over_limit']} over the "
         f"acceleration limit, largest join acceleration {c['largest_join_accel_mps2']:.1f} "
         f"m/s^2); prepared answers in force after their plan's rest: {c['prepared_after_rest']}"
     )
