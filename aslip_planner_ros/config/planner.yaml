@@ -12,6 +12,7 @@
     method: robust              # robust | min_effort
     ground_offsets: [0.10, 0.05, -0.05, -0.10]  # ground-height offsets of the robust cases [l0]
     case_set: height            # height | height+impedance (and soft ground) | all (and start-speed errors)
+    cases: [""]                 # robust cases added to the set: "name=value,..." of any disturbance kind's parameters ("" = none)
     ground_stiffness_ratios: [2.0, 10.0]  # soft-ground cases: ground / leg stiffness
     ground_damping_ratio: 1.0   # soft-ground cases: ground / leg damping
     speed_errors: [0.02, -0.02] # start-speed error cases [sqrt(g l0)]

@@ -57,6 +57,26 @@ def test_plan_then_simulate(tmp_path):
     assert abs(records[0]["apex_height_error"]) < 1e-3
 
 
+def test_simulate_cases_of_any_kind_by_name(tmp_path):
+    """--case names a case by its kinds' parameters; each runs in its own
+    world (simulate_case), and an unknown parameter is a one-line error."""
+    plan, results = tmp_path / "p.json", tmp_path / "r.json"
+    assert plan_min_effort(("1.1", "1.0"), ("1.15", "1.05"), plan).returncode == 0
+    cases = ("offset=0", "offset=0.03,ground_stiffness=40,ground_damping=0.89", "speed_error=0.01")
+    res = run(
+        "simulate", str(plan), *(a for c in cases for a in ("--case", c)), "--out", str(results)
+    )
+    assert res.returncode == 0, res.stderr
+    records = json.loads(results.read_text())
+    assert [r["case"]["offset"] for r in records] == [0.0, 0.03, 0.0]
+    assert records[1]["case"]["ground_stiffness"] == 40.0 and records[1]["offset"] == 0.03
+    assert records[2]["start_speed_error"] == pytest.approx(0.01, abs=1e-12)
+    assert abs(records[0]["apex_height_error"]) < 1e-3  # the nominal case: the plan's own
+    assert "ground k 40" in res.stdout
+    line = one_line_error(run("simulate", str(plan), "--case", "bogus=1"), 2)
+    assert "bogus" in line and "offset" in line  # names the known parameters
+
+
 @pytest.mark.parametrize(
     "args, word",
     [

@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from aslip_planner_ros.core.cases import CaseSpec
+from aslip_planner_ros.core.cases import CaseSpec, nlp_params
 from aslip_planner_ros.core.config import PlannerConfig
-from aslip_planner_ros.core.nlp.problem import CASE_PARAMS, N_FIXED_PARAMS, PHASES, build_problem
+from aslip_planner_ros.core.nlp.problem import N_FIXED_PARAMS, PHASES, build_problem
 
 NODES = (6, 10, 6)  # small, so each build takes a fraction of a second
 CONTROL_POINTS = 6
@@ -98,17 +98,18 @@ def test_the_decision_vector_is_tiled_and_a_case_round_trips():
 
 
 def test_the_parameter_layout():
-    """Start, goal, span and the given leg state, then CASE_PARAMS per
+    """Start, goal, span and the given leg state, then cases.nlp_params() per
     disturbance case (rigid ground as stiffness 0); cases of another layout
     are refused."""
     cfg = _robust(0.1, SOFT)
     problem = build_problem(cfg)
     p = problem.params((1.1, 1.0), (1.2, 1.1), span=2.0, leg=(0.9, 0.1))
-    assert problem.nlp["p"].numel() == len(p) == N_FIXED_PARAMS + len(CASE_PARAMS) * 2
+    names = nlp_params()
+    assert problem.nlp["p"].numel() == len(p) == N_FIXED_PARAMS + len(names) * 2
     assert list(p[:N_FIXED_PARAMS]) == [1.1, 1.0, 1.2, 1.1, 2.0, 0.9, 0.1]
-    rigid, soft = p[N_FIXED_PARAMS:].reshape(2, len(CASE_PARAMS))
-    assert dict(zip(CASE_PARAMS, rigid))["offset"] == 0.1
-    assert dict(zip(CASE_PARAMS, rigid))["ground_stiffness"] == 0.0
-    assert dict(zip(CASE_PARAMS, soft))["ground_stiffness"] == 2.0
+    rigid, soft = p[N_FIXED_PARAMS:].reshape(2, len(names))
+    assert dict(zip(names, rigid))["offset"] == 0.1
+    assert dict(zip(names, rigid))["ground_stiffness"] == 0.0
+    assert dict(zip(names, soft))["ground_stiffness"] == 2.0
     with pytest.raises(ValueError, match="layout"):
         problem.params((1.1, 1.0), (1.2, 1.1), cases=_robust(0.1, -0.1).cases)

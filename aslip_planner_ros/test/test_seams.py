@@ -8,11 +8,14 @@ import math
 import numpy as np
 import pytest
 
+from aslip_planner_ros.core import disturbances
 from aslip_planner_ros.core.cases import NOMINAL, CaseSpec
 from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.disturbances import DisturbanceKind, Param
 from aslip_planner_ros.core.methods import METHOD_NAMES, METHODS, method_of
 from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.options import config_from
+from aslip_planner_ros.core.plan import Plan
 from aslip_planner_ros.core.simulate import simulate, simulate_case
 from aslip_planner_ros.core.solve.planner import Planner
 from aslip_planner_ros.core.solve.solver import plan_step
@@ -71,8 +74,81 @@ def test_a_case_enters_the_simulation_through_simulate_case():
     spec = CaseSpec(offset=0.03, ground_stiffness=60.0, ground_damping=0.5, speed_error=0.01)
     got = simulate_case(plan, spec)
     want = simulate(plan, 0.03, ground=spec.ground, start_error=(0.0, 0.01))
-    assert got.record() == {**want.record(), "case": spec.to_dict()}  # it says what it ran
+    # The same world: simulate_case derives the start error from the kinds'
+    # start hooks (the start in the case's own frame, then back), which may
+    # round the last digit of it, and the step with it.
+    got, want = got.record(), {**want.record(), "case": spec.to_dict()}  # it says what it ran
+    assert got.keys() == want.keys()
+    for key, value in want.items():
+        if isinstance(value, float):
+            assert got[key] == pytest.approx(value, rel=1e-12, abs=1e-12), key
+        else:
+            assert got[key] == value, key
     assert spec.start(START) == pytest.approx((START[0] - 0.03, START[1] + 0.01))
+
+
+class SpeedScaleError(DisturbanceKind):
+    """A kind the package does not have, registered by this test alone: the
+    speed estimate off in proportion to the speed (a leg-odometry scale
+    error), v_true = v (1 + speed_scale_error)."""
+
+    name = "speed_scale"
+    params = (Param("speed_scale_error", 0.0, "1", "relative start-speed error"),)
+
+    def start(self, values, h, v):
+        return h, v * (1.0 + values["speed_scale_error"])
+
+
+def test_a_disturbance_kind_registered_in_a_test_is_optimised_and_simulated(tmp_path):
+    """One module-sized class and register(): the NLP, the seeds, the plan
+    file and the simulation take the new kind through its start hook, and no
+    file of the package changes. Its cases start as fast as the estimate's
+    drop, so they share the nominal case's touchdown and meet the goal as
+    closely as the input allows: the independent simulation must show the
+    goal error the plan predicts, smaller than the height-only plan's."""
+    start, goal, scale = (1.1, 1.5), (1.15, 1.5), 0.02
+    height_only = plan_step(PlannerConfig(), start, goal, leg=(0.75, 0.0))
+    with disturbances.registered(SpeedScaleError()):
+        cases = (CaseSpec(speed_scale_error=scale), CaseSpec(speed_scale_error=-scale))
+        assert cases[0].start(start) == pytest.approx((start[0], start[1] * (1 + scale)))
+        cfg = PlannerConfig(disturbances=(*PlannerConfig().disturbances, *cases))
+        # The options the node's parameters and the command line give.
+        named = ["speed_scale_error=0.02", "speed_scale_error=-0.02"]
+        assert config_from({"cases": named}) == cfg
+        assert "speed_scale_error" in cfg.structure_key()[-1][0]  # an NLP parameter
+        plan = plan_step(cfg, start, goal, leg=(0.75, 0.0))
+        assert plan.solver.success, plan.solver.status
+        errors, worst, worst_height_only = plan.goal_errors(), 0.0, 0.0
+        for i, spec in ((5, cases[0]), (6, cases[1])):
+            traj, dv = plan.cases[i], start[1] * spec.speed_scale_error
+            assert traj.case == spec and traj.vx[0] == pytest.approx(start[1] + dv)
+            got = simulate_case(plan, spec)
+            want = simulate(plan, 0.0, start_error=(0.0, dv))
+            assert got.apex_speed == pytest.approx(want.apex_speed, abs=1e-9)
+            assert abs(got.apex_height_error - errors[i][0]) < 2e-3
+            assert abs(got.apex_speed_error - errors[i][1]) < 2e-3
+            worst += max(abs(got.apex_height_error), abs(got.apex_speed_error))
+            other = simulate_case(height_only, spec)
+            worst_height_only += max(abs(other.apex_height_error), abs(other.apex_speed_error))
+        # The height-only plan meets every constraint of this NLP but with
+        # larger goal slacks, whose sum the solve minimises.
+        assert worst < worst_height_only
+        for d in (-0.1, -0.05, 0.05, 0.1):  # the height cases still met
+            r = simulate(plan, d)
+            assert r.success and max(abs(r.apex_height_error), abs(r.apex_speed_error)) < 1e-3
+        plan.save(tmp_path / "plan.json")
+        assert Plan.load(tmp_path / "plan.json").cases[5].case == cases[0]
+        with pytest.raises(ValueError, match="clash"):
+            disturbances.register(type("Again", (SpeedScaleError,), {"name": "again"})())
+    # Without the kind: the plan (its input) still reads, its case is refused
+    # by name, and the NLP has the kind's parameters no more.
+    again = Plan.load(tmp_path / "plan.json")
+    assert again.cases[1].case == CaseSpec(offset=0.1)
+    with pytest.raises(ValueError, match="speed_scale_error"):
+        _ = again.cases[5].case
+    with pytest.raises(TypeError, match="speed_scale_error"):
+        CaseSpec(speed_scale_error=0.01)
+    assert "speed_scale_error" not in PlannerConfig().structure_key()[-1][0]
 
 
 def test_the_step_record_round_trips_through_its_summary_file():

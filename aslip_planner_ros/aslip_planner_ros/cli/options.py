@@ -26,8 +26,7 @@ def config_args(p: argparse.ArgumentParser) -> None:
         if opt.choices:
             kw["choices"] = opt.choices
         if isinstance(opt.default, tuple):
-            kind = type(opt.default[0]) if opt.default else float
-            kw.update(type=kind, nargs=opt.size or "+", default=list(opt.default))
+            kw.update(type=opt.element_type, nargs=opt.size or "+", default=list(opt.default))
         else:
             kw["type"] = type(opt.default)
         groups[opt.group].add_argument(*flags, **kw)

@@ -31,6 +31,14 @@ def add_commands(sub) -> None:
         metavar=("DH", "DV"),
         help="the true start apex is off by DH [l0], DV [sqrt(g l0)] (repeat for a grid)",
     )
+    p.add_argument(
+        "--case",
+        action="append",
+        metavar="CASE",
+        help="simulate these disturbance cases instead of the grid: name=value,... of any "
+        "disturbance kind's parameters, e.g. offset=0.02,ground_stiffness=40,"
+        "ground_damping=0.89 (repeat for more)",
+    )
     p.add_argument("--out", help="results file (JSON)")
     p.add_argument("--plot")
     p.set_defaults(func=cmd_simulate)
@@ -89,12 +97,36 @@ def _grounds(ns) -> list:
     return [Ground() if math.isinf(g.stiffness) else g for g in grounds]
 
 
+def _simulate_cases(plan, texts, out) -> int:
+    """`aslip simulate --case`: each case in its own world (simulate_case)."""
+    from ..core.cases import parse_case
+    from ..core.simulate import simulate_case
+
+    try:
+        specs = [parse_case(t) for t in texts]
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    results = [simulate_case(plan, spec) for spec in specs]
+    rows = format_table(results).splitlines()
+    print(rows[0] + "  case")
+    for row, spec in zip(rows[1:], specs):
+        print(f"{row}  {spec.label()}")
+    if out:
+        Path(out).write_text(json.dumps([r.record() for r in results], indent=1))
+        print(f"results -> {out}")
+    return 0
+
+
 def cmd_simulate(ns) -> int:
     import math
 
     from ..core.simulate import simulate
 
     plan = load_plan(ns.plan)
+    if ns.case:
+        if ns.offsets or ns.ground_stiffness or ns.start_error or ns.plot:
+            raise CliError("--case simulates the cases given; drop the grid's options and --plot")
+        return _simulate_cases(plan, ns.case, ns.out)
     offsets = _offsets(ns.offsets)
     errors = [tuple(e) for e in ns.start_error] if ns.start_error else [(0.0, 0.0)]
     if not all(math.isfinite(v) for e in errors for v in e):

@@ -1,73 +1,138 @@
-"""Disturbance cases of the robust plan, as data: the disturbance seam.
+"""Disturbance cases of the robust plan, as data.
 
 A case is one copy of the step that the shared input must carry from the start
 apex to the goal apex. Its spec (CaseSpec) says how its world differs from the
-estimate. Everything the NLP, the seeds and the structure keys need to know of
-a case kind is answered here: its NLP parameters (CaseSpec.NLP_PARAMS and
-nlp_values), where it starts in its own frame (start_in_frame, for numbers
-and for the NLP's symbols alike), its ground (ground, compliant) and whether
-it shares a touchdown with an earlier case (touchdown_twin). A new kind of
-disturbance is a new field here, its entries in those, and its use in
-simulate.simulate_case (the test); the NLP, the seeds and the study read it
-through them.
+estimate: a value for every parameter of every registered disturbance kind
+(disturbances/, the disturbance seam: ground height, ground impedance,
+start-apex error). Everything the NLP, the seeds, the simulation and the
+structure keys need to know of a case is answered here, through the kinds:
+its NLP parameters (nlp_params, nlp_values), where it starts in its own frame
+(start_in_frame, for numbers and for the NLP's symbols alike), its ground
+(ground, compliant), its seed (seed_case) and whether it shares a touchdown
+with an earlier case (touchdown_twin). A new kind of disturbance is a module
+in disturbances/; nothing here changes.
 
-Units as in model.py (leg units). Nominal = CaseSpec(): rigid ground where
-expected and an exact apex estimate; the robust problem's case 0.
+Units as in model.py (leg units). Nominal = CaseSpec(): every kind at its
+default (rigid ground where expected, an exact apex estimate); the robust
+problem's case 0.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
+from . import disturbances as kinds
 from .model import Ground, ModelParams
 
 # Names of the case sets the CLI and the nodes offer (see case_set).
 CASE_SETS = ("height", "height+impedance", "all")
 # The paper's ground-height cases [l0] (PlannerConfig's default disturbances).
 HEIGHT_OFFSETS = (0.10, 0.05, -0.05, -0.10)
+# The order of CaseSpec's positional arguments (the fields it had before the
+# kinds were registered); every parameter may be given by name.
+POSITIONAL = ("offset", "ground_stiffness", "ground_damping", "height_error", "speed_error")
 
 
-@dataclass(frozen=True)
+def nlp_params() -> tuple:
+    """The names of a case's NLP parameters (problem.build_problem), in order:
+    every registered kind's (disturbances.KINDS)."""
+    return kinds.param_names()
+
+
 class CaseSpec:
-    """One disturbance case.
+    """One disturbance case: a value for each registered kind's parameters
+    (disturbances.KINDS), the kind's default where not given. Today's:
 
     offset: ground height error [l0], positive = higher than expected.
     ground_stiffness, ground_damping: the ground under the foot (model.Ground);
         inf = rigid.
     height_error, speed_error: the true start apex minus the estimate [l0],
         [sqrt(g l0)]; the case reaches the same goal apex from there.
+
+    Immutable and hashable; equal where every value is (a value at its
+    default counts as not given, so a case made before a kind was
+    registered equals the same case with it).
     """
 
-    offset: float = 0.0
-    ground_stiffness: float = math.inf
-    ground_damping: float = 0.0
-    height_error: float = 0.0
-    speed_error: float = 0.0
+    __slots__ = ("_given",)
 
-    # The case's numbers as NLP parameters (problem.build_problem), in this
-    # order; a rigid case's ground entries are 0 and unused.
-    NLP_PARAMS = ("offset", "height_error", "speed_error", "ground_stiffness", "ground_damping")
+    def __init__(self, *args, **values):
+        if len(args) > len(POSITIONAL):
+            raise TypeError(f"CaseSpec takes at most {len(POSITIONAL)} positional values")
+        for name, value in zip(POSITIONAL, args):
+            if name in values:
+                raise TypeError(f"CaseSpec got {name} twice")
+            values[name] = value
+        for name in values:
+            try:
+                kinds.param(name)
+            except KeyError as err:
+                raise TypeError(f"CaseSpec: {err.args[0]}") from None
+        given = tuple(
+            (n, float(values[n]))
+            for n in kinds.param_names()
+            if n in values and not float(values[n]) == kinds.param(n).default
+        )
+        object.__setattr__(self, "_given", given)
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        try:
+            default = kinds.param(name).default
+        except KeyError as err:
+            raise AttributeError(err.args[0]) from None
+        return dict(self._given).get(name, default)
+
+    def __setattr__(self, name, value):
+        raise AttributeError("CaseSpec is immutable")
+
+    def __eq__(self, other):
+        return isinstance(other, CaseSpec) and self._given == other._given
+
+    def __hash__(self):
+        return hash(self._given)
+
+    def __reduce__(self):
+        return (_from_given, (self._given,))
+
+    def __repr__(self):
+        return "CaseSpec(" + ", ".join(f"{n}={v!r}" for n, v in self._given) + ")"
+
+    def values(self) -> dict:
+        """Every registered parameter's value (the kinds' hooks take this)."""
+        return {**kinds.defaults(), **dict(self._given)}
 
     def nlp_values(self) -> list:
-        """The values of NLP_PARAMS (a rigid ground's stiffness as 0)."""
-        k = 0.0 if math.isinf(self.ground_stiffness) else self.ground_stiffness
-        return [self.offset, self.height_error, self.speed_error, k, self.ground_damping]
+        """The values of nlp_params() in the NLP (a rigid ground's stiffness as 0)."""
+        return kinds.nlp_values(self.values())
 
     @staticmethod
     def start_in_frame(values, h0, v0) -> tuple:
         """(height, speed) of the start apex in the frame of the case whose
-        NLP_PARAMS values maps (numbers or the NLP's symbols): above its own
-        ground, with its apex error."""
-        return h0 - values["offset"] + values["height_error"], v0 + values["speed_error"]
+        parameter values maps (numbers or the NLP's symbols): above its own
+        ground, with its apex error (every kind's start hook)."""
+        return kinds.start_in_frame(values, h0, v0)
 
     def start(self, start) -> tuple:
         """The true start apex of this case in its own frame (start_in_frame)."""
-        return self.start_in_frame(self.__dict__, float(start[0]), float(start[1]))
+        return self.start_in_frame(self.values(), float(start[0]), float(start[1]))
+
+    @staticmethod
+    def ground_in_frame(values) -> Ground:
+        """The ground under the foot of the case whose parameter values maps
+        (numbers or the NLP's symbols): every kind's ground hook."""
+        return kinds.ground_of(values)
 
     @property
     def ground(self) -> Ground:
-        return Ground(self.ground_stiffness, self.ground_damping)
+        return self.ground_in_frame(self.values())
+
+    @property
+    def ground_height(self) -> float:
+        """How much higher than expected this case's ground is [l0]."""
+        return kinds.ground_height(self.values())
 
     @property
     def compliant(self) -> bool:
@@ -80,42 +145,52 @@ class CaseSpec:
         cases of equal drop touch down at one time with one leg angle."""
         return self.start((0.0, 0.0))[0]
 
+    def touchdown_key(self) -> tuple:
+        """What sets when and at which angle the case touches down: its drop
+        and whatever else a kind says the flight depends on."""
+        return (self.drop, *kinds.flight_key(self.values()))
+
+    def seed_case(self, model: ModelParams, case: dict) -> dict:
+        """A rigid-ground seed of a case (per-phase arrays) made fit for this
+        one (a soft ground deflected statically under the seed's force)."""
+        return kinds.seed_case(model, self.values(), case)
+
     def validate(self) -> None:
-        for name in ("offset", "height_error", "speed_error"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and abs(v) < 0.5):
-                raise ValueError(f"case {name} {v!r} must be finite with |value| < 0.5")
-        self.ground.validate()
+        kinds.validate(self.values())
 
     def close_to(self, other: CaseSpec, atol: float = 1e-9) -> bool:
-        """Whether every field of the two cases agrees within atol (a rigid
+        """Whether every value of the two cases agrees within atol (a rigid
         ground only with a rigid one)."""
-        for name in self.__dataclass_fields__:
-            a, b = getattr(self, name), getattr(other, name)
-            if not (a == b or abs(a - b) <= atol):
-                return False
-        return True
+        a, b = self.values(), other.values()
+        return all(a[n] == b[n] or abs(a[n] - b[n]) <= atol for n in a)
 
     def label(self) -> str:
-        parts = [f"offset {self.offset:+.3f}"]
-        if self.compliant:
-            parts.append(f"ground k {self.ground_stiffness:g} b {self.ground_damping:g}")
-        if self.height_error or self.speed_error:
-            parts.append(f"apex error {self.height_error:+.3f} {self.speed_error:+.3f}")
-        return ", ".join(parts)
+        return kinds.label(self.values())
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        # JSON has no infinity: a rigid ground is written as null.
-        d["ground_stiffness"] = None if math.isinf(self.ground_stiffness) else self.ground_stiffness
-        return d
+        """The parameters of every kind that writes them always or that this
+        case sets (DisturbanceKind.always_written), JSON-safe (a rigid ground
+        as null)."""
+        values = self.values()
+        return {
+            p.name: kind.to_json(p.name, values[p.name])
+            for kind in kinds.KINDS.values()
+            if kind.always_written or kind.is_set(values)
+            for p in kind.params
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> CaseSpec:
-        d = dict(d)
-        k = d.get("ground_stiffness")
-        d["ground_stiffness"] = math.inf if k is None else float(k)
-        return cls(**d)
+        """The case of a to_dict record; ValueError for a parameter of no
+        registered kind (a file written with a kind this process lacks)."""
+        try:
+            return cls(**{n: kinds.kind_of(n).from_json(n, v) for n, v in d.items()})
+        except KeyError as err:
+            raise ValueError(f"case {dict(d)!r}: {err.args[0]}") from None
+
+
+def _from_given(given) -> CaseSpec:
+    return CaseSpec(**dict(given))
 
 
 NOMINAL = CaseSpec()
@@ -128,6 +203,27 @@ def coerce(item) -> CaseSpec:
     if isinstance(item, dict):
         return CaseSpec.from_dict(item)
     return CaseSpec(offset=float(item))
+
+
+def parse_case(text: str) -> CaseSpec:
+    """A case from "name=value,name=value" (the parameters of any registered
+    kinds, e.g. "offset=0.02,ground_stiffness=40,ground_damping=0.89"; "inf"
+    is a number), checked; ValueError that names the known parameters."""
+    values = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        name, sep, value = item.partition("=")
+        try:
+            values[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"case {text!r}: {item!r} is not name=number") from None
+        if not sep:
+            raise ValueError(f"case {text!r}: {item!r} is not name=number")
+    try:
+        spec = CaseSpec(**values)
+    except TypeError as err:
+        raise ValueError(f"case {text!r}: {err}") from None
+    spec.validate()
+    return spec
 
 
 def dedupe(specs) -> tuple:
@@ -181,9 +277,11 @@ def case_set(name: str, model: ModelParams, options: CaseSetOptions = CaseSetOpt
 
 
 def case_layout(cases) -> tuple:
-    """What of the cases (CaseSpecs, nominal first) shapes the NLP: per case
-    (compliant ground?, index of the first case of equal drop)."""
-    return tuple((c.compliant, touchdown_twin(cases, i)) for i, c in enumerate(cases))
+    """What of the cases (CaseSpecs, nominal first) shapes the NLP: the
+    parameters every case has (the registered kinds'), and per case
+    (compliant ground?, index of the first case it shares a touchdown with)."""
+    per_case = tuple((c.compliant, touchdown_twin(cases, i)) for i, c in enumerate(cases))
+    return (nlp_params(), per_case)
 
 
 def own_touchdowns(cases) -> list:
@@ -193,6 +291,12 @@ def own_touchdowns(cases) -> list:
 
 
 def touchdown_twin(cases, i: int) -> int:
-    """The first case with case i's drop (CaseSpec.drop): both touch down at
-    one time, so a schedule of the angle by time gives both one angle."""
-    return next(j for j in range(i + 1) if abs(cases[j].drop - cases[i].drop) < 1e-12)
+    """The first case with case i's drop and flight (CaseSpec.touchdown_key):
+    both touch down at one time, so a schedule of the angle by time gives
+    both one angle."""
+    key = cases[i].touchdown_key()
+    return next(j for j in range(i + 1) if _same_touchdown(cases[j].touchdown_key(), key))
+
+
+def _same_touchdown(a: tuple, b: tuple) -> bool:
+    return len(a) == len(b) and all(abs(x - y) < 1e-12 for x, y in zip(a, b))

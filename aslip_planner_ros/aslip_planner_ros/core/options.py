@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from .cases import CASE_SETS, CaseSetOptions, case_set
+from .cases import CASE_SETS, CaseSetOptions, case_set, dedupe, parse_case
 from .config import COLLOCATION_SCHEMES, PlannerConfig
 from .gait import GaitLimits
 from .methods import METHOD_NAMES
@@ -28,7 +28,8 @@ class Option:
 
     target: where config_from puts it, "<part>.<field>" with part config
         (PlannerConfig), model (ModelParams), cases (CaseSetOptions) or limits
-        (GaitLimits); "case_set" names the case set the cases come from.
+        (GaitLimits); "case_set" names the case set the cases come from,
+        "extra_cases" lists cases added to it (cases.parse_case).
     default: its value when not given (the core's own default); a tuple is
         a list of numbers of its elements' type (of size elements when size).
     bounds: (low, high) of a number; choices: the values a string may take.
@@ -44,12 +45,17 @@ class Option:
     size: int = 0
     group: str = "plan"
     metavar: object = None  # the command line's name of its value(s)
+    element: type | None = None  # a list's element type where its default is empty
+
+    @property
+    def element_type(self) -> type:
+        """The type of a list option's elements."""
+        return self.element or (type(self.default[0]) if self.default else float)
 
     def coerce(self, value):
         """The value as its default's type (sequences as tuples)."""
         if isinstance(self.default, tuple):
-            kind = type(self.default[0]) if self.default else float
-            return tuple(kind(v) for v in value)
+            return tuple(self.element_type(v) for v in value)
         return type(self.default)(value)
 
     def description(self) -> str:
@@ -76,6 +82,17 @@ OPTIONS = (
         "start-speed errors)",
         choices=CASE_SETS,
         group="robust cases (core.cases)",
+    ),
+    Option(
+        "cases",
+        "extra_cases",
+        (),
+        "robust cases added to the case set, each name=value,... of any disturbance "
+        "kind's parameters (core.disturbances), e.g. offset=0.02,ground_stiffness=40,"
+        "ground_damping=0.89",
+        group="robust cases (core.cases)",
+        metavar="CASE",
+        element=str,
     ),
     Option(
         "ground_stiffness_ratios",
@@ -264,15 +281,22 @@ def config_from(options: dict) -> PlannerConfig:
     for opt in OPTIONS:
         value = opt.coerce(given.get(opt.name, opt.default))
         part, _, name = opt.target.partition(".")
-        parts["config" if part == "case_set" else part][name or part] = value
+        parts["config" if part in _WHOLE else part][name or part] = value
     model = ModelParams(**parts["model"])
     config = parts["config"]
     cases = case_set(config.pop("case_set"), model, CaseSetOptions(**parts["cases"]))
+    # Empty entries are none (a ROS parameter file cannot type an empty list).
+    extra = [parse_case(text) for text in config.pop("extra_cases") if text.strip()]
+    cases = dedupe((*cases, *extra))
     config = PlannerConfig(
         disturbances=cases, model=model, limits=GaitLimits(**parts["limits"]), **config
     )
     config.validate()
     return config
+
+
+# Targets that are an option of their own, not a field of a part.
+_WHOLE = ("case_set", "extra_cases")
 
 
 def _check_targets() -> None:
@@ -285,7 +309,7 @@ def _check_targets() -> None:
     }
     for opt in OPTIONS:
         part, _, name = opt.target.partition(".")
-        if part != "case_set" and name not in {f.name for f in fields(known[part])}:
+        if part not in _WHOLE and name not in {f.name for f in fields(known[part])}:
             raise AssertionError(f"option {opt.name}: no field {opt.target}")
 
 

@@ -297,11 +297,15 @@ def _ascend(run: _Run, res: SimResult, t_lo, s0, foot_x):
 
 
 def simulate_case(plan: Plan, spec: CaseSpec, params=None, t_max: float = 6.0) -> SimResult:
-    """Run one step of the plan in the world of a disturbance case (its
-    ground offset and ground, its start-apex error): the one place a case
-    kind (cases.CaseSpec) enters the simulation."""
-    start_error = (spec.height_error, spec.speed_error)
-    res = simulate(plan, spec.offset, params, t_max, spec.ground, start_error)
+    """Run one step of the plan in the world of a disturbance case: the one
+    place a case enters the simulation, through the same hooks of its kinds
+    (disturbances/) the NLP reads: its ground's height and impedance, and its
+    true start apex (CaseSpec.start, in its own frame; here in the estimate's,
+    above the expected ground)."""
+    offset = spec.ground_height
+    h, v = spec.start(plan.start)
+    start_error = (h + offset - plan.start[0], v - plan.start[1])
+    res = simulate(plan, offset, params, t_max, spec.ground, start_error)
     res.case = spec.to_dict()
     return res
 

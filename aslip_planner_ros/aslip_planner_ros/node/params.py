@@ -34,9 +34,12 @@ def _int(lo, hi, text):
 def _option_parameter(opt: Option):
     """(default, descriptor) of a core option (core.options.OPTIONS)."""
     default = NODE_DEFAULTS.get(opt.name, opt.default)
-    if isinstance(default, tuple):
-        default = list(default)
     text = opt.description()
+    if isinstance(default, tuple):
+        # A parameter file cannot type an empty list: [""] is none of strings.
+        default = list(default) or ([""] if opt.element_type is str else default)
+        if default == [""]:
+            text += ' ([""] = none)'
     if opt.bounds is None:
         return default, ParameterDescriptor(description=text)
     lo, hi = opt.bounds

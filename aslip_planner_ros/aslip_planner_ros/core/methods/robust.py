@@ -8,7 +8,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .. import gait
 from ..cases import NOMINAL, dedupe, own_touchdowns, touchdown_twin
 from ..model import FREE_LEG
 from ..nlp import ipopt
@@ -263,9 +262,7 @@ def robust_seed(config, start, goal, deadline=None, leg=None, nominal=None):
             seed = solve_min_effort(config, case_start, goal, nominal_leg, nominal.x, deadline)
             ok = seed.stats.success
             rigid_seeds[case_start] = seed.problem.read_case(seed.x, 0) if ok else nom_case
-        case = rigid_seeds[case_start]
-        if spec.compliant:
-            case = _soft_ground_seed(config, spec, case)
+        case = spec.seed_case(config.model, rigid_seeds[case_start])
         problem.fill_case(x0, c, case)
         durations.append(sum(case[n]["duration"] for n in PHASES))
     span = config.span_margin * max(durations)
@@ -274,18 +271,6 @@ def robust_seed(config, start, goal, deadline=None, leg=None, nominal=None):
     problem.pack(x0, "ctrl_r0_0", nominal_leg[0])
     problem.pack(x0, "ctrl_dr0_0", nominal_leg[1])
     return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
-
-
-def _soft_ground_seed(config, spec, case: dict) -> dict:
-    """A rigid-ground case seed for a compliant-ground case: the same body
-    motion, the ground deflected as a static spring under the rigid step's
-    vertical force (the NLP then finds the compliant motion)."""
-    stance = dict(case["stance"])
-    body, sp = stance["body"], stance["setpoint"]
-    force, r = gait.stance_force(config.model, body, sp)
-    d = np.maximum(force, 0.0) * body[1] / r / spec.ground_stiffness
-    stance["deflection"] = d[None, :]
-    return {**case, "stance": stance}
 
 
 def staged_seed(config, start, goal, deadline=None, leg=None, nominal=None):
@@ -305,8 +290,7 @@ def staged_seed(config, start, goal, deadline=None, leg=None, nominal=None):
     x0 = problem.zeros()
     for c, spec in enumerate(config.cases):
         case = raw.problem.read_case(raw.x, own.index(touchdown_twin(config.cases, c)))
-        if spec.compliant:
-            case = _soft_ground_seed(config, spec, case)
+        case = spec.seed_case(config.model, case)
         problem.fill_case(x0, c, case)
     for name in ("ctrl_accel", "ctrl_r0_0", "ctrl_dr0_0"):
         problem.pack(x0, name, raw.problem.unpack(raw.x, name))

@@ -1,8 +1,8 @@
 """Direct-collocation NLP for one apex-to-apex step (variables, constraints, costs).
 
 One *case* is a copy of the three-phase step (descending flight, stance,
-ascending flight) in the world of its disturbance spec (cases.CaseSpec: ground
-offset, ground compliance, start-apex error). The minimum-effort problem has
+ascending flight) in the world of its disturbance spec (cases.CaseSpec: a
+value per parameter of each disturbance kind, disturbances/). The minimum-effort problem has
 the nominal case only; the robust problem has the nominal case plus the
 disturbance cases, all sharing one set-point profile in absolute time.
 
@@ -11,9 +11,9 @@ point (r0, r0'); the minimum-effort problem also has the acceleration u = r0''
 at each node. In the robust problem the acceleration is the shared profile
 itself (no per-node copy: linking one would add a constraint that is only C0 in
 the node time, kinked at every control point). Each case's frame has its own
-ground at y = 0, so case c starts at height H0 - offset_c + height_error_c
-with speed V0 + speed_error_c and must reach the goal apex (H1 above the
-ground it ran on, V1).
+ground at y = 0, so case c starts where its kinds put it (CaseSpec.start_in_frame:
+height H0 - offset_c + height_error_c, speed V0 + speed_error_c for today's)
+and must reach the goal apex (H1 above the ground it ran on, V1).
 
 Compliant ground (model.Ground, model.compliant_stance): the case's stance
 carries the contact point's deflection d as a fifth collocated state, zero at
@@ -28,7 +28,8 @@ CaseSpec (cases.py). This module builds what every NLP has: the phases, the
 dynamics, guards, gait limits and apex conditions of each case.
 
 NLP parameters: PARAMS (start, goal, control span, given leg state), then
-CASE_PARAMS for each disturbance case. Problem owns both layouts.
+cases.nlp_params() (every registered kind's) for each disturbance case.
+Problem owns both layouts.
 """
 
 from __future__ import annotations
@@ -40,15 +41,13 @@ import casadi as ca
 import numpy as np
 
 from .. import model as mdl
-from ..cases import CaseSpec, case_layout, touchdown_twin
+from ..cases import NOMINAL, CaseSpec, case_layout, nlp_params, touchdown_twin
 from .spec import NlpConfig
 
 PHASES = ("descent", "stance", "ascent")
 BODY = ("x", "y", "vx", "vy")
 PARAMS = ("h0", "v0", "h1", "v1", "span", "r0_start", "dr0_start")
 N_FIXED_PARAMS = len(PARAMS)
-# Per disturbance case (cases.CaseSpec says which and their values).
-CASE_PARAMS = CaseSpec.NLP_PARAMS
 
 
 class NlpBuilder:
@@ -139,7 +138,7 @@ class CaseBlock:
     """The NLP's variables of one case (its three phases and leg angle)."""
 
     index: int
-    spec: dict  # CASE_PARAMS as SX (parameters; nominal: zeros)
+    spec: dict  # cases.nlp_params() as SX (parameters; nominal: its constant values)
     theta: ca.SX
     ground: mdl.Ground | None = None  # None = rigid; else SX stiffness, damping
     phases: dict = field(default_factory=dict)
@@ -261,11 +260,12 @@ def build_problem(config: NlpConfig) -> Problem:
     b = NlpBuilder()
     specs = config.cases
     n_cases = len(specs)
-    nc = len(CASE_PARAMS)
+    names = nlp_params()
+    nc = len(names)
     params = ca.SX.sym("p", N_FIXED_PARAMS + nc * (n_cases - 1))
     h0, v0, h1, v1, span, r0_start, dr0_start = (params[i] for i in range(N_FIXED_PARAMS))
-    case_params = [dict.fromkeys(CASE_PARAMS, ca.SX(0.0))] + [
-        {k: params[N_FIXED_PARAMS + nc * i + j] for j, k in enumerate(CASE_PARAMS)}
+    case_params = [dict(zip(names, map(ca.SX, NOMINAL.nlp_values())))] + [
+        {k: params[N_FIXED_PARAMS + nc * i + j] for j, k in enumerate(names)}
         for i in range(n_cases - 1)
     ]
     p = config.model
@@ -306,7 +306,7 @@ def build_problem(config: NlpConfig) -> Problem:
 def _case_variables(b: NlpBuilder, config: NlpConfig, c, spec, compliant, inp) -> CaseBlock:
     p = config.model
     theta = b.var(f"c{c}_theta", (1, 1), -1.2, 1.2)
-    ground = mdl.Ground(spec["ground_stiffness"], spec["ground_damping"]) if compliant else None
+    ground = CaseSpec.ground_in_frame(spec) if compliant else None
     case = CaseBlock(c, spec, theta, ground)
     start_time = ca.SX(0.0)
     body_lb = np.array([[-5.0], [0.0], [-1.0], [-10.0]])
