@@ -11,6 +11,7 @@ pytestmark = pytest.mark.ros  # needs ROS 2: pytest -m "not ros" runs the core a
 
 pytest.importorskip("trajectory_msgs")
 
+from aslip_planner_ros.core.config import PlannerConfig  # noqa: E402
 from aslip_planner_ros.core.model import Units  # noqa: E402
 from aslip_planner_ros.core.plan import Plan, SetpointProfile, TouchdownSchedule  # noqa: E402
 from aslip_planner_ros.core.simulate import simulate  # noqa: E402
@@ -33,7 +34,8 @@ def test_plan_survives_the_messages(fixture, request):
     for off in (-0.07, 0.0, 0.04):
         a, b = simulate(plan, off), simulate(back, off)
         assert a.reason == b.reason
-        tol = 1e-6 if plan.config["linking"] == "linear" else 1e-4
+        linking = PlannerConfig.from_dict(plan.config).linking
+        tol = 1e-6 if linking == "linear" else 1e-4
         assert b.apex_height_error == pytest.approx(a.apex_height_error, abs=tol)
 
 

@@ -4,15 +4,19 @@ step record, and the earlier names still accepted."""
 
 import json
 import math
+from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 import pytest
 
-from aslip_planner_ros.core import disturbances
+from aslip_planner_ros.core import disturbances, methods
 from aslip_planner_ros.core.cases import NOMINAL, CaseSpec
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.disturbances import DisturbanceKind, Param
 from aslip_planner_ros.core.methods import METHOD_NAMES, METHODS, method_of
+from aslip_planner_ros.core.methods.base import NLP_FIELD
+from aslip_planner_ros.core.methods.robust import ProfileInput, Robust, RobustOptions
 from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.options import config_from
 from aslip_planner_ros.core.plan import Plan
@@ -34,6 +38,86 @@ def test_each_method_is_one_object_the_config_resolves():
     assert not me.plan_method.has_fallback and not me.quick_warm_used
     with pytest.raises(ValueError, match="unknown method 'fast'"):
         PlannerConfig(method="fast").validate()
+
+
+def test_a_method_holds_its_own_options_in_the_config():
+    """The robust method's settings are its options (RobustOptions), held by
+    the config and answered by name; they shape only its own NLP's key, and a
+    config file written before (flat) reads the same."""
+    cfg = PlannerConfig(control_points=30, linking="cubic")
+    assert cfg.options == RobustOptions(control_points=30, linking="cubic")
+    assert cfg.options_for("robust") is cfg.options and cfg.control_points == 30
+    assert cfg.control_points_used == 30 and cfg.with_(control_points=0).control_points_used == 20
+    assert cfg.with_(control_points=0, linking="linear") == PlannerConfig()  # defaults: none held
+    assert PlannerConfig.from_dict(cfg.to_dict()) == cfg
+    flat = {k: v for k, v in cfg.to_dict().items() if k != "method_options"}
+    assert PlannerConfig.from_dict({**flat, "control_points": 30, "linking": "cubic"}) == cfg
+    me = PlannerConfig(method="min_effort")
+    assert me.with_(control_points=30).structure_key() == me.structure_key()  # not its option
+    assert cfg.structure_key() != PlannerConfig().structure_key()
+    with pytest.raises(TypeError, match="unknown setting 'control_point'"):
+        PlannerConfig(control_point=30)
+    with pytest.raises(ValueError, match="control_points"):
+        PlannerConfig(control_points=2).validate()
+
+
+@dataclass(frozen=True)
+class SmoothOptions(RobustOptions):
+    smoothness: float = field(default=1e-2, metadata=NLP_FIELD)  # cost weight
+
+
+class SmoothInput(ProfileInput):
+    def finish(self, b, config, nominal):
+        # The squared changes of the shared control values, as a cost.
+        b.cost += config.smoothness * ca.sumsqr(ca.diff(self.values))
+        return super().finish(b, config, nominal)
+
+
+class SmoothRobust(Robust):
+    """A method the package does not have, registered by this test alone: the
+    robust plan with a cost on how much its control values change."""
+
+    name = "robust_smooth"
+    options_type = SmoothOptions
+
+    def nlp_input(self, builder, config, span):
+        return SmoothInput(builder, config, span)
+
+
+def _roughness(plan) -> float:
+    t = np.linspace(0.0, plan.nominal.duration, 400)
+    return float(np.sum(np.diff(plan.setpoint.evaluate(t)[2]) ** 2))
+
+
+def test_a_method_registered_in_a_test_plans_through_the_solver_process_path():
+    """A module-sized subclass and register(): its options ride in the config
+    the node sends its solver process, which plans it by the job the node
+    runs (process.child.solve), and the node's messages carry it. Nothing of
+    the package changes. The plan is checked as every plan is: its cases in
+    the independent simulation."""
+    from aslip_planner_ros.core.model import Units
+    from aslip_planner_ros.node import convert
+    from aslip_planner_ros.process import child
+
+    plain = plan_step(PlannerConfig(), START, GOAL)
+    with methods.registered(SmoothRobust()):
+        cfg = PlannerConfig(method="robust_smooth", smoothness=0.05)
+        assert cfg.options == SmoothOptions(smoothness=0.05) and cfg.smoothness == 0.05
+        assert cfg.with_(smoothness=0.1).structure_key() != cfg.structure_key()
+        job = child.solve(child._ChildState(), cfg.to_dict(), START, GOAL, fallback="min_effort")
+        assert not job.failed, (job.code, job.reason)
+        plan = Plan.from_dict(job.plan)
+        assert plan.method == "robust_smooth" and plan.robust and not plan.fallback
+        for d in (-0.1, -0.05, 0.0, 0.05, 0.1):  # its cases, met
+            r = simulate(plan, d)
+            assert r.success and max(abs(r.apex_height_error), abs(r.apex_speed_error)) < 1e-3
+        assert _roughness(plan) < _roughness(plain)  # its cost took effect
+        msg = convert.setpoint_message(plan, Units(), 0)
+        assert len(msg.points) > 10 and msg.joint_names
+        with pytest.raises(ValueError, match="name of its own"):
+            methods.register(SmoothRobust())
+    with pytest.raises(ValueError, match="unknown method 'robust_smooth'"):
+        PlannerConfig(method="robust_smooth").validate()
 
 
 def test_a_planner_owns_its_solvers_bounded_and_apart_from_the_shared_ones():

@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields
 from .cases import CASE_SETS, CaseSetOptions, case_set, dedupe, parse_case
 from .config import COLLOCATION_SCHEMES, PlannerConfig
 from .gait import GaitLimits
-from .methods import METHOD_NAMES
+from .methods import METHOD_NAMES, METHODS
 from .model import ModelParams
 from .setpoint import LINKING_METHODS
 
@@ -27,9 +27,10 @@ class Option:
     """One named setting.
 
     target: where config_from puts it, "<part>.<field>" with part config
-        (PlannerConfig), model (ModelParams), cases (CaseSetOptions) or limits
-        (GaitLimits); "case_set" names the case set the cases come from,
-        "extra_cases" lists cases added to it (cases.parse_case).
+        (PlannerConfig, whose methods' options count as its fields), model
+        (ModelParams), cases (CaseSetOptions) or limits (GaitLimits);
+        "case_set" names the case set the cases come from, "extra_cases"
+        lists cases added to it (cases.parse_case).
     default: its value when not given (the core's own default); a tuple is
         a list of numbers of its elements' type (of size elements when size).
     bounds: (low, high) of a number; choices: the values a string may take.
@@ -307,9 +308,14 @@ def _check_targets() -> None:
         "cases": CaseSetOptions,
         "limits": GaitLimits,
     }
+    # A config takes its methods' options by name (PlannerConfig.__init__).
+    method_fields = {n for m in METHODS.values() for n in m.options_type.field_names()}
     for opt in OPTIONS:
         part, _, name = opt.target.partition(".")
-        if part not in _WHOLE and name not in {f.name for f in fields(known[part])}:
+        names = {f.name for f in fields(known[part])} if part in known else set()
+        if part == "config":
+            names |= method_fields
+        if part not in _WHOLE and name not in names:
             raise AssertionError(f"option {opt.name}: no field {opt.target}")
 
 

@@ -52,7 +52,8 @@ from ..core.clock.answer_policy import (
     interim_tolerance,
 )
 from ..core.clock.prediction import Prediction, next_apex, runs_off_start
-from ..core.config import FALLBACKS, METHODS
+from ..core.config import FALLBACKS
+from ..core.methods import method_names
 from ..core.plan import Plan
 from ..core.requests import ErrorCode, PlanningError, check_apex, check_leg
 from ..core.solve.library import check_path
@@ -878,8 +879,8 @@ class PlannerNode(LifecycleNode):
         """The node's settings with the request's method and fallback, if given."""
         settings = self._settings or planner_settings(self)
         if request.method:
-            if request.method not in METHODS:
-                raise ValueError(f"method must be one of {METHODS}, got {request.method!r}")
+            if request.method not in method_names():  # registered ones too
+                raise ValueError(f"method must be one of {method_names()}, got {request.method!r}")
             settings = replace(settings, config=replace(settings.config, method=request.method))
         if request.fallback:
             if request.fallback not in FALLBACKS:

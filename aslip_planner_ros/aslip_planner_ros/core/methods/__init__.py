@@ -1,19 +1,26 @@
 """Plan methods (the method seam): each says what it adds to the NLP (its
 input transcription), how a cold solve is seeded and run, its IPOPT options,
+its own settings (options_type, held by the config), the stand-ins it offers
 and how its plan is read out (base.PlanMethod). A new method is a module
-here and an entry in METHODS; nothing outside this folder names a method."""
+here and an entry in _BUILT_IN, or a register() call from outside the
+package (a test, a user's module); nothing outside this folder names one."""
 
 from __future__ import annotations
 
-from .base import PlanMethod
+from contextlib import contextmanager
+
+from .base import MethodOptions, PlanMethod
 from .min_effort import MinEffort
 from .robust import Robust
 
-METHODS = {m.name: m for m in (Robust(), MinEffort())}
-METHOD_NAMES = tuple(METHODS)  # robust first: the default
+_BUILT_IN = (Robust(), MinEffort())
+METHODS = {m.name: m for m in _BUILT_IN}  # name -> PlanMethod, every registered one
+METHOD_NAMES = tuple(METHODS)  # the package's own, robust first: the default
 # The fallbacks a request may name ("none": no stand-in), every method's in
 # the order it offers them.
 FALLBACK_NAMES = ("none",) + tuple(dict.fromkeys(f for m in METHODS.values() for f in m.fallbacks))
+
+__all__ = ["METHODS", "METHOD_NAMES", "FALLBACK_NAMES", "MethodOptions", "PlanMethod"]
 
 
 def method_of(name: str) -> PlanMethod:
@@ -21,4 +28,37 @@ def method_of(name: str) -> PlanMethod:
     try:
         return METHODS[name]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown method {name!r}; use one of {METHOD_NAMES}") from None
+        raise ValueError(f"unknown method {name!r}; use one of {method_names()}") from None
+
+
+def method_names() -> tuple:
+    """Every registered method's name, the package's first."""
+    return tuple(METHODS)
+
+
+def register(method: PlanMethod) -> PlanMethod:
+    """Add a method; ValueError where its name is taken, or where it offers
+    a stand-in that is neither a method nor "library"."""
+    if not method.name or method.name in METHODS:
+        raise ValueError(f"a plan method needs a name of its own, got {method.name!r}")
+    unknown = [f for f in method.fallbacks if f != "library" and f not in METHODS]
+    if unknown:
+        raise ValueError(f"method {method.name!r} offers unknown stand-ins {unknown}")
+    METHODS[method.name] = method
+    return method
+
+
+def unregister(name: str) -> None:
+    if name in METHOD_NAMES:
+        raise ValueError(f"{name!r} is one of the package's methods")
+    del METHODS[name]
+
+
+@contextmanager
+def registered(method: PlanMethod):
+    """The method registered for the block, removed after it (tests)."""
+    register(method)
+    try:
+        yield method
+    finally:
+        unregister(method.name)

@@ -4,6 +4,41 @@ of this folder, listed in methods.METHODS."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
+
+# Field roles of a config's and a method's options, read by
+# PlannerConfig.structure_key/solver_key: an "nlp" field changes the NLP that
+# is built, a "solver" field only the IPOPT options; "value" names the
+# derived value (a config attribute) the key holds in place of the field's.
+NLP_FIELD = {"key": "nlp"}
+SOLVER_FIELD = {"key": "solver"}
+
+
+def nlp_field_valued(derived: str) -> dict:
+    return {"key": "nlp", "value": derived}
+
+
+@dataclass(frozen=True)
+class MethodOptions:
+    """A plan method's own settings (PlanMethod.options_type), held by the
+    config (PlannerConfig.options_for). This base has none."""
+
+    def validate(self, config) -> None:
+        """ValueError for a value the method cannot plan with."""
+
+    @classmethod
+    def field_names(cls) -> tuple:
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_dict(cls, d: dict):
+        """Its options from a file's record; names it does not know (a
+        newer version's) are left out."""
+        known = cls.field_names()
+        return cls(
+            **{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items() if k in known}
+        )
+
 
 class PlanMethod:
     """One way to plan a step.
@@ -18,12 +53,19 @@ class PlanMethod:
         stored plan); none: a request's fallback is not used.
     quick_warm: a warm start may begin with the capped L-BFGS attempt
         (PlannerConfig.quasi_newton_warm_iter).
+    options_type: the dataclass of the method's own settings (MethodOptions);
+        the config holds one per method (PlannerConfig.options_for) and
+        answers their fields by name too (config.control_points).
+    derived: names of this method's functions f(config) that a config with
+        this method answers as attributes (config.control_points_used).
     """
 
     name = ""
     plans_disturbances = False
     fallbacks: tuple = ()
     quick_warm = False
+    options_type = MethodOptions
+    derived: tuple = ()
 
     @property
     def has_fallback(self) -> bool:
@@ -33,6 +75,11 @@ class PlanMethod:
     def cases(self, config) -> tuple:
         """The CaseSpecs this method plans for, nominal first."""
         raise NotImplementedError
+
+    def case_goal_tolerance(self, config) -> float:
+        """How closely a disturbance case of its own touchdown must meet the
+        goal apex in the NLP (0: exactly)."""
+        return 0.0
 
     def nlp_input(self, builder, config, span):
         """The method's input transcription (a problem.NlpInput) for one NLP:

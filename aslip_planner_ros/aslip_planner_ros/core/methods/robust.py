@@ -5,6 +5,9 @@ problem, every case seeded by the nominal step's minimum-effort solution."""
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, field
+
 import casadi as ca
 import numpy as np
 
@@ -13,10 +16,10 @@ from ..model import FREE_LEG
 from ..nlp import ipopt
 from ..nlp.problem import PHASES, NlpInput, sag, stop_in_range
 from ..nlp.readout import nominal_accel, published_profile
-from ..plan import TouchdownSchedule
+from ..plan import TOUCHDOWN_INTERPOLATION, TouchdownSchedule
 from ..requests import ErrorCode, failure_code
-from ..setpoint import TruncatedPowerBasis, interpolant
-from .base import PlanMethod
+from ..setpoint import LINKING_METHODS, TruncatedPowerBasis, interpolant
+from .base import NLP_FIELD, SOLVER_FIELD, MethodOptions, PlanMethod, nlp_field_valued
 from .min_effort import effort, solve_min_effort
 
 # Cold solves tried in order until one converges, by config.robust_seed:
@@ -47,6 +50,128 @@ COLD_ATTEMPTS = {
 }
 
 
+# The automatic number of shared control points (control_points 0): per case
+# of the robust problem, and at least. Each height case adds two goal
+# conditions (apex height and speed) but one free variable of its own (its
+# touchdown angle), so a fixed count leaves larger case sets ever less
+# freedom. 4 per case is the 20 of the 5 default cases. 12 wide pairs
+# (seed 29), cold: 9 cases with 20 solved 7 (median 19.9 s), with 36 solved
+# 11 (median 0.72 s); 13 cases with 20 solved 3 of the 4 sweep pairs (20 s
+# median), with 52 all 4 (at most 1.0 s) and all 12 wide ones.
+CONTROL_POINTS_PER_CASE = 4
+MIN_CONTROL_POINTS = 20
+
+# The automatic goal tolerance of the disturbance cases (case_goal_tolerance
+# AUTOMATIC): exact up to EXACT_GOAL_CASES cases of their own touchdown (the
+# paper; the 5 default cases), CASE_GOAL_TOLERANCE [l0, sqrt(g l0)] beyond.
+# Why: the cases are nearly redundant, and ever more so as they grow, so
+# their exact goal conditions make a nearly rank-deficient Jacobian: from a
+# seed within 5e-5 of every condition (the 5-case plan, the added cases
+# simulated under it), the minimum-norm Newton step was 0.6-4 and IPOPT
+# took 7-190 iterations. 16 wide pairs (seed 29), 9 cases: exactly, all
+# solved, median 0.61 s, max 30.6 s; within 1e-4, median 0.72 s, max 1.6 s;
+# within 3e-4, median 0.53 s, max 0.95 s. 13 cases within 3e-4: all 16, at
+# most 2.9 s with the simulation; 40 pairs of seed 47: 9 and 13 cases all, at
+# most 1.2 s and 4.1 s. Simulated apex errors (11 offsets): at most the band
+# plus 1e-5.
+AUTOMATIC = -1.0
+EXACT_GOAL_CASES = 5
+CASE_GOAL_TOLERANCE = 3e-4
+# Seeds of a robust cold solve: every case from the nominal step's
+# minimum-effort solution, or each case from its own.
+ROBUST_SEEDS = ("nominal", "cases")
+HESSIANS = ("lbfgs", "exact")
+
+
+@dataclass(frozen=True)
+class RobustOptions(MethodOptions):
+    """The robust method's own settings (PlannerConfig.options_for("robust");
+    a config also answers them by name: config.control_points).
+
+    linking: how the shared control points are interpolated (setpoint.
+        LINKING_METHODS): linear (the paper) or cubic.
+    control_points: shared control points of the robust input, evenly spaced
+        from the apex over span_margin times the longest case of the seed;
+        0 (the default): CONTROL_POINTS_PER_CASE per case (of its own
+        touchdown), at least MIN_CONTROL_POINTS (control_points_used).
+    span_margin: the control span of the first cold attempt, times the
+        longest case of the seed.
+    case_goal_tolerance: how closely each disturbance case of its own
+        touchdown must meet the goal apex, in height [l0] and speed
+        [sqrt(g l0)] alike (the nominal case meets it exactly); 0 = exactly
+        (the paper), AUTOMATIC (-1, the default): exactly up to
+        EXACT_GOAL_CASES such cases, CASE_GOAL_TOLERANCE beyond
+        (case_goal_tolerance_used).
+    robust_effort_weight: weight of the nominal case's effort in the robust
+        problem (the paper uses none: a pure constraint-satisfaction problem).
+    control_regularization: weight of the sum of squared shared control values
+        in the robust problem (keeps IPOPT's KKT matrix regular).
+    limit_samples: the set point's length limits are imposed at this many
+        evenly spaced times per control interval over the whole profile,
+        with a margin that makes them hold between the samples too.
+    robust_seed: how a cold solve is seeded (ROBUST_SEEDS): "nominal"
+        (every case starts as the nominal step's minimum-effort solution, the
+        control span from its duration) or "cases" (each case from its own
+        minimum-effort step, the span from the longest). On 40 wide pairs of a
+        sample not tuned on, "nominal" solved 39 and "cases" 38, at a median
+        IPOPT solve of 0.16 s against 0.35 s and a largest of 1.5 s against
+        5.4 s: the cases' own steps each follow an input of their own, which
+        the shared profile must then undo. A cold solve that does not converge
+        is tried again with "cases" (Robust.solve_cold).
+    cold_hessian: Hessian of IPOPT in a cold solve, "lbfgs" (limited memory)
+        or "exact". On the wide sample L-BFGS solved the same pairs with the
+        same accuracy, its 95th percentile a third of the exact Hessian's
+        (the robust problem has no cost, so the exact Lagrangian Hessian is
+        constraint curvature alone, indefinite and costly to factor).
+    touchdown_interpolation: how the touchdown schedule goes between the
+        cases' touchdowns (plan.TOUCHDOWN_INTERPOLATION). Cases are few (5 by
+        default), and what the schedule does between them sets the apex
+        errors at the disturbances between the optimised ones. Largest error
+        over 41 offsets in +-0.1, 4 pairs: "spline" (not-a-knot cubic)
+        1.5e-4, 1.4e-5, 1.0e-5, 4.1e-5; "pchip" (before 0.11) 1.24e-3,
+        5.1e-5, 8.0e-5, 4.2e-5; "linear" 1.9e-3, 7.6e-4, 9.4e-4, 1.5e-4.
+    """
+
+    linking: str = field(default="linear", metadata=NLP_FIELD)
+    control_points: int = field(default=0, metadata=nlp_field_valued("control_points_used"))
+    span_margin: float = 1.25
+    case_goal_tolerance: float = field(
+        default=AUTOMATIC, metadata=nlp_field_valued("case_goal_tolerance_used")
+    )
+    robust_effort_weight: float = field(default=0.0, metadata=NLP_FIELD)
+    control_regularization: float = field(default=0.0, metadata=NLP_FIELD)
+    limit_samples: int = field(default=6, metadata=NLP_FIELD)
+    robust_seed: str = "nominal"
+    cold_hessian: str = field(default="lbfgs", metadata=SOLVER_FIELD)
+    touchdown_interpolation: str = "spline"
+
+    def validate(self, config) -> None:
+        if self.linking not in LINKING_METHODS:
+            raise ValueError(f"unknown linking {self.linking!r}; use one of {LINKING_METHODS}")
+        if not (self.control_points == 0 or 3 <= self.control_points <= 200):
+            raise ValueError(
+                f"control_points must be 0 (automatic) or in [3, 200], got {self.control_points}"
+            )
+        tol = self.case_goal_tolerance
+        if not (tol == AUTOMATIC or (math.isfinite(tol) and 0.0 <= tol <= 0.01)):
+            raise ValueError(
+                f"case_goal_tolerance must be -1 (automatic) or in [0, 0.01], got {tol}"
+            )
+        if not (math.isfinite(self.span_margin) and 1.0 <= self.span_margin <= 3.0):
+            raise ValueError(f"span_margin must be in [1, 3], got {self.span_margin}")
+        if not 1 <= self.limit_samples <= 50:
+            raise ValueError(f"limit_samples must be in [1, 50], got {self.limit_samples}")
+        if self.touchdown_interpolation not in TOUCHDOWN_INTERPOLATION:
+            raise ValueError(
+                f"touchdown_interpolation must be one of {TOUCHDOWN_INTERPOLATION}, "
+                f"got {self.touchdown_interpolation!r}"
+            )
+        if self.robust_seed not in ROBUST_SEEDS:
+            raise ValueError(f"robust_seed must be one of {ROBUST_SEEDS}, got {self.robust_seed!r}")
+        if self.cold_hessian not in HESSIANS:
+            raise ValueError(f"cold_hessian must be one of {HESSIANS}, got {self.cold_hessian!r}")
+
+
 class Robust(PlanMethod):
     name = "robust"
     plans_disturbances = True
@@ -54,9 +179,44 @@ class Robust(PlanMethod):
     # The robust problem has no cost, so its multipliers, and with them the
     # Lagrangian Hessian, are near zero at a solution: an L-BFGS attempt first.
     quick_warm = True
+    options_type = RobustOptions
+    derived = ("control_points_used", "case_goal_tolerance_used", "cold_hessian_used")
 
     def cases(self, config) -> tuple:
         return (NOMINAL, *dedupe(config.disturbances))
+
+    @staticmethod
+    def control_points_used(config) -> int:
+        """The shared control points: control_points, or where it is 0,
+        CONTROL_POINTS_PER_CASE per case of its own touchdown, at least
+        MIN_CONTROL_POINTS. A case that touches down with an earlier one
+        shares that one's leg angle and meets its goal within a slack, so it
+        adds no hard goal condition; and the staged seed of such a set
+        (staged_seed) solves its own-touchdown cases alone with the same
+        count."""
+        if config.control_points:
+            return config.control_points
+        return max(MIN_CONTROL_POINTS, CONTROL_POINTS_PER_CASE * config.own_touchdown_cases)
+
+    @staticmethod
+    def case_goal_tolerance_used(config) -> float:
+        """How closely the disturbance cases of their own touchdown meet the
+        goal apex: case_goal_tolerance, or where it is AUTOMATIC, 0 up to
+        EXACT_GOAL_CASES of them and CASE_GOAL_TOLERANCE beyond. (A case that
+        touches down with an earlier one meets its goal within a slack.)"""
+        if config.case_goal_tolerance != AUTOMATIC:
+            return config.case_goal_tolerance
+        return 0.0 if config.own_touchdown_cases <= EXACT_GOAL_CASES else CASE_GOAL_TOLERANCE
+
+    def case_goal_tolerance(self, config) -> float:
+        return self.case_goal_tolerance_used(config)
+
+    @staticmethod
+    def cold_hessian_used(config) -> str:
+        """The Hessian of a cold solve: cold_hessian, except "exact" where
+        cases share a touchdown: L-BFGS then ran out of iterations on the
+        wide sample."""
+        return "exact" if config.shares_touchdowns else config.cold_hessian
 
     def nlp_input(self, builder, config, span):
         return ProfileInput(builder, config, span)

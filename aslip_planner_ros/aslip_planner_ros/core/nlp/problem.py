@@ -282,7 +282,7 @@ def build_problem(config: NlpConfig) -> Problem:
         _guards_and_paths(b, p, case)
         _gait_limits(b, config, case)
         twin = cases[touchdown_twin(specs, case.index)]
-        tol = config.case_goal_tolerance_used if case.index else 0.0
+        tol = config.plan_method.case_goal_tolerance(config) if case.index else 0.0
         _case_apexes(b, case, twin, (h0, v0, h1, v1), tol)
         inp.constrain_case(b, case)
 
@@ -422,7 +422,7 @@ def _apex_leg_cost(config: NlpConfig, nominal: CaseBlock):
 
 def _case_apexes(b: NlpBuilder, case: CaseBlock, twin: CaseBlock, apexes, tol=0.0) -> None:
     """Start and goal apex of a case in its own frame, the goal within tol
-    (PlannerConfig.case_goal_tolerance_used); a case that touches down with
+    (PlanMethod.case_goal_tolerance); a case that touches down with
     an earlier one (its twin) has its leg angle and a goal slack."""
     h0, v0, h1, v1 = apexes
     sp = case.spec
@@ -440,7 +440,7 @@ def _apex_conditions(
     b: NlpBuilder, case: CaseBlock, y_start, v_start, y_goal, v_goal, slack=None, tol=0.0
 ):
     """Start apex exactly; goal apex exactly (within +-tol in height and
-    speed where tol > 0: PlannerConfig.case_goal_tolerance), or within
+    speed where tol > 0: the robust method's case_goal_tolerance), or within
     +-slack in height and speed. Why a slack: a case that touches down with
     an earlier one (equal drop: a soft-ground or a start-speed-error case)
     meets the same input at the same time with the same leg angle, its stance

@@ -26,6 +26,9 @@ class NlpMethod(Protocol):
     def ipopt_options(self, config: NlpConfig, mode: str) -> dict:
         """Its IPOPT options beyond the shared ones."""
 
+    def case_goal_tolerance(self, config: NlpConfig) -> float:
+        """How closely a disturbance case of its own touchdown meets the goal."""
+
     def read_input(self, config: NlpConfig, raw, cases: list, trajectories: list, start):
         """(SetpointProfile, TouchdownSchedule) of a converged solution."""
 
@@ -56,9 +59,6 @@ class NlpConfig(Protocol):
     @property
     def cases(self) -> tuple:  # the CaseSpecs planned, nominal first
         ...
-
-    @property
-    def case_goal_tolerance_used(self) -> float: ...
 
     def validate(self) -> None: ...
 
