@@ -1,7 +1,7 @@
 """How far past its time budget the solver process answers a budgeted call.
 
 The planner node answers every budgeted call itself within the budget +
-planner_node.ANSWER_MARGIN_S, whatever the solver process does; this measures
+node.planner.answers.ANSWER_MARGIN_S, whatever the solver process does; this measures
 what that margin has to cover when the process works normally: IPOPT stops at
 its first iteration past the deadline (a robust iteration can take tens of
 ms), then the read-out (or the fallback) and the trip through the pipe.
@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.requests import StepRequest
 from aslip_planner_ros.process.protocol import SOLVE
 from aslip_planner_ros.process.supervisor import SolverWorker
 from aslip_planner_ros.world.samples import wide_pairs
@@ -50,8 +51,8 @@ def main():
             for budget in ns.budgets:
                 over, codes = [], {}
                 for start, goal in pairs:
-                    job = dict(config=cfg, start=start, goal=goal, budget_s=budget)
-                    job.update(fallback=fallback, leg=LEG)
+                    request = StepRequest(start, goal, LEG, budget)
+                    job = dict(config=cfg, request=request, fallback=fallback)
                     t = time.perf_counter()
                     out = worker.submit(SOLVE, job).result(timeout=600)
                     over.append(time.perf_counter() - t - budget)

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The package's import graph, checked: no circle between its modules, each
 folder importing only from the folders before it (docs/development.md,
-"Package layout"), and no ROS in core/.
+"Package layout"), no ROS in core/, and no module of the nodes (node/) over
+NODE_MODULE_LINES lines.
 
 Every import counts: at module level, inside functions, and under
 TYPE_CHECKING (a circle that only a TYPE_CHECKING guard breaks at run time
@@ -10,6 +11,7 @@ anywhere:
 
     python scripts/import_graph.py            # the folders' table; exit 1 on a break
     python scripts/import_graph.py --modules  # every module's imports of the package
+    python scripts/import_graph.py --sizes    # every module's lines, by folder
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ ROS_NAMES = (
     "aslip_planner_interfaces",
 )
 ROS_SUFFIXES = ("_msgs", "_srvs", "_interfaces")
+# The nodes only convert and call the core: each part a module of its own.
+NODE_MODULE_LINES = 300
 
 
 @dataclass
@@ -144,9 +148,21 @@ def ros_in_core(graph: Graph) -> list[str]:
     ]
 
 
+def lines_of(graph: Graph, module: str) -> int:
+    return len(graph.modules[module].read_text().splitlines())
+
+
+def long_node_modules(graph: Graph) -> list[str]:
+    return [
+        f"{m} has {n} lines (node/ modules: at most {NODE_MODULE_LINES})"
+        for m in sorted(graph.modules)
+        if layer_of(m) == LAYERS.index("node") and (n := lines_of(graph, m)) > NODE_MODULE_LINES
+    ]
+
+
 def problems(graph: Graph) -> list[str]:
     found = ["a circle among " + ", ".join(c) for c in circles(graph)]
-    return found + upward_imports(graph) + ros_in_core(graph)
+    return found + upward_imports(graph) + ros_in_core(graph) + long_node_modules(graph)
 
 
 def folder_table(graph: Graph) -> str:
@@ -166,6 +182,7 @@ def folder_table(graph: Graph) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--modules", action="store_true", help="list every module's imports")
+    parser.add_argument("--sizes", action="store_true", help="list every module's lines")
     args = parser.parse_args(argv)
     graph = read_graph()
     n_edges = sum(len({d for d, _ in t}) for t in graph.edges.values())
@@ -173,11 +190,15 @@ def main(argv=None) -> int:
     if args.modules:
         for src in sorted(graph.edges):
             print(f"{src}: " + ", ".join(sorted({d for d, _ in graph.edges[src]})))
+    if args.sizes:
+        for m in sorted(graph.modules):
+            print(f"{lines_of(graph, m):6d}  {m}")
     print(folder_table(graph))
     found = problems(graph)
     for text in found:
         print("BROKEN:", text)
-    print("no circle, no upward import, no ROS in core/" if not found else f"{len(found)} broken")
+    ok = "no circle, no upward import, no ROS in core/, no node/ module over 300 lines"
+    print(ok if not found else f"{len(found)} broken")
     return 1 if found else 0
 
 

@@ -13,6 +13,7 @@ from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.nlp.corrector import NewtonCorrector
 from aslip_planner_ros.core.nlp.ipopt import Deadline
+from aslip_planner_ros.core.requests import StepRequest
 from aslip_planner_ros.core.simulate import default_offsets, largest_apex_error, simulate_many
 from aslip_planner_ros.core.solve.library import GaitLibrary
 from aslip_planner_ros.core.solve.planner import Planner
@@ -307,9 +308,10 @@ def test_a_continuation_is_tried_only_within_its_substeps_and_on_nlps_without_co
     kept = SimpleNamespace(kept=lambda c: [entry], is_near=lambda e, s, g: False)
     too_far = (1.1, 1.0 + (CONTINUATION_SUBSTEPS + 0.5) * CONTINUATION_STEP[1])
     # Nothing is solved on the way to None (x None would fail a correction).
-    assert _continued(cfg, too_far, (1.1, 1.0), kept, Deadline()) is None
-    assert _continued(cfg.with_(method="min_effort"), key[:2], key[2:], kept, Deadline()) is None
-    assert _continued(cfg, key[:2], key[2:], SimpleNamespace(), Deadline()) is None
+    at_key = StepRequest(key[:2], key[2:])
+    assert _continued(cfg, StepRequest(too_far, (1.1, 1.0)), kept, Deadline()) is None
+    assert _continued(cfg.with_(method="min_effort"), at_key, kept, Deadline()) is None
+    assert _continued(cfg, at_key, SimpleNamespace(), Deadline()) is None
     recent = RecentSolutions()
     problem = SimpleNamespace(config=cfg, param=lambda params, name: 1.0)
     for k in range(KEPT_PER_LAYOUT + 2):  # bounded, latest first

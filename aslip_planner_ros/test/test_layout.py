@@ -1,5 +1,6 @@
 """The package's layout holds: no import circle, no folder importing from one
-after it, no ROS in core/ (scripts/import_graph.py), and the NLP's declared
+after it, no ROS in core/, no node/ module over 300 lines
+(scripts/import_graph.py), and the NLP's declared
 needs (core/nlp/spec.py) met by the config and by every plan method."""
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def test_the_package_has_no_circle_no_upward_import_and_no_ros_in_core(import_gr
     assert "aslip_planner_ros.core.nlp.problem" in graph.modules
     assert any(
         d.startswith("aslip_planner_ros.core")
-        for d, _ in graph.edges["aslip_planner_ros.node.planner_node"]
+        for d, _ in graph.edges["aslip_planner_ros.node.planner.serving"]
     )
     assert import_graph.problems(graph) == []
 
@@ -56,6 +57,9 @@ def test_the_checker_finds_each_kind_of_break(import_graph, tmp_path):
     assert any("core.c" in t and "imports aslip_planner_ros.node" in t for t in found), found
     assert any("core.a" in t and "imports rclpy" in t for t in found), found
     assert len(found) == 3, found
+    (pkg / "node/n.py").write_text("from ..core import a\n" + "x = 1\n" * 300)
+    found = import_graph.problems(import_graph.read_graph(pkg))
+    assert any("node.n has 301 lines" in t for t in found), found
 
 
 def _declared(protocol) -> set[str]:

@@ -20,6 +20,7 @@ from aslip_planner_ros.core.methods.robust import ProfileInput, Robust, RobustOp
 from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.options import config_from
 from aslip_planner_ros.core.plan import Plan
+from aslip_planner_ros.core.requests import StepRequest
 from aslip_planner_ros.core.simulate import simulate, simulate_case
 from aslip_planner_ros.core.solve.planner import Planner
 from aslip_planner_ros.core.solve.solver import plan_step
@@ -104,7 +105,8 @@ def test_a_method_registered_in_a_test_plans_through_the_solver_process_path():
         cfg = PlannerConfig(method="robust_smooth", smoothness=0.05)
         assert cfg.options == SmoothOptions(smoothness=0.05) and cfg.smoothness == 0.05
         assert cfg.with_(smoothness=0.1).structure_key() != cfg.structure_key()
-        job = child.solve(child._ChildState(), cfg.to_dict(), START, GOAL, fallback="min_effort")
+        request = StepRequest(START, GOAL, budget_s=30.0)
+        job = child.solve(child._ChildState(), cfg.to_dict(), request, fallback="min_effort")
         assert not job.failed, (job.code, job.reason)
         plan = Plan.from_dict(job.plan)
         assert plan.method == "robust_smooth" and plan.robust and not plan.fallback

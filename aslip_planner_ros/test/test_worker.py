@@ -15,13 +15,17 @@ import pytest
 
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.plan import Plan
-from aslip_planner_ros.core.requests import ErrorCode
+from aslip_planner_ros.core.requests import ErrorCode, StepRequest
 from aslip_planner_ros.core.simulate import simulate
 from aslip_planner_ros.process.pair import RESERVE_NICE, SolverPair
 from aslip_planner_ros.process.protocol import SOLVE, JobResult, SolveProgress
 from aslip_planner_ros.process.supervisor import SILENT_S, SolverWorker, WorkerDied
 
-STEADY = {"start": (1.1, 1.0), "goal": (1.1, 1.0)}
+STEADY = {"request": StepRequest((1.1, 1.0), (1.1, 1.0))}
+
+
+def _job(config, start, goal) -> dict:
+    return {"config": config, "request": StepRequest(start, goal)}
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +66,8 @@ def test_an_urgent_job_runs_inside_the_job_before_it_and_a_canceled_one_never_ru
     before it. Every plan must be a plan: simulated, it reaches its goal
     apex within 1e-3."""
     worker, config, _ = warm_worker
-    running = worker.submit(SOLVE, {"config": config, "start": (1.0, 1.2), "goal": (1.1, 1.6)})
-    waiting = worker.submit(SOLVE, {"config": config, "start": (1.0, 1.2), "goal": (1.1, 1.5)})
+    running = worker.submit(SOLVE, _job(config, (1.0, 1.2), (1.1, 1.6)))
+    waiting = worker.submit(SOLVE, _job(config, (1.0, 1.2), (1.1, 1.5)))
     worker.cancel(waiting)
     urgent = worker.submit(SOLVE, {"config": config, **STEADY}, urgent=True)
     first, _ = concurrent.futures.wait([running, urgent], 120, concurrent.futures.FIRST_COMPLETED)
@@ -84,8 +88,9 @@ def test_a_promoted_job_runs_before_those_sent_before_it(warm_worker):
     answered before the job running when it was promoted and the one queued
     before it, each of which still ends with its plan."""
     worker, config, _ = warm_worker
-    pairs = [((1.0, 1.2), (1.1, 1.6)), ((1.0, 1.2), (1.1, 1.5)), (STEADY["start"], STEADY["goal"])]
-    jobs = [worker.submit(SOLVE, {"config": config, "start": s, "goal": g}) for s, g in pairs]
+    steady = STEADY["request"]
+    pairs = [((1.0, 1.2), (1.1, 1.6)), ((1.0, 1.2), (1.1, 1.5)), (steady.start, steady.goal)]
+    jobs = [worker.submit(SOLVE, _job(config, s, g)) for s, g in pairs]
     worker.promote(jobs[2])
     first, _ = concurrent.futures.wait(jobs, 120, concurrent.futures.FIRST_COMPLETED)
     assert first == {jobs[2]}

@@ -19,8 +19,10 @@ problem's case 0.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from types import MappingProxyType
 
 from . import disturbances as kinds
 from .model import Ground, ModelParams
@@ -102,11 +104,11 @@ class CaseSpec:
 
     def values(self) -> dict:
         """Every registered parameter's value (the kinds' hooks take this)."""
-        return {**kinds.defaults(), **dict(self._given)}
+        return dict(_derived(self._given, kinds.version()).values)
 
     def nlp_values(self) -> list:
         """The values of nlp_params() in the NLP (a rigid ground's stiffness as 0)."""
-        return kinds.nlp_values(self.values())
+        return list(_derived(self._given, kinds.version()).nlp_values)
 
     @staticmethod
     def start_in_frame(values, h0, v0) -> tuple:
@@ -117,7 +119,8 @@ class CaseSpec:
 
     def start(self, start) -> tuple:
         """The true start apex of this case in its own frame (start_in_frame)."""
-        return self.start_in_frame(self.values(), float(start[0]), float(start[1]))
+        values = _derived(self._given, kinds.version()).values
+        return self.start_in_frame(values, float(start[0]), float(start[1]))
 
     @staticmethod
     def ground_in_frame(values) -> Ground:
@@ -127,7 +130,7 @@ class CaseSpec:
 
     @property
     def ground(self) -> Ground:
-        return self.ground_in_frame(self.values())
+        return _derived(self._given, kinds.version()).ground
 
     @property
     def ground_height(self) -> float:
@@ -148,7 +151,7 @@ class CaseSpec:
     def touchdown_key(self) -> tuple:
         """What sets when and at which angle the case touches down: its drop
         and whatever else a kind says the flight depends on."""
-        return (self.drop, *kinds.flight_key(self.values()))
+        return _derived(self._given, kinds.version()).touchdown_key
 
     def seed_case(self, model: ModelParams, case: dict) -> dict:
         """A rigid-ground seed of a case (per-phase arrays) made fit for this
@@ -191,6 +194,29 @@ class CaseSpec:
 
 def _from_given(given) -> CaseSpec:
     return CaseSpec(**dict(given))
+
+
+@dataclass(frozen=True)
+class _Derived:
+    """What a case's values give through the kinds' hooks, computed once per
+    case and table (the structure keys ask for it at every solver lookup)."""
+
+    values: MappingProxyType
+    nlp_values: tuple
+    ground: Ground
+    touchdown_key: tuple
+
+
+@functools.lru_cache(maxsize=4096)
+def _derived(given: tuple, version: int) -> _Derived:
+    values = MappingProxyType({**kinds.defaults(), **dict(given)})
+    drop = kinds.start_in_frame(values, 0.0, 0.0)[0]
+    return _Derived(
+        values,
+        tuple(kinds.nlp_values(values)),
+        kinds.ground_of(values),
+        (drop, *kinds.flight_key(values)),
+    )
 
 
 NOMINAL = CaseSpec()
@@ -280,6 +306,11 @@ def case_layout(cases) -> tuple:
     """What of the cases (CaseSpecs, nominal first) shapes the NLP: the
     parameters every case has (the registered kinds'), and per case
     (compliant ground?, index of the first case it shares a touchdown with)."""
+    return _layout(tuple(cases), kinds.version())
+
+
+@functools.lru_cache(maxsize=1024)
+def _layout(cases: tuple, version: int) -> tuple:
     per_case = tuple((c.compliant, touchdown_twin(cases, i)) for i, c in enumerate(cases))
     return (nlp_params(), per_case)
 
@@ -287,7 +318,7 @@ def case_layout(cases) -> tuple:
 def own_touchdowns(cases) -> list:
     """Indices of the cases that touch down at a time of their own (each of
     the others shares an earlier case's touchdown: touchdown_twin)."""
-    return [i for i in range(len(cases)) if touchdown_twin(cases, i) == i]
+    return [i for i, (_, twin) in enumerate(case_layout(cases)[1]) if twin == i]
 
 
 def touchdown_twin(cases, i: int) -> int:

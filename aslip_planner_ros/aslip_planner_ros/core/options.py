@@ -1,5 +1,5 @@
 """The planner's settings a user names, as data: one table (OPTIONS) behind
-the planner node's parameters (node/params.py declares them from it), the
+the planner node's parameters (node/params/ declares them from it), the
 command line's flags (cli/options.py adds them from it) and the one
 PlannerConfig both build (config_from). A new setting of the core is one row
 here (and its field, where the core has none yet).

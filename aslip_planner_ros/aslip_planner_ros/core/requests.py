@@ -59,6 +59,46 @@ class PlanningError(Exception):
 
 
 @dataclass(frozen=True)
+class StepRequest:
+    """One step asked of the planner: the one type from a request message to
+    the core and back (the node decodes one, its solver process plans it,
+    solve.solver and the methods pass it on). Units of the core (l0 = m = g = 1).
+
+    start, goal: (height [l0], forward speed [sqrt(g l0)]) of the start and
+        goal apex, above the ground the step starts on.
+    leg: (r0 [l0], r0' [sqrt(g l0)]) of the actuator at the start apex, or
+        None: a free leg the step must return to.
+    budget_s: wall-clock seconds the answer may take (None: unbounded).
+    frame: the frame the apexes were given in (the caller's; the core plans
+        in one plane and keeps it for the answer).
+    """
+
+    start: tuple
+    goal: tuple
+    leg: tuple | None = None
+    budget_s: float | None = None
+    frame: str = ""
+
+    def checked(self, model) -> StepRequest:
+        """The request with start, goal and leg as floats, checked
+        (check_apex, check_leg: PlanningError INVALID_STATE / INVALID_GOAL)."""
+        leg = None if self.leg is None else check_leg(self.leg, model)
+        return StepRequest(
+            check_apex("start", self.start),
+            check_apex("goal", self.goal),
+            leg,
+            self.budget_s,
+            self.frame,
+        )
+
+    def with_leg(self, leg) -> StepRequest:
+        return StepRequest(self.start, self.goal, leg, self.budget_s, self.frame)
+
+    def towards(self, goal) -> StepRequest:
+        return StepRequest(self.start, tuple(goal), self.leg, self.budget_s, self.frame)
+
+
+@dataclass(frozen=True)
 class RequestLimits:
     """Apex states the planner accepts [l0, sqrt(g l0)]."""
 

@@ -255,18 +255,17 @@ class _ChildState:
 def solve(
     state: _ChildState,
     config: dict,
-    start,
-    goal,
+    request,
     library: str = "",
-    budget_s=None,
     fallback="none",
     learn=False,
-    leg=None,
     step_bounds=None,
     warm_recent=False,
     factorise=False,
 ) -> JobResult:
-    """A plan (with the code and reason where it is a fallback) or a failure.
+    """A plan of request (core.requests.StepRequest: its start, goal, leg
+    state and budget) (with the code and reason where it is a fallback) or a
+    failure.
     With step_bounds (height, speed), goals beyond them are planned towards
     through intermediate apexes (core.solve.sequence). With warm_recent, the latest
     solution of the same NLP layout (kept in this process: a prepared step,
@@ -290,7 +289,7 @@ def solve(
             planner.recent.library = lib
             warm = planner.recent
         bounds = None if step_bounds is None else StepBounds(*step_bounds)
-        plan, raw = planner.plan_raw(start, goal, cfg, warm, budget_s, fallback, leg, bounds=bounds)
+        plan, raw = planner.plan_request_raw(request, cfg, warm, fallback, bounds=bounds)
     except LibraryError as exc:
         return JobResult(ErrorCode.INVALID_PARAMETERS, str(exc))
     except PlanningError as exc:

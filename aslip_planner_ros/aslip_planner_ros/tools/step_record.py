@@ -1,7 +1,7 @@
 """The simulator's record of one closed-loop step (SI units), as it writes it
 to its summary file (steps.json) and reads back from there.
 
-The simulator (node/simulator_node.py) fills one per step; the closed-loop
+The simulator (node/simulator/) fills one per step; the closed-loop
 runner, the bag report, the soak and the mixed-ground study read them. A
 field that a kind of run does not have is None (clocked-only fields in a
 waiting run, the planner's statistics when no answer came).

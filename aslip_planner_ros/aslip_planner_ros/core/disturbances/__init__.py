@@ -26,6 +26,7 @@ __all__ = ["DisturbanceKind", "Param", "KINDS", "register", "unregister", "regis
 _BUILT_IN = (GroundHeight(), ApexError(), GroundImpedance())
 KINDS: dict = {}  # name -> DisturbanceKind, in registration order
 _PARAMS: dict = {}  # parameter name -> (Param, its kind)
+_TABLE = {"version": 0}  # changes with the table: what cases derive from it is cached by it
 
 
 def register(kind: DisturbanceKind) -> DisturbanceKind:
@@ -40,6 +41,7 @@ def register(kind: DisturbanceKind) -> DisturbanceKind:
     KINDS[kind.name] = kind
     for p in kind.params:
         _PARAMS[p.name] = (p, kind)
+    _TABLE["version"] += 1
     return kind
 
 
@@ -47,6 +49,7 @@ def unregister(name: str) -> None:
     kind = KINDS.pop(name)
     for p in kind.params:
         _PARAMS.pop(p.name, None)
+    _TABLE["version"] += 1
 
 
 @contextmanager
@@ -57,6 +60,11 @@ def registered(kind: DisturbanceKind):
         yield kind
     finally:
         unregister(kind.name)
+
+
+def version() -> int:
+    """A number that changes whenever the table does."""
+    return _TABLE["version"]
 
 
 def param_names() -> tuple:

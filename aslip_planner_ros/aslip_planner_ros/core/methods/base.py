@@ -4,6 +4,7 @@ of this folder, listed in methods.METHODS."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields
 
 # Field roles of a config's and a method's options, read by
@@ -12,6 +13,11 @@ from dataclasses import dataclass, fields
 # derived value (a config attribute) the key holds in place of the field's.
 NLP_FIELD = {"key": "nlp"}
 SOLVER_FIELD = {"key": "solver"}
+
+
+@functools.cache
+def _field_names(cls) -> tuple:
+    return tuple(f.name for f in fields(cls))
 
 
 def nlp_field_valued(derived: str) -> dict:
@@ -28,7 +34,7 @@ class MethodOptions:
 
     @classmethod
     def field_names(cls) -> tuple:
-        return tuple(f.name for f in fields(cls))
+        return _field_names(cls)
 
     @classmethod
     def from_dict(cls, d: dict):
@@ -91,9 +97,10 @@ class PlanMethod:
         """IPOPT options of this method beyond the shared ones (ipopt.solver_for)."""
         return {}
 
-    def solve_cold(self, config, start, goal, deadline, leg):
-        """(config used, RawSolution) of a cold solve: the method's seed and
-        its retries (leg: the given start leg state or None)."""
+    def solve_cold(self, config, request, deadline):
+        """(config used, RawSolution) of a cold solve of a requests.StepRequest
+        (its start, goal and leg state: given, or None): the method's seed and
+        its retries, within deadline (nlp.ipopt.Deadline)."""
         raise NotImplementedError
 
     def read_input(self, config, raw, cases: list, trajectories: list, start):

@@ -30,7 +30,8 @@ class MinEffort(PlanMethod):
     def nlp_input(self, builder, config, span):
         return NodeInput(config.model)
 
-    def solve_cold(self, config, start, goal, deadline, leg):
+    def solve_cold(self, config, request, deadline):
+        start, goal, leg = request.start, request.goal, request.leg
         return config, solve_min_effort(config, start, goal, leg=leg, deadline=deadline)
 
     def read_input(self, config, raw, cases, trajectories, start):

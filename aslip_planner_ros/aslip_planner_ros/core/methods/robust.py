@@ -226,8 +226,9 @@ class Robust(PlanMethod):
             return {"ipopt.hessian_approximation": "limited-memory"}
         return {}
 
-    def solve_cold(self, config, start, goal, deadline, leg):
+    def solve_cold(self, config, request, deadline):
         """Cold solves (COLD_ATTEMPTS) until one converges or the time runs out."""
+        start, goal, leg = request.start, request.goal, request.leg
         # The caps are for the 5 cases of the default set; larger sets take more
         # iterations (9 cases: median 20 against 10).
         scale = max(1.0, len(config.cases) / 5)

@@ -14,6 +14,7 @@ import os
 from ..config import PlannerConfig
 from ..model import FREE_LEG
 from ..nlp import ipopt
+from ..requests import StepRequest
 from . import sequence, solver
 from .library import GaitLibrary, check_path
 from .recent import ANCHORS, RecentSolutions
@@ -61,6 +62,22 @@ class Planner:
             return solver.plan_step_raw(
                 config, start, goal, library, budget_s, fallback, leg, leg_reset
             )
+
+    def plan_request_raw(
+        self, request: StepRequest, config=None, library=None, fallback="none", bounds=None
+    ):
+        """plan_raw of a requests.StepRequest (its start, goal, leg state and
+        budget): the solver process's one entry."""
+        return self.plan_raw(
+            request.start,
+            request.goal,
+            config,
+            library,
+            request.budget_s,
+            fallback,
+            request.leg,
+            bounds=bounds,
+        )
 
     def prepare(
         self, config=None, library=None, leg_states=False, warm=False, stateless=True

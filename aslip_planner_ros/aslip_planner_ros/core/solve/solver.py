@@ -29,7 +29,7 @@ from ..nlp.ipopt import (
 )
 from ..nlp.readout import extract_plan
 from ..plan import Plan, SolverStats
-from ..requests import ErrorCode, PlanningError, RequestLimits, check_apex, check_leg
+from ..requests import ErrorCode, PlanningError, RequestLimits, StepRequest, check_apex
 
 __all__ = [
     "ErrorCode",
@@ -38,6 +38,7 @@ __all__ = [
     "check_apex",
     "plan_step",
     "plan_step_raw",
+    "plan_request_raw",
     "prepare",
     "solve_failure",
     "solve_min_effort",
@@ -151,25 +152,33 @@ def plan_step_raw(
 ):
     """plan_step, returning (plan, the RawSolution it was read from); with
     leg_reset False, no free-leg retry when no plan starts from leg."""
+    request = StepRequest(start, goal, leg, budget_s)
+    return plan_request_raw(config, request, library, fallback, leg_reset)
+
+
+def plan_request_raw(
+    config: PlannerConfig, request: StepRequest, library=None, fallback="none", leg_reset=True
+):
+    """(plan, RawSolution) of a StepRequest: plan_step_raw's, the request's
+    budget bounding the whole call."""
     try:
         config.validate()
     except ValueError as exc:
         raise PlanningError(ErrorCode.INVALID_PARAMETERS, str(exc)) from None
+    budget_s = request.budget_s
     _check_budget(budget_s, fallback)
-    start, goal = check_apex("start", start), check_apex("goal", goal)
-    if leg is not None:
-        leg = check_leg(leg, config.model)
+    request = request.checked(config.model)
     stand_in = fallback in config.plan_method.fallbacks  # the method offers that one
     reserve = FALLBACK_RESERVE_S if stand_in else 0.0
     final = Deadline(budget_s)
     deadline = Deadline(None if budget_s is None else budget_s - reserve)
     try:
-        return _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset)
+        return _solve_from_leg(config, request, library, deadline, leg_reset)
     except PlanningError as exc:
         if stand_in and exc.code == ErrorCode.TIMEOUT:
             left = Deadline(max(final.left(), FALLBACK_MIN_S))
-            cfg = config.with_(fixed_start_leg=leg is not None)
-            exc.fallback = _fallback(cfg, start, goal, library, fallback, left, leg)
+            cfg = config.with_(fixed_start_leg=request.leg is not None)
+            exc.fallback = _fallback(cfg, request, library, fallback, left)
         raise
 
 
@@ -191,26 +200,27 @@ def _check_budget(budget_s, fallback: str) -> None:
 LEG_RESET_CODES = (ErrorCode.INFEASIBLE, ErrorCode.NOT_CONVERGED)
 
 
-def _solve_from_leg(config, start, goal, library, deadline, leg, leg_reset=True):
-    """_solve from the given leg state; when no plan starts from it (after a
-    large apex error, say), from a free leg, flagged, rather than no plan."""
-    if leg is None:
-        return _solve(config.with_(fixed_start_leg=False), start, goal, library, deadline)
+def _solve_from_leg(config, request: StepRequest, library, deadline, leg_reset=True):
+    """_solve from the request's leg state; when no plan starts from it (after
+    a large apex error, say), from a free leg, flagged, rather than no plan."""
+    if request.leg is None:
+        return _solve(config.with_(fixed_start_leg=False), request, library, deadline)
     try:
-        plan, raw = _solve(config.with_(fixed_start_leg=True), start, goal, library, deadline, leg)
+        plan, raw = _solve(config.with_(fixed_start_leg=True), request, library, deadline)
     except PlanningError as exc:
         if not leg_reset or exc.code not in LEG_RESET_CODES or deadline.passed():
             raise
         free = config.with_(fixed_start_leg=False)
-        plan, raw = _solve(free, start, goal, library, deadline)
+        plan, raw = _solve(free, request.with_leg(None), library, deadline)
         plan.start_leg = "reset"
         return plan, raw
     plan.start_leg = "given"
     return plan, raw
 
 
-def _solve(config, start, goal, library, deadline, leg=None):
-    raw = _chord_solve(config, start, goal, library, deadline, leg)
+def _solve(config, request: StepRequest, library, deadline):
+    start, goal, leg = request.start, request.goal, request.leg
+    raw = _chord_solve(config, request, library, deadline)
     if raw is not None:
         return finish(config, raw, start, goal), raw
     if library is not None and library.serves(config):
@@ -220,7 +230,7 @@ def _solve(config, start, goal, library, deadline, leg=None):
             near = library.nearest(config.method, start, goal, k=NEWTON_ENTRIES, config=config)
         for mode, entry in _warm_attempts(config, entries, near):
             if mode == CONTINUATION:
-                raw = _continued(config, start, goal, library, deadline, leg)
+                raw = _continued(config, request, library, deadline)
                 if raw is None:
                     continue
             else:
@@ -231,7 +241,7 @@ def _solve(config, start, goal, library, deadline, leg=None):
             if raw.stats.success:
                 return finish(config, raw, start, goal), raw
             _raise_if_past(deadline, raw)
-    cfg, raw = config.plan_method.solve_cold(config, start, goal, deadline, leg)
+    cfg, raw = config.plan_method.solve_cold(config, request, deadline)
     return finish(cfg, raw, start, goal), raw
 
 
@@ -242,8 +252,9 @@ def _raise_if_past(deadline: Deadline, raw: RawSolution) -> None:
         )
 
 
-def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=None):
+def _fallback(config, request: StepRequest, library, kind: str, deadline: Deadline):
     """The plan a caller accepts when the robust one is not ready in time."""
+    start, goal, leg = request.start, request.goal, request.leg
     if kind == "library":
         # The stored plans of a gait library (recent.RecentSolutions wraps one).
         library = getattr(library, "library", library)
@@ -255,7 +266,7 @@ def _fallback(config, start, goal, library, kind: str, deadline: Deadline, leg=N
         plan = library.plan(config.method, entries[0].index)
     else:  # another method's cold solve (methods.PlanMethod.fallbacks)
         cfg = config.with_(method=kind)
-        cfg, raw = cfg.plan_method.solve_cold(cfg, start, goal, deadline, leg)
+        cfg, raw = cfg.plan_method.solve_cold(cfg, request, deadline)
         if not raw.stats.success:
             return None
         plan = extract_plan(cfg, raw, start, goal)
@@ -299,7 +310,7 @@ def solve_warm(config, start, goal, entry, mode: str = WARM, deadline=None, leg=
     return raw
 
 
-def _chord_solve(config, start, goal, library, deadline, leg=None) -> RawSolution | None:
+def _chord_solve(config, request: StepRequest, library, deadline) -> RawSolution | None:
     """The request's solution by chord steps from a factorised step near it
     (Planner.factorise; the feedback phase of a step prepared a step ahead),
     or None: none kept, config.chord_steps 0, or the steps found no solution
@@ -307,10 +318,11 @@ def _chord_solve(config, start, goal, library, deadline, leg=None) -> RawSolutio
     factorised_for = getattr(library, "factorised_for", None)
     if config.chord_steps == 0 or factorised_for is None:
         return None
+    start, goal = request.start, request.goal
     near = factorised_for(config, start, goal)
     if near is None:
         return None
-    params = make_params(config, start, goal, span=near.span, leg=leg or FREE_LEG)
+    params = make_params(config, start, goal, span=near.span, leg=request.leg or FREE_LEG)
     stop = lambda: deadline.passed() or ipopt.stop_requested()  # noqa: E731
     fix = near.chord.correct(params, config.tol, config.chord_steps, stop=stop)
     if not fix.success:
@@ -326,7 +338,7 @@ def substeps(key, start, goal) -> int:
     return max(1, math.ceil(far - 1e-9))
 
 
-def _continued(config, start, goal, library, deadline, leg=None) -> RawSolution | None:
+def _continued(config, request: StepRequest, library, deadline) -> RawSolution | None:
     """The request's solution by Newton continuation from the nearest recent
     solution or anchor (library: a recent.RecentSolutions), in at most
     CONTINUATION_SUBSTEPS (at least two from one within recent.NEAR: the
@@ -337,6 +349,7 @@ def _continued(config, start, goal, library, deadline, leg=None) -> RawSolution 
     on what is left of the deadline).
     The warm starts' Newton correction reaches only within recent.NEAR: the
     first step into a new goal and its hold step are often farther."""
+    start, goal, leg = request.start, request.goal, request.leg
     kept = getattr(library, "kept", None)
     if kept is None or not newton_used(config):
         return None

@@ -1,0 +1,1 @@
+"""The planner node `aslip_planner`, by part (server.PlannerNode composes them)."""

@@ -1,0 +1,1 @@
+"""The simulator node `aslip_simulator`, by part (server.SimulatorNode composes them)."""
