@@ -38,14 +38,11 @@ from .statistics import (  # noqa: F401
     GAIT_FIELDS,
     PREDICTION_FIELDS,
     STEP_FIELDS,
-    _plan_figures,
     mark_source,
     statistics_msg,
     step_result_msg,
 )
 from .trajectories import (  # noqa: F401
-    _column,
-    _si_list,
     body_odometry,
     leg_joint_state,
     plan_from_messages,

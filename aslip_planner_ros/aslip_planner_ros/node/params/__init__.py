@@ -6,23 +6,15 @@ One module per part; every name is importable from here (params.X).
 from __future__ import annotations
 
 from .descriptors import (  # noqa: F401
-    _SI_BOUNDS,
     NODE_DEFAULTS,
     SI_NAMES,
     SI_OPTIONS,
     TRAJECTORY_PARAMETERS,
-    _float,
-    _int,
-    _option_parameter,
-    _si_parameter,
     trajectory_names,
 )
 from .settings import (  # noqa: F401
-    _OLD_UNITS,
-    _SI_UNITS,
     MAX_TIME_BUDGET_S,
     PlannerSettings,
-    _frames,
     check_time_budget,
     planner_settings,
     settings_from,
