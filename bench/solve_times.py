@@ -5,7 +5,8 @@ Table 1 (default): the wide sample of `aslip_planner_ros.world.samples`
 one-step changes up to +-0.6 in speed and +-0.15 in height, a third of them at
 the largest change). Each pair is planned cold --repeats times per method (a
 pair's time is the median of its repeats; whole plan_step calls). Every robust
-plan is then simulated on 11 ground offsets in [-0.1, 0.1]. Pairs whose
+plan is then simulated on 21 ground offsets in [-0.1, 0.1] (core.sweep: the
+five cases and between them; the largest apex error at each). Pairs whose
 minimum-effort plan does not solve are listed apart; the slowest 5 robust
 pairs are listed with their iterations, IPOPT status and Hessian. A --seed
 other than 0 draws a sample of its own (one not tuned on).
@@ -15,7 +16,7 @@ Table 2 (--cases): the steady gait and --sweep-pairs pairs of the wide sample
 robust cold with 3, 5, 9 and 13 cases (evenly spaced ground offsets in
 +-0.1; control points and goal tolerance automatic): NLP build time, solved,
 median and largest call time, the median against 5 cases', iterations and
-time per iteration; with --simulate, every plan at the 11 ground offsets.
+time per iteration; with --simulate, every plan at 21 ground offsets.
 
 Times are medians on this machine; problem construction is paid before timing.
 
@@ -32,8 +33,9 @@ import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.nlp import ipopt
-from aslip_planner_ros.core.simulate import default_offsets, simulate_many
+from aslip_planner_ros.core.simulate import default_offsets
 from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
+from aslip_planner_ros.core.sweep import offset_sweep, summary, summary_lines
 from aslip_planner_ros.world.samples import wide_pairs
 
 
@@ -102,18 +104,8 @@ def table_wide(pairs, repeats):
         if r[0] is None:
             why = "min-effort fails too" if not ok else "min-effort solves"
             print(f"  robust failed: {s} -> {g}: {r[1]} after {r[2]:.2f} s ({why})")
-    errors, fails = [], 0
-    for plan, *_ in rows["robust"]:
-        if plan is None:
-            continue
-        for res in simulate_many(plan):
-            fails += not res.success
-            if res.success:
-                errors.append(max(abs(res.apex_height_error), abs(res.apex_speed_error)))
-    print(
-        f"robust plans over 11 ground offsets: {fails} failures in {len(errors) + fails} runs, "
-        f"largest apex error {max(errors):.2e}, median {np.median(errors):.2e}"
-    )
+    sweeps = [offset_sweep(plan) for plan, *_ in rows["robust"] if plan is not None]
+    print("\n".join(summary_lines(summary(sweeps), "robust plans")))
 
 
 def offsets(n_cases):
@@ -148,13 +140,8 @@ def table_cases(pairs, simulate=False):
             flush=True,
         )
         if simulate:
-            runs = [r for p, _ in ok for r in simulate_many(p)]
-            errors = [
-                max(abs(r.apex_height_error), abs(r.apex_speed_error)) for r in runs if r.success
-            ]
-            fails = sum(not r.success for r in runs)
-            worst = max(errors)
-            print(f"      simulated: {fails} failures in {len(runs)}, largest error {worst:.1e}")
+            lines = summary_lines(summary([offset_sweep(p) for p, _ in ok]), "plans")
+            print("\n".join("      " + line for line in lines))
 
 
 def main():

@@ -21,6 +21,7 @@
     collocation: hermite_simpson  # stance dynamics: hermite_simpson | trapezoidal
     control_points: 0           # shared control points; 0 = 4 per case of its own touchdown (at least 20)
     case_goal_tolerance: -1.0   # disturbance cases' goal apex [l0, sqrt(g l0)]; 0 = exact; -1 = exact up to 5 cases of their own touchdown, 3e-4 beyond
+    touchdown_curvature: 0.0    # largest curvature of the touchdown angle over the ground-height cases' drops [rad/l0^2]; 0 = none, 2.0 measured
     leg_length: 1.0             # l0 [m]
     mass: 1.0                   # [kg]
     gravity: 9.81               # [m/s^2]

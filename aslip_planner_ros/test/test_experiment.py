@@ -48,6 +48,17 @@ def test_quick_run_has_every_record_and_robust_never_fails(quick):
     assert all(r["solved"] for r in robust), [r.get("error") for r in robust]
     sims = [s for r in robust for s in r["sims"]]
     assert len(sims) == 16 * 11 and all(s["success"] for s in sims)
+    # Between the cases too: 21 offsets, the 11 simulated ones reused as they are.
+    for r in robust:
+        sweep = r["sweep"]
+        assert len(sweep["offsets"]) == 21 and None not in sweep["apex_errors"]
+        ran = {s["offset"]: s for s in r["sims"]}
+        for d, e in zip(sweep["offsets"], sweep["apex_errors"]):
+            if d in ran:
+                s = ran[d]
+                assert e == max(abs(s["apex_height_error"]), abs(s["apex_speed_error"]))
+        assert max(sweep["apex_errors"]) < 1e-3
+    assert all("sweep" not in r for r in records if r["method"] == "min_effort")
 
 
 def test_report_numbers_come_from_the_records(quick):
@@ -69,6 +80,10 @@ def test_report_numbers_come_from_the_records(quick):
     assert error_ratios(records)["height_ratio"] == pytest.approx(np.mean(hm) / np.mean(hr))
     md = build_report(records).markdown()
     assert "0.90" in md and "4.3" in md  # the paper's values stand beside ours
+    sweep = method_stats(records, "robust")["sweep"]
+    largest = max(max(r["sweep"]["apex_errors"]) for r in rob.values())
+    assert sweep["plans"] == 16 and sweep["largest"] == largest
+    assert f"largest apex error {largest:.2e}" in md
 
 
 def test_report_command_writes_markdown_and_json(quick, tmp_path):

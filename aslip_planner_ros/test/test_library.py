@@ -11,7 +11,8 @@ from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.simulate import simulate_many
 from aslip_planner_ros.core.solve.library import GaitLibrary, LibraryError, check_path
 from aslip_planner_ros.core.solve.solver import check_library, plan_step, plan_step_raw
-from aslip_planner_ros.studies.library_build import build_library, grid_points
+from aslip_planner_ros.core.sweep import offset_sweep
+from aslip_planner_ros.studies.library_build import build_library, grid_points, sweep_report
 
 POINTS = grid_points([1.05, 1.15], [0.9, 1.1])  # 16 start/goal pairs
 OFF_GRID = [((1.08, 0.97), (1.12, 1.04)), ((1.13, 1.06), (1.07, 0.93))]
@@ -40,8 +41,21 @@ def assert_same_library(path_a, path_b):
 @pytest.fixture(scope="module")
 def library(tmp_path_factory):
     out = tmp_path_factory.mktemp("lib") / "lib.npz"
-    build_library(out, POINTS, PlannerConfig(), workers=2)
+    build_library(out, POINTS, PlannerConfig(), workers=2, sweep_points=21)
     return out
+
+
+def test_the_build_reports_every_robust_entry_between_its_cases(library):
+    parts = library.with_name(library.name + ".parts")
+    lines = sweep_report(parts, len(POINTS))
+    assert len(lines) == 3 and lines[0].startswith("offset sweep, 16 robust entries x 21")
+    # Each entry's errors are its plan's, simulated again here.
+    lib = GaitLibrary.load(library)
+    with np.load(parts / "000005.npz") as shard:
+        kept = shard["robust_sweep_errors"]
+        assert "min_effort_sweep_errors" not in shard.files
+    assert np.allclose(kept, offset_sweep(lib.plan("robust", 5)).apex_errors, rtol=0, atol=1e-9)
+    assert kept.max() < 1e-3
 
 
 def test_library_reloads_with_every_point(library):

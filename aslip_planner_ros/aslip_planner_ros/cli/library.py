@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..core.cases import CASE_SETS, case_set
 from ..core.config import METHODS, PlannerConfig
 from ..core.solve.library import GaitLibrary, LibraryError
+from ..core.sweep import SWEEP_POINTS
 from ..errors import CliError
 from ..world.samples import WIDE
 
@@ -28,6 +29,13 @@ def add_commands(sub) -> None:
         help="the robust cases the library serves (core.cases; default options)",
     )
     b.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
+    b.add_argument(
+        "--sweep",
+        type=int,
+        default=SWEEP_POINTS,
+        help=f"simulate every robust entry at this many ground offsets over its range and "
+        f"report the largest apex errors (core.sweep; default {SWEEP_POINTS}, 0: none)",
+    )
     b.set_defaults(func=cmd_library_build)
     i = lsub.add_parser("info", help="what a library holds")
     i.add_argument("library")
@@ -39,6 +47,8 @@ def cmd_library_build(ns) -> int:
 
     if ns.points_per_axis < 2:
         raise CliError("--points-per-axis must be at least 2")
+    if ns.sweep == 1 or ns.sweep < 0:
+        raise CliError("--sweep takes 0 (none) or at least 2 offsets")
     try:
         heights = axis([float(v) for v in ns.heights.split(",")], ns.points_per_axis)
         speeds = axis([float(v) for v in ns.speeds.split(",")], ns.points_per_axis)
@@ -52,7 +62,7 @@ def cmd_library_build(ns) -> int:
     )
     base = PlannerConfig()
     config = base.with_(disturbances=case_set(ns.case_set, base.model))
-    path = build_library(ns.out, points, config, ns.scheduler, ns.workers)
+    path = build_library(ns.out, points, config, ns.scheduler, ns.workers, ns.sweep)
     lib = GaitLibrary.load(path)
     ok = {m: lib.solved(m) for m in METHODS}
     print(f"library {path}: {len(lib)} points, solved {ok}")

@@ -164,6 +164,15 @@ OPTIONS = (
         group="transcription",
     ),
     Option(
+        "touchdown_curvature",
+        "config.touchdown_curvature",
+        _CONFIG.touchdown_curvature,
+        "the largest curvature of the touchdown angle over the ground-height cases' drops "
+        "[rad/l0^2] (0 = none); keeps the plan accurate between its cases",
+        bounds=(0.0, 100.0),
+        group="transcription",
+    ),
+    Option(
         "stiffness",
         "model.stiffness",
         _MODEL.stiffness,

@@ -45,6 +45,7 @@ def run_task(pair_id, start, goal, method, offsets, case_set="height") -> dict:
     simulation grid (disturbance_study)."""
     from ..core.simulate import simulate_many
     from ..core.solve.solver import PlanningError
+    from ..core.sweep import offset_sweep
     from . import disturbance_study as study
 
     rec = {"pair": pair_id, "method": method, "start": list(start), "goal": list(goal)}
@@ -67,7 +68,11 @@ def run_task(pair_id, start, goal, method, offsets, case_set="height") -> dict:
     if plan is not None:
         t1 = time.perf_counter()
         if case_set == "height":
-            rec["sims"] = [r.record() for r in simulate_many(plan, offsets)]
+            sims = simulate_many(plan, offsets)
+            rec["sims"] = [r.record() for r in sims]
+            if config.plan_method.plans_disturbances:
+                # Between the cases too: the 11 offsets and the midpoints.
+                rec["sweep"] = offset_sweep(plan, known=sims).record()
         else:
             rec["sims"] = study.simulate_grid(plan, case_set)
             rec.update(study.plan_figures(plan))

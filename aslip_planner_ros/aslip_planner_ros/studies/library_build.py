@@ -25,7 +25,8 @@ import numpy as np
 
 from ..core.config import PlannerConfig
 from ..core.nlp.threads import one_thread_per_solver
-from ..core.solve.library import consolidate, save_shard, solve_grid_point
+from ..core.solve.library import METHODS, consolidate, save_shard, solve_grid_point
+from ..core.sweep import OffsetSweep, summary, summary_lines
 from .progress import show_progress
 
 
@@ -65,7 +66,12 @@ def executor(scheduler: str | None, workers: int | None):
         yield submit, dask_completed
 
 
-def build_library(out, points, config: PlannerConfig, scheduler=None, workers=None) -> Path:
+def build_library(
+    out, points, config: PlannerConfig, scheduler=None, workers=None, sweep_points=0
+) -> Path:
+    """The library file of points solved with config; with sweep_points,
+    every robust entry is also simulated at that many ground offsets over its
+    range (core.sweep) and the summary printed (sweep_report reads it again)."""
     out = Path(out)
     parts = out.with_name(out.name + ".parts")
     parts.mkdir(parents=True, exist_ok=True)
@@ -76,9 +82,28 @@ def build_library(out, points, config: PlannerConfig, scheduler=None, workers=No
     t0 = time.monotonic()
     cfg = config.to_dict()
     with executor(scheduler, workers) as (submit, completed):
-        futures = [submit(solve_grid_point, cfg, i, key) for i, key in todo]
+        futures = [submit(solve_grid_point, cfg, i, key, sweep_points) for i, key in todo]
         for n, fut in enumerate(completed(futures), 1):
             save_shard(fut.result(), parts)
             show_progress(done + n, len(points), time.monotonic() - t0, n)
     print(file=sys.stderr)
+    if sweep_points:
+        for line in sweep_report(parts, len(points)):
+            print(line)
     return consolidate(parts, len(points), config, out)
+
+
+def sweep_report(parts: Path, n_points: int) -> list:
+    """Summary lines of the offset sweeps kept in a build's grid-point files,
+    per method that has them (a resumed build's earlier points included)."""
+    lines = []
+    for m in METHODS:
+        sweeps = []
+        for i in range(n_points):
+            with np.load(parts / f"{i:06d}.npz") as shard:
+                if f"{m}_sweep_errors" in shard.files:
+                    offsets = shard[f"{m}_sweep_offsets"].tolist()
+                    sweeps.append(OffsetSweep(offsets, shard[f"{m}_sweep_errors"].tolist()))
+        if sweeps:
+            lines += summary_lines(summary(sweeps), f"{m} entries")
+    return lines

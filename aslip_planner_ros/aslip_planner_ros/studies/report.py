@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.sweep import OffsetSweep, summary
+
 # Published values (paper, Results): solve times in MATLAB on an i7-7700k.
 PAPER = {
     "min_effort": {"solve_mean": 0.90, "solve_p95": 3.1, "time_per_iter": 0.01, "sim_fail": 0.14},
@@ -43,6 +45,8 @@ def method_stats(records, method) -> dict:
         "fail_reasons": _count(s["reason"] for s in fails),
         "max_height_error": max((abs(s["apex_height_error"]) for s in ok), default=float("nan")),
         "max_speed_error": max((abs(s["apex_speed_error"]) for s in ok), default=float("nan")),
+        # Between the cases (records written before 0.28 have no sweep).
+        "sweep": summary([OffsetSweep.from_record(r["sweep"]) for r in solved if "sweep" in r]),
     }
 
 
@@ -179,6 +183,22 @@ class Report:
                 f"(paper {PAPER['speed_ratio']:.0f}x); median per-run ratio (offset != 0): "
                 f"height {er['height_ratio_median_per_run']:.0f}x, "
                 f"speed {er['speed_ratio_median_per_run']:.0f}x.",
+            ]
+        sw = rb.get("sweep", {})
+        if sw.get("plans"):
+            offs = sw["offsets"]
+            lines += [
+                "",
+                f"Robust plans between the cases ({sw['plans']} plans, {len(offs)} ground offsets "
+                f"in +-{max(offs):g}): largest apex error {sw['largest']:.2e} at offset "
+                f"{sw['worst_offset']:+g}; {sw['plans_over_aim']} plans over {sw['aim']:g}; "
+                f"{sw['falls']} falls.",
+                "",
+                "| offset | " + " | ".join(f"{o:+.2f}" for o in offs) + " |",
+                "|---|" + "---|" * len(offs),
+                "| largest apex error | "
+                + " | ".join(f"{e:.0e}" for e in sw["largest_per_offset"])
+                + " |",
             ]
         for name in ("min_effort", "robust"):
             if d[name]["fail_reasons"]:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ..cases import NOMINAL, dedupe, own_touchdowns, touchdown_twin
+from ..cases import NOMINAL, CaseSpec, dedupe, own_touchdowns, touchdown_twin
 from ..model import FREE_LEG
 from ..nlp import ipopt
 from ..nlp.problem import PHASES, NlpInput, sag, stop_in_range
@@ -77,6 +77,25 @@ MIN_CONTROL_POINTS = 20
 AUTOMATIC = -1.0
 EXACT_GOAL_CASES = 5
 CASE_GOAL_TOLERANCE = 3e-4
+# The largest curvature of the touchdown angle over the cases' drops
+# (touchdown_curvature), [rad / l0^2]. Why: the robust problem has no cost, so
+# its solve stops at whichever feasible point its path reaches, and what the
+# shared input does between the cases is not in the problem. 12 wide pairs (4
+# near the envelope's low corner), each solved on the default path and from 5
+# seeds perturbed by 5 % noise: of the 67 plans solved, 7 left an offset in
+# +-0.1 over 1e-3 (three 1e-2 and more, one fall) where their five cases met
+# the goal exactly; in the three inspected the angles zig-zagged over the
+# drop (second differences 1e-2 to 1e-1 rad against 1e-3 on the default
+# path). Unperturbed plans of 40 wide pairs have at most 1.1 (median 0.4).
+# With a bound of 2, 2 of the 36 plans of the 6 pairs that had gone over were
+# over (1.4e-3, 1.6e-3); with 1.5, 1 (1.3e-3), for more rows that bind on
+# the default path (docs/results.md, "Accurate between the cases"). Off by
+# default (touchdown_curvature 0): with the rows in the NLP the IPOPT paths
+# change even where they do not bind, and on one of the tests' requests the
+# Newton continuation from the warm-up anchors (solver._continued) then broke
+# the profile's range rows at a substep and fell back to a cold solve; the
+# warm and prepared paths are to be measured with it before it is the default.
+TOUCHDOWN_CURVATURE = 2.0
 # Seeds of a robust cold solve: every case from the nominal step's
 # minimum-effort solution, or each case from its own.
 ROBUST_SEEDS = ("nominal", "cases")
@@ -130,6 +149,13 @@ class RobustOptions(MethodOptions):
         over 41 offsets in +-0.1, 4 pairs: "spline" (not-a-knot cubic)
         1.5e-4, 1.4e-5, 1.0e-5, 4.1e-5; "pchip" (before 0.11) 1.24e-3,
         5.1e-5, 8.0e-5, 4.2e-5; "linear" 1.9e-3, 7.6e-4, 9.4e-4, 1.5e-4.
+    touchdown_curvature: the largest |second divided difference| of the
+        touchdown angle over the drops [rad / l0^2] of the cases that touch
+        down at times of their own and fly alike but for their drop (the
+        ground-height chain, touchdown_chain); 0 = no bound (the default).
+        Keeps the feasible point a cold solve stops at from one whose shared
+        input is right at the cases and wrong between them; TOUCHDOWN_CURVATURE
+        (2.0) is the bound measured.
     """
 
     linking: str = field(default="linear", metadata=NLP_FIELD)
@@ -144,6 +170,9 @@ class RobustOptions(MethodOptions):
     robust_seed: str = "nominal"
     cold_hessian: str = field(default="lbfgs", metadata=SOLVER_FIELD)
     touchdown_interpolation: str = "spline"
+    touchdown_curvature: float = field(
+        default=0.0, metadata=nlp_field_valued("touchdown_chain_used")
+    )
 
     def validate(self, config) -> None:
         if self.linking not in LINKING_METHODS:
@@ -166,6 +195,9 @@ class RobustOptions(MethodOptions):
                 f"touchdown_interpolation must be one of {TOUCHDOWN_INTERPOLATION}, "
                 f"got {self.touchdown_interpolation!r}"
             )
+        curv = self.touchdown_curvature
+        if not (math.isfinite(curv) and 0.0 <= curv <= 100.0):
+            raise ValueError(f"touchdown_curvature must be in [0, 100] (0: none), got {curv}")
         if self.robust_seed not in ROBUST_SEEDS:
             raise ValueError(f"robust_seed must be one of {ROBUST_SEEDS}, got {self.robust_seed!r}")
         if self.cold_hessian not in HESSIANS:
@@ -180,7 +212,12 @@ class Robust(PlanMethod):
     # Lagrangian Hessian, are near zero at a solution: an L-BFGS attempt first.
     quick_warm = True
     options_type = RobustOptions
-    derived = ("control_points_used", "case_goal_tolerance_used", "cold_hessian_used")
+    derived = (
+        "control_points_used",
+        "case_goal_tolerance_used",
+        "cold_hessian_used",
+        "touchdown_chain_used",
+    )
 
     def cases(self, config) -> tuple:
         return (NOMINAL, *dedupe(config.disturbances))
@@ -210,6 +247,14 @@ class Robust(PlanMethod):
 
     def case_goal_tolerance(self, config) -> float:
         return self.case_goal_tolerance_used(config)
+
+    @staticmethod
+    def touchdown_chain_used(config) -> tuple:
+        """(bound, case indices) of the touchdown-curvature rows, the NLP's
+        key for them: the bound and touchdown_chain's order, () where the
+        bound is 0 or the chain has fewer than three cases."""
+        chain = touchdown_chain(config.cases) if config.touchdown_curvature > 0 else ()
+        return (config.touchdown_curvature, chain) if len(chain) >= 3 else ()
 
     @staticmethod
     def cold_hessian_used(config) -> str:
@@ -276,6 +321,7 @@ class ProfileInput(NlpInput):
         self.weights = ca.mtimes(ca.DM(self.basis.coeff), self.values)
         self.span = span
         self._profile = _profile_function(self.basis)
+        self._cases = []  # every case's block, as constrain_case meets them
 
     def at(self, t):
         """Shared acceleration, set-point velocity and position at time t."""
@@ -304,6 +350,7 @@ class ProfileInput(NlpInput):
                 _, vel, pos = self.at(t_node)
                 b.equal(phase.setpoint[:, j], ca.vertcat(pos, vel))
         b.constrain(self.span - case.end_time(), 0.0, np.inf)
+        self._cases.append(case)
 
     def finish(self, b, config, nominal):
         # Control points past the longest case touch no constraint; a tiny
@@ -313,7 +360,24 @@ class ProfileInput(NlpInput):
         if config.robust_effort_weight > 0:
             b.cost += config.robust_effort_weight * effort(nominal)
         self._limits(b, config)
+        self._touchdown_curvature(b, config)
         return ca.vertcat(self.r0_0, self.dr0_0)
+
+    def _touchdown_curvature(self, b, config) -> None:
+        """|second divided difference of the angle over the drops| within
+        the bound, for each three neighbours of the chain (the drops are the
+        NLP's parameters, so one NLP serves every set of that order)."""
+        used = config.touchdown_chain_used
+        if not used:
+            return
+        bound, chain = used
+        blocks = [self._cases[i] for i in chain]
+        drops = [CaseSpec.start_in_frame(c.spec, 0.0, 0.0)[0] for c in blocks]
+        for k in range(1, len(blocks) - 1):
+            d0, d1, d2 = drops[k - 1 : k + 2]
+            a0, a1, a2 = (c.theta for c in blocks[k - 1 : k + 2])
+            curvature = 2.0 * ((a2 - a1) / (d2 - d1) - (a1 - a0) / (d1 - d0)) / (d2 - d0)
+            b.constrain(curvature, -bound, bound)
 
     def _limits(self, b, config) -> None:
         """r0 in its range over the whole profile [0, span], not only at the
@@ -350,6 +414,15 @@ def _profile_function(basis: TruncatedPowerBasis) -> ca.Function:
     vel = dr0_0 + span * basis.evaluate(w, s, 1, ca.fmax)
     pos = r0_0 + dr0_0 * t + span**2 * basis.evaluate(w, s, 2, ca.fmax)
     return ca.Function("profile", [t, weights, r0_0, dr0_0, span], [acc, vel, pos])
+
+
+def touchdown_chain(cases) -> tuple:
+    """Indices of the cases (nominal first) that touch down at times of
+    their own and fly like the nominal case but for their drop, in the
+    order of their drops (for today's kinds: the ground-height cases)."""
+    flight = cases[0].touchdown_key()[1:]
+    own = [i for i in own_touchdowns(cases) if cases[i].touchdown_key()[1:] == flight]
+    return tuple(sorted(own, key=lambda i: cases[i].touchdown_key()[0]))
 
 
 # -- reading the shared profile back ----------------------------------------------------

@@ -151,8 +151,12 @@ def _check_arrays(data: dict, methods: tuple) -> None:
             raise ValueError(f"{m}_plan_offsets do not index {m}_plan_blob")
 
 
-def solve_grid_point(config_dict: dict, index: int, key) -> dict:
-    """Solve one grid point both ways (a picklable task for any executor)."""
+def solve_grid_point(config_dict: dict, index: int, key, sweep_points: int = 0) -> dict:
+    """Solve one grid point both ways (a picklable task for any executor);
+    with sweep_points, each plan of a method that plans disturbances is
+    simulated at that many ground offsets over its range (core.sweep) and
+    its apex errors kept beside it."""
+    from ..sweep import offset_sweep
     from .solver import PlanningError, plan_step_raw
 
     base = PlannerConfig.from_dict(config_dict)
@@ -174,6 +178,8 @@ def solve_grid_point(config_dict: dict, index: int, key) -> dict:
             "plan": zlib.compress(json.dumps(plan.to_dict()).encode()),
             "wall_time": plan.solver.wall_time,
         }
+        if sweep_points and cfg.plan_method.plans_disturbances:
+            out[method]["sweep"] = offset_sweep(plan, sweep_points)
     return out
 
 
@@ -188,6 +194,9 @@ def save_shard(result: dict, folder: Path) -> Path:
                 arrays[f"{m}_{f}"] = r[f]
             arrays[f"{m}_span"] = r["span"]
             arrays[f"{m}_plan"] = np.frombuffer(r["plan"], dtype=np.uint8)
+            if "sweep" in r:
+                arrays[f"{m}_sweep_offsets"] = np.asarray(r["sweep"].offsets, float)
+                arrays[f"{m}_sweep_errors"] = np.asarray(r["sweep"].apex_errors, float)
     path = folder / f"{result['index']:06d}.npz"
     tmp = folder / f".{result['index']:06d}.tmp.npz"
     np.savez(tmp, **arrays)
