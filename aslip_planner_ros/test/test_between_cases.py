@@ -97,9 +97,10 @@ def test_the_chain_is_the_ground_height_cases_in_drop_order():
     for i in chain:  # rigid, no speed error, a touchdown of its own
         spec = cfg.cases[i]
         assert not spec.compliant and spec.start((0.0, 0.0))[1] == 0.0
-    # Every case of its own touchdown and the nominal flight is in it.
-    flight = cfg.cases[0].touchdown_key()[1:]
-    assert [i for i, c in enumerate(cfg.cases) if c.touchdown_key()[1:] == flight] != []
+    # It is every case that touches down at a time of its own and flies like
+    # the nominal one: here the nominal and the four ground-height cases.
+    heights = {i for i, c in enumerate(cfg.cases) if c == CaseSpec(offset=c.ground_height)}
+    assert set(chain) == heights and len(chain) == 5
     assert cfg.with_(touchdown_curvature=2.0).touchdown_chain_used == (2.0, chain)
     assert cfg.touchdown_chain_used == ()  # off by default
     # Offsets in another order are another NLP: the rows follow the order.
