@@ -318,12 +318,15 @@ def simulate_many(plan: Plan, offsets=None) -> list:
     return [simulate(plan, d) for d in (default_offsets() if offsets is None else offsets)]
 
 
+def apex_error(res: SimResult) -> float:
+    """The larger of a run's apex height and speed errors (to the plan's
+    goal), inf where it fell."""
+    if not res.success:
+        return math.inf
+    return max(abs(res.apex_height_error), abs(res.apex_speed_error))
+
+
 def largest_apex_error(plan: Plan, offsets=None) -> float:
-    """The largest apex error (height or speed, to the plan's goal) of plan
-    simulated at offsets (default_offsets where None); inf where a step falls."""
-    worst = 0.0
-    for res in simulate_many(plan, offsets):
-        if not res.success:
-            return math.inf
-        worst = max(worst, abs(res.apex_height_error), abs(res.apex_speed_error))
-    return worst
+    """The largest apex error (apex_error) of plan simulated at offsets
+    (default_offsets where None); inf where a step falls."""
+    return max((apex_error(res) for res in simulate_many(plan, offsets)), default=0.0)

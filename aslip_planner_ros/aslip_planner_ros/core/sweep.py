@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 
 from .plan import Plan
-from .simulate import SimResult, default_offsets, simulate
+from .simulate import apex_error, default_offsets, simulate
 
 # At least 21 offsets over the range (every 0.01 l0 over +-0.1): the 11 the
 # paper's study simulates and the 10 midpoints between them.
@@ -75,20 +75,14 @@ class OffsetSweep:
         return cls([float(v) for v in d["offsets"]], errors)
 
 
-def apex_error(res: SimResult) -> float:
-    """The larger of the apex height and speed errors of a run, inf where it fell."""
-    if not res.success:
-        return math.inf
-    return max(abs(res.apex_height_error), abs(res.apex_speed_error))
-
-
 def offset_sweep(plan: Plan, points: int = SWEEP_POINTS, limit=None, known=()) -> OffsetSweep:
     """plan simulated at sweep_offsets(points, limit) (limit None: sweep_range);
     known: SimResults on rigid ground already run (the study's), reused at
     their offsets instead of simulated again."""
     offsets = sweep_offsets(points, sweep_range(plan) if limit is None else limit)
     ran = {round(r.offset, 9): r for r in known}
-    errors = [apex_error(ran.get(round(d, 9)) or simulate(plan, d)) for d in offsets]
+    runs = [ran.get(round(d, 9)) for d in offsets]
+    errors = [apex_error(simulate(plan, d) if r is None else r) for d, r in zip(offsets, runs)]
     return OffsetSweep(offsets, errors)
 
 
