@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>aslip_planner_ros</name>
-  <version>0.28.0</version>
+  <version>0.30.0</version>
   <description>Disturbance-aware running gaits for the actuated SLIP model: robust and minimum-effort planners, a testing simulation, and ROS 2 planner (lifecycle), simulator and recorder nodes.</description>
   <maintainer email="maintainers@example.com">aslip_planner_ros maintainers</maintainer>
   <license>BSD-3-Clause</license>
@@ -18,6 +18,9 @@
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>action_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

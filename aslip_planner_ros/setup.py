@@ -8,7 +8,7 @@ PACKAGE = "aslip_planner_ros"
 
 setup(
     name=PACKAGE,
-    version="0.28.0",
+    version="0.30.0",
     packages=find_packages(exclude=["test", "test.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -17,6 +17,8 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*")),
         (f"share/{PACKAGE}/msg_schemas", glob("msg_schemas/*")),
         (f"share/{PACKAGE}/examples", glob("examples/*.py")),
+        (f"share/{PACKAGE}/rviz", glob("rviz/*.rviz")),
+        (f"share/{PACKAGE}/foxglove", glob("foxglove/*.json")),
     ],
     python_requires=">=3.10",
     # Versions are pinned in constraints.txt only (pip install -c constraints.txt).

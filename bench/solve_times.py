@@ -13,12 +13,16 @@ other than 0 draws a sample of its own (one not tuned on).
 
 Table 2 (--cases): the steady gait and --sweep-pairs pairs of the wide sample
 (with a --seed other than 0: --pairs pairs of that seed's sample instead),
-robust cold with 3, 5, 9 and 13 cases (evenly spaced ground offsets in
+robust cold with 3, 5, 9 and 13 cases (9 and 13 also from the thinned
+chain's plan, "thin": thinned_seed_above 5; evenly spaced ground offsets in
 +-0.1; control points and goal tolerance automatic): NLP build time, solved,
 median and largest call time, the median against 5 cases', iterations and
-time per iteration; with --simulate, every plan at 21 ground offsets.
+time per iteration (of the last IPOPT solve: from a thinned seed, the full
+set's own, its seed's solve apart); with --simulate, every plan at 21 ground
+offsets.
 
-Times are medians on this machine; problem construction is paid before timing.
+Times are medians on this machine; problem construction is paid before timing
+(for a "thin" row, that of the thinned sets' NLPs too, by one step planned).
 
     python bench/solve_times.py [--pairs 48] [--repeats 3] [--seed 0]
     python bench/solve_times.py --cases [--sweep-pairs 3 | --seed 47 --pairs 40] [--simulate]
@@ -32,9 +36,10 @@ import time
 import numpy as np
 
 from aslip_planner_ros.core.config import PlannerConfig
+from aslip_planner_ros.core.methods.robust import THINNED_SEED_ABOVE
 from aslip_planner_ros.core.nlp import ipopt
 from aslip_planner_ros.core.simulate import default_offsets
-from aslip_planner_ros.core.solve.solver import PlanningError, plan_step
+from aslip_planner_ros.core.solve.solver import PlanningError, plan_step, prepare
 from aslip_planner_ros.core.sweep import offset_sweep, summary, summary_lines
 from aslip_planner_ros.world.samples import wide_pairs
 
@@ -116,14 +121,20 @@ def offsets(n_cases):
 def table_cases(pairs, simulate=False):
     print(f"\nrobust cold over {len(pairs)} pairs, by number of cases")
     print(
-        f"{'cases':>5} {'build [s]':>10} {'solved':>7} {'median [s]':>11} {'max [s]':>8} "
+        f"{'cases':>6} {'build [s]':>10} {'solved':>7} {'median [s]':>11} {'max [s]':>8} "
         f"{'x 5 cases':>10} {'iters med':>10} {'ms/iter':>8}"
     )
     base = None
-    for n in (3, 5, 9, 13):
+    # 9 and 13 cases twice: from the nominal step (the default) and from the
+    # thinned chain's plan (thinned_seed_above), the same NLP.
+    rows = [(3, 0), (5, 0), (9, 0), (9, THINNED_SEED_ABOVE), (13, 0), (13, THINNED_SEED_ABOVE)]
+    for n, above in rows:
         cfg = PlannerConfig(disturbances=offsets(n))
+        cfg = cfg.with_(thinned_seed_above=above)
         t0 = time.perf_counter()
         ipopt.solver_for(cfg)
+        if above:  # the thinned sets' NLPs too: one step planned (prepare)
+            prepare(cfg)
         build = time.perf_counter() - t0
         runs = [timed(cfg, s, g) for s, g in pairs]
         ok = [(p, t) for p, _, t, _ in runs if p is not None]
@@ -133,8 +144,9 @@ def table_cases(pairs, simulate=False):
         top = max((t for _, t in ok), default=float("nan"))
         base = med if n == 5 else base
         ratio = med / base if base else float("nan")
+        label = f"{n} thin" if above else f"{n}"
         print(
-            f"{n:>5} {build:10.2f} {len(ok):>3}/{len(pairs):<3} {med:11.3f} {top:8.2f} "
+            f"{label:>6} {build:10.2f} {len(ok):>3}/{len(pairs):<3} {med:11.3f} {top:8.2f} "
             f"{ratio:10.2f} {np.median(its) if its else float('nan'):10.0f} "
             f"{np.median(per_it) if per_it else float('nan'):8.1f}",
             flush=True,

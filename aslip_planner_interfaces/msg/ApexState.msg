@@ -1,7 +1,8 @@
 # An apex of the running gait (the top of a flight phase), in SI units.
 #
 # header.stamp     the apex time: the time origin of a plan made from this apex.
-# header.frame_id  the frame the forward speed is measured in: "map", or empty.
+# header.frame_id  the frame the forward speed is measured in: one of the planner's
+#                  parameter apex_frames (default "map", "odom", or empty = none given).
 
 std_msgs/Header header
 

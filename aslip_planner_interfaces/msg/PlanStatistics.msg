@@ -18,7 +18,9 @@ float64 prediction_leg_error      # leg set point [m]
 string start_leg              # free (the plan chose the leg state at the start apex) | given (it
                               # starts from the request's: continuous) | reset (one was given, no
                               # plan started from it, this one starts from a free leg: a jump)
-bool warm_start               # solved from a stored solution (a gait-library entry, the last step's, a prepared step's)
+bool warm_start               # solved from a stored solution (a gait-library entry, a recent or a prepared
+                              # step's): IPOPT started there, or Newton or chord steps from it (hessian
+                              # none); false = solved cold, from the seed
 string hessian                # exact | lbfgs (IPOPT Hessian of the final NLP) | none (Newton corrector, chord steps)
 string solver_status          # IPOPT return status of the final NLP (a Newton correction: Feasible_Point_Found;
                               # chord steps from a prepared step's factorised matrix: Chord_Solved;

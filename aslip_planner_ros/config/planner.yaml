@@ -1,7 +1,9 @@
 # Defaults of the planner node (aslip_planner). Topics and parameters are SI,
 # except the model's and the cases' (stiffness, damping, accel_limit,
 # ground_offsets, speed_errors, step_bounds): nondimensional, in leg units
-# (l0, m g, sqrt(g l0)) as their comments say.
+# (l0, m g, sqrt(g l0)) as their comments say. A robot is described in SI in
+# the group robot (config/robot_paper.yaml, robot_compact.yaml: give one
+# after this file); its zeros leave a value to the names before it.
 # While configured only method, time_budget, fallback, prepare_next,
 # prepare_ahead, prediction_tolerance, apex_vz_tolerance, plan_from_leg_state,
 # multi_step, step_bounds, apex_frames and the trajectories' names can be
@@ -22,12 +24,24 @@
     control_points: 0           # shared control points; 0 = 4 per case of its own touchdown (at least 20)
     case_goal_tolerance: -1.0   # disturbance cases' goal apex [l0, sqrt(g l0)]; 0 = exact; -1 = exact up to 5 cases of their own touchdown, 3e-4 beyond
     touchdown_curvature: 0.0    # largest curvature of the touchdown angle over the ground-height cases' drops [rad/l0^2]; 0 = none, 2.0 measured
+    thinned_seed_above: 0       # seed a cold solve of a ground-height chain longer than this from the plan of every other case; 0 = never, 5 measured
     leg_length: 1.0             # l0 [m]
     mass: 1.0                   # [kg]
     gravity: 9.81               # [m/s^2]
     stiffness: 20.0             # [m g / l0]
     damping: 0.89               # [m sqrt(g / l0)]
     accel_limit: 5.0            # |r0''| [g]
+    robot:                      # the robot in SI (node/params/robot.py); 0 = the value above
+      leg_length: 0.0           # l0, the longest set point [m]; 0 = leg_length
+      mass: 0.0                 # [kg]; 0 = mass
+      gravity: 0.0              # [m/s^2]; 0 = gravity
+      stiffness: 0.0            # leg spring [N/m]; 0 = stiffness
+      damping: 0.0              # leg damper [N s/m]; 0 = damping
+      setpoint_range: [0.0, 0.0]      # shortest, longest set point [m]; [0, 0] = 0.5 l0, l0
+      setpoint_rate_limit: 0.0        # |r0'| [m/s]; 0 = none
+      setpoint_accel_limit: 0.0       # |r0''| [m/s^2]; 0 = accel_limit
+      apex_height_range: [0.0, 0.0]   # apex heights a request may name [m]; [0, 0] = 0.75-2 l0
+      apex_speed_range: [0.0, 0.0]    # apex speeds [m/s]; [0, 0] = 0-3 sqrt(g l0)
     gait_limits:                # SI; 0 = none (before 0.10: max_leg_force [m g] etc., now refused)
       max_leg_force: 0.0        # peak leg force [N]
       min_leg_length: 0.0       # shortest leg in stance [m]

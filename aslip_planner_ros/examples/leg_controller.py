@@ -7,9 +7,23 @@ follows the answer's set point until the next answer.
 
 It subscribes `apex_state` (an aslip_planner_interfaces/ApexState from the
 robot's state estimator, stamped with the apex time, once per flight) and
-publishes `leg_command` (sensor_msgs/JointState: the set-point length [m] and
-its rate [m/s]) at `rate` Hz. Only rclpy and the generated message types are
-used, as in a controller of another package.
+`foot_contact` (std_msgs/Bool, optional: the robot's contact switch), and
+publishes `leg_command` (sensor_msgs/JointState of two joints: the set-point
+length [m] and its rate [m/s], and the leg angle [rad] and its rate [rad/s])
+at `rate` Hz. The set point follows the plan's set-point trajectory (a cubic
+Hermite spline through its positions and velocities, scipy's, as
+joint_trajectory_controller interpolates them); the leg angle follows the
+touchdown schedule in flight (the angle the leg must have should the foot
+touch down now) and is held from contact to lift-off. Only rclpy, scipy and
+the generated message types are used, as in a controller of another package.
+
+At most one call is in flight: an apex that comes while one is answered is
+asked for when that answer arrives (if the step prepared a step ahead has
+not already taken over for it).
+
+A robot on ros2_control can instead give the planner's `leg_trajectory`
+(both joints on one time base) to a joint_trajectory_controller:
+config/leg_trajectory_controller.yaml.
 
 What it does with each error code follows the README's table "Errors: what
 a caller does": it keeps following the plan it has and asks again at the next
@@ -30,9 +44,9 @@ one after.
 
 from __future__ import annotations
 
-import bisect
 import math
 
+import numpy as np
 import rclpy
 from aslip_planner_interfaces.msg import ApexState, PreparedStep
 from aslip_planner_interfaces.srv import PlanStep
@@ -40,7 +54,9 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
+from scipy.interpolate import CubicHermiteSpline
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory
 
 # Codes after which the same request may succeed at the next apex: keep the
@@ -61,14 +77,21 @@ def _seconds(duration) -> float:
 
 
 class SetpointFollower:
-    """Samples a set-point trajectory as a joint_trajectory_controller does:
-    cubic Hermite between points (positions and velocities), the last point
-    held after the end."""
+    """A plan's two trajectories as functions of time since its apex stamp:
+    the set point as joint_trajectory_controller samples positions and
+    velocities (a cubic Hermite spline, the last point held after the end),
+    the touchdown angle linear between the schedule's samples, its ends
+    held (as the planner samples it)."""
 
-    def __init__(self, trajectory: JointTrajectory):
+    def __init__(self, trajectory: JointTrajectory, touchdown: JointTrajectory | None = None):
         self.t = [_seconds(p.time_from_start) for p in trajectory.points]
         self.r = [p.positions[0] for p in trajectory.points]
         self.v = [p.velocities[0] for p in trajectory.points]
+        self._spline = CubicHermiteSpline(self.t, self.r, self.v, extrapolate=False)
+        self._rate = self._spline.derivative()
+        points = touchdown.points if touchdown is not None else []
+        self.td_t = np.array([_seconds(p.time_from_start) for p in points])
+        self.td_angle = np.array([p.positions[0] for p in points])
 
     def sample(self, t: float) -> tuple[float, float]:
         """(r0 [m], r0' [m/s]) at t seconds after the plan's apex stamp."""
@@ -76,23 +99,18 @@ class SetpointFollower:
             return self.r[0], self.v[0]
         if t >= self.t[-1]:
             return self.r[-1], 0.0
-        k = bisect.bisect_right(self.t, t) - 1
-        h = self.t[k + 1] - self.t[k]
-        s = (t - self.t[k]) / h
-        r0, r1, m0, m1 = self.r[k], self.r[k + 1], self.v[k] * h, self.v[k + 1] * h
-        r = (
-            (2 * s**3 - 3 * s**2 + 1) * r0
-            + (s**3 - 2 * s**2 + s) * m0
-            + (-2 * s**3 + 3 * s**2) * r1
-            + (s**3 - s**2) * m1
-        )
-        dr = (
-            (6 * s**2 - 6 * s) * r0
-            + (3 * s**2 - 4 * s + 1) * m0
-            + (-6 * s**2 + 6 * s) * r1
-            + (3 * s**2 - 2 * s) * m1
-        ) / h
-        return r, dr
+        return float(self._spline(t)), float(self._rate(t))
+
+    def angle(self, t: float) -> tuple[float, float]:
+        """(angle [rad], rate [rad/s]) the schedule asks for at t (NaN: none)."""
+        if not len(self.td_t):
+            return math.nan, math.nan
+        angle = float(np.interp(t, self.td_t, self.td_angle))
+        if len(self.td_t) < 2 or not self.td_t[0] < t < self.td_t[-1]:
+            return angle, 0.0
+        k = int(np.searchsorted(self.td_t, t)) - 1
+        rate = (self.td_angle[k + 1] - self.td_angle[k]) / (self.td_t[k + 1] - self.td_t[k])
+        return angle, float(rate)
 
 
 class LegController(Node):
@@ -101,6 +119,7 @@ class LegController(Node):
         self.goal_height = self.declare_parameter("goal_height", 1.1).value  # [m]
         self.goal_speed = self.declare_parameter("goal_speed", math.sqrt(9.81)).value  # [m/s]
         self.joint = self.declare_parameter("setpoint_joint", "leg_setpoint").value
+        self.angle_joint = self.declare_parameter("touchdown_joint", "leg_touchdown_angle").value
         rate = self.declare_parameter("rate", 500.0).value  # [Hz]
         self.plan = self.create_client(PlanStep, "plan")
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -113,6 +132,10 @@ class LegController(Node):
         self.prepared: PreparedStep | None = None
         self.create_subscription(PreparedStep, "prepared_step", self.on_prepared, latched)
         self.command = self.create_publisher(JointState, "leg_command", 10)
+        self.create_subscription(Bool, "foot_contact", self.on_contact, reliable)
+        self.contact_angle: float | None = None  # the angle held while in contact
+        self.pending = None  # the call in flight (at most one)
+        self.waiting: ApexState | None = None  # an apex that came while one was in flight
         self.follower: SetpointFollower | None = None
         self.origin: Time | None = None  # the plan's apex stamp
         # While a prepared step runs: the time after which an answer for its
@@ -139,11 +162,10 @@ class LegController(Node):
             until = origin + Duration(seconds=_seconds(msg.touchdown.points[0].time_from_start))
         if self.get_clock().now() > until:
             return
-        self.follower = SetpointFollower(msg.setpoint)
+        self.follower = SetpointFollower(msg.setpoint, msg.touchdown)
         self.origin, self.takeover_until = origin, until
 
     def on_apex(self, apex: ApexState) -> None:
-        request = PlanStep.Request()
         start = ApexState()
         start.header = apex.header
         start.height, start.speed = apex.height, apex.speed
@@ -157,7 +179,7 @@ class LegController(Node):
         self.last_apex = (self.origin, apex) if self.origin is not None else None
         if prepared is not None and self.origin is not None:
             if _near(apex, prepared) and Time.from_msg(prepared.follows) == self.origin:
-                self.follower = SetpointFollower(prepared.setpoint)
+                self.follower = SetpointFollower(prepared.setpoint, prepared.touchdown)
                 self.origin = Time.from_msg(apex.header.stamp)
                 touchdown = _seconds(prepared.touchdown.points[0].time_from_start)
                 self.takeover_until = self.origin + Duration(seconds=touchdown)
@@ -165,11 +187,22 @@ class LegController(Node):
                 self.takeover_until = None
         else:
             self.takeover_until = None
+        self.ask(start)
+
+    def ask(self, start: ApexState) -> None:
+        """Call plan from start (an apex with the leg state commanded there),
+        or, while a call is in flight, once it is answered (the latest such
+        apex only: the planner answers one call at a time)."""
+        if self.pending is not None and not self.pending.done():
+            self.waiting = start
+            return
         goal = ApexState()
-        goal.header.frame_id = apex.header.frame_id
+        goal.header.frame_id = start.header.frame_id
         goal.height, goal.speed = self.goal_height, self.goal_speed
-        request.start, request.goal = [start], [goal]
-        self.plan.call_async(request).add_done_callback(self.on_answer)
+        request = PlanStep.Request(start=[start], goal=[goal])
+        self.waiting = None
+        self.pending = self.plan.call_async(request)
+        self.pending.add_done_callback(self.on_answer)
 
     def leg_now(self, stamp) -> tuple[float, float]:
         if self.follower is None:
@@ -178,7 +211,15 @@ class LegController(Node):
         return self.follower.sample(t)
 
     def on_answer(self, future) -> None:
-        response = future.result()
+        try:
+            self._take(future.result())
+        finally:
+            self.pending = None
+            waiting, self.waiting = self.waiting, None
+            if waiting is not None:
+                self.ask(waiting)
+
+    def _take(self, response) -> None:
         self.last_code = CODE_NAMES.get(response.error_code, str(response.error_code))
         if response.error_code == PlanStep.Response.SUCCESS:
             stamp = Time.from_msg(response.apex_stamp)
@@ -188,19 +229,32 @@ class LegController(Node):
             if until is not None and stamp == self.origin and self.get_clock().now() > until:
                 self.get_logger().warning("answer after touchdown: the prepared step runs on")
                 return
-            self.follower = SetpointFollower(response.setpoint)
+            self.follower = SetpointFollower(response.setpoint, response.touchdown)
             self.origin = self.answered = stamp
         elif self.last_code in RETRY_NEXT_APEX:
             self.get_logger().warning(f"{response.message}: following the plan in force")
         else:
             self.get_logger().error(f"{response.message}: fix the request")
 
+    def on_contact(self, msg: Bool) -> None:
+        if not msg.data:
+            self.contact_angle = None
+        elif self.contact_angle is None and self.follower is not None:
+            t = (self.get_clock().now() - self.origin).nanoseconds * 1e-9
+            self.contact_angle = self.follower.angle(t)[0]
+
     def on_tick(self) -> None:
         if self.follower is None:
             return
         now = self.get_clock().now()
-        r, dr = self.follower.sample((now - self.origin).nanoseconds * 1e-9)
-        msg = JointState(name=[self.joint], position=[r], velocity=[dr])
+        t = (now - self.origin).nanoseconds * 1e-9
+        r, dr = self.follower.sample(t)
+        angle, rate = self.follower.angle(t)
+        if self.contact_angle is not None:  # stance: the leg angle is the body's to set
+            angle, rate = self.contact_angle, 0.0
+        msg = JointState(
+            name=[self.joint, self.angle_joint], position=[r, angle], velocity=[dr, rate]
+        )
         msg.header.stamp = now.to_msg()
         self.command.publish(msg)
 

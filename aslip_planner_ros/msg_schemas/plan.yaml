@@ -8,7 +8,7 @@ fields:
   request.start: {meaning: "the start apex (at most one element); empty = the latest apex_state message", units: "see ApexState"}
   request.goal: {meaning: "the goal apex; empty = the latest goal message", units: "see ApexState"}
   request.method: {meaning: "robust | min_effort; empty = parameter method", units: "-"}
-  request.time_budget: {meaning: "budget of the whole call (at most one element); 0 = the start apex's descending flight, negative = none; empty = parameter time_budget", units: s}
+  request.time_budget: {meaning: "budget of the whole call (at most one element); 0 = the touchdown deadline (none when the start carries no leg state), negative = none; empty = parameter time_budget", units: s}
   request.fallback: {meaning: "none | min_effort | library: what to answer when the robust plan is not ready within the budget; empty = parameter fallback", units: "-"}
   response.error_code: {meaning: "SUCCESS (0) or one of the named constants below", units: "-"}
   response.message: {meaning: "for people; starts with the code's name", units: "-"}

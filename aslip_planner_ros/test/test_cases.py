@@ -248,6 +248,54 @@ def test_a_library_warm_starts_the_combined_case_set():
     assert abs(r.apex_speed_error - warm.goal_errors()[3][1]) < 2e-3
 
 
+def test_a_long_height_chain_is_seeded_from_every_other_case():
+    """With thinned_seed_above 5, nine height cases solve cold from the plan
+    of five of them (nominal, +-0.05, +-0.1: every other case of the chain and
+    its ends), each case between interpolated in drop: a seed whose largest
+    constraint violation is under a fifth of the nominal step's (that one
+    breaks the start conditions by the offsets), on the same NLP; five
+    cases, or thinned_seed_above 0 (the default), keep the nominal seed."""
+
+    from aslip_planner_ros.core.config import CASE_GOAL_TOLERANCE
+    from aslip_planner_ros.core.methods.robust import (
+        THINNED_SEED_ABOVE,
+        robust_seed,
+        thinned_chain,
+        thinned_seed,
+    )
+    from aslip_planner_ros.core.nlp import ipopt
+    from aslip_planner_ros.core.nlp.problem import violation
+    from aslip_planner_ros.core.sweep import offset_sweep
+
+    nine = PlannerConfig(disturbances=(-0.1, -0.075, -0.05, -0.025, 0.025, 0.05, 0.075, 0.1))
+    assert thinned_chain(nine) == ()  # off by default
+    cfg = nine.with_(thinned_seed_above=THINNED_SEED_ABOVE)
+    kept = thinned_chain(cfg)
+    assert sorted(cfg.cases[i].touchdown_key()[0] for i in kept) == [-0.1, -0.05, 0.0, 0.05, 0.1]
+    assert thinned_chain(PlannerConfig(thinned_seed_above=THINNED_SEED_ABOVE)) == ()
+    assert cfg.structure_key() == nine.structure_key()
+    start, goal = (1.2, 0.8), (1.25, 1.2)
+    problem = ipopt.problem_for(cfg)
+    g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
+    b = problem.bounds
+
+    def worst(seed):
+        x, params = seed
+        gx = np.asarray(g(x, params)).ravel()
+        return violation(x, gx, b["lbx"], b["ubx"], b["lbg"], b["ubg"])
+
+    thinned, nominal = worst(thinned_seed(cfg, start, goal)), worst(robust_seed(cfg, start, goal))
+    assert thinned < 0.2 * nominal, (thinned, nominal)
+    # The plan solved from it meets the band, and so does an independent
+    # simulation at 21 offsets over the range (within 1e-3 between the cases).
+    plan = plan_step(cfg, start, goal)
+    errors = [(c.y[-1] - goal[0], c.vx[-1] - goal[1]) for c in plan.cases]
+    assert max(map(abs, errors[0])) < 1e-8
+    assert all(max(map(abs, e)) <= CASE_GOAL_TOLERANCE + 1e-9 for e in errors[1:])
+    sweep = offset_sweep(plan)
+    assert sweep.falls == 0 and sweep.largest < 1e-3, sweep.record()
+
+
 def test_nine_height_cases_meet_their_band_and_the_simulation_agrees():
     """A 9-case plan (cold, a pair of the wide sample): each disturbance case
     ends within CASE_GOAL_TOLERANCE of the goal apex in the plan, the nominal

@@ -83,10 +83,11 @@ def test_bag_has_every_topic_and_its_plans_are_the_core_plans(loops):
     res = loops["robust"]
     contents = read_bag(res.bag)
     for topic in TOPICS:
-        if topic == "/prepared_step":  # prepare_next false here: nothing is prepared
-            assert contents.topics.get(topic, 0) == 0
+        name = topic if topic.startswith("/") else f"/{topic}"  # the root namespace
+        if topic == "prepared_step":  # prepare_next false here: nothing is prepared
+            assert contents.topics.get(name, 0) == 0
             continue
-        assert contents.topics.get(topic, 0) > 0, topic
+        assert contents.topics.get(name, 0) > 0, name
     # One plan per apex, stamped with it.
     apex_stamps = {stamp for stamp, _ in contents.apex_states}
     assert len(apex_stamps) == 20
@@ -334,3 +335,41 @@ def test_clocked_loop_with_preparation_is_never_late(tmp_path):
                 assert s.join_duration_s > 0.0, s
     h, v = _nondim_errors(steps)
     assert h.max() < 1e-3 and v.max() < 1e-3
+
+
+def test_a_recorded_run_replays_and_a_change_is_caught(loops, tmp_path):
+    """aslip replay: the recorded run's requests asked again of the core as
+    the run was configured give its plans again (each was solved cold for its
+    request) and exit 0; a changed case set moves the set points past a
+    threshold and exits 1, with the table and plot written."""
+    import json
+
+    res = loops["robust"]
+
+    def replay(*args):
+        cmd = [sys.executable, "-m", "aslip_planner_ros.cli", "replay", str(res.bag), *args]
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+
+    same = replay("--out", str(tmp_path / "same"), "--max-setpoint-change", "1e-6")
+    assert same.returncode == 0, same.stdout[-3000:] + same.stderr[-3000:]
+    rows = json.loads((tmp_path / "same" / "replay.json").read_text())
+    assert [r["step"] for r in rows] == list(range(20))
+    assert all(r["code_before"] == r["code_now"] == "SUCCESS" for r in rows)
+    assert max(r["setpoint_change_m"] for r in rows) < 1e-6
+    assert max(r["apex_error_now"] for r in rows) < 1e-3
+    # The same simulation of the same plans: the same apex errors.
+    assert max(abs(r["apex_error_now"] - r["apex_error_before"]) for r in rows) < 1e-6
+    changed = tmp_path / "changed.yaml"
+    changed.write_text("/**:\n  ros__parameters:\n    ground_offsets: [0.08, 0.04, -0.04, -0.08]\n")
+    moved = replay(
+        "--params-file",
+        str(changed),
+        "--out",
+        str(tmp_path / "moved"),
+        "--max-setpoint-change",
+        "1e-6",
+    )
+    assert moved.returncode == 1, moved.stdout[-3000:] + moved.stderr[-3000:]
+    assert "PAST THRESHOLD: step 0: set point moved" in moved.stdout
+    assert (tmp_path / "moved" / "replay.png").stat().st_size > 10_000
+    assert "| step | ground [m] |" in (tmp_path / "moved" / "replay.md").read_text()

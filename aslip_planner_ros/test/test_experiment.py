@@ -122,17 +122,22 @@ def test_bad_grid_is_a_clear_error(tmp_path):
     assert "comma-separated" in res.stderr
 
 
-def test_disturbance_study_records_and_report(tmp_path):
+@pytest.fixture(scope="module")
+def impedance(tmp_path_factory):
+    out = tmp_path_factory.mktemp("impedance") / "study.jsonl"
+    args = ["experiment", "--quick", "--case-set", "height+impedance", "--limit", "3"]
+    res = _run([*args, "--out", str(out)])
+    assert res.returncode == 0, res.stderr[-2000:]
+    return out, read_records(out)
+
+
+def test_disturbance_study_records_and_report(impedance, tmp_path):
     """--case-set height+impedance on one pair: the three methods, each
     plan simulated over ground height x stiffness, and the report's table
     and maps from those records."""
     from aslip_planner_ros.studies import disturbance_study as study
 
-    out = tmp_path / "study.jsonl"
-    args = ["experiment", "--quick", "--case-set", "height+impedance", "--limit", "3"]
-    res = _run([*args, "--out", str(out)])
-    assert res.returncode == 0, res.stderr[-2000:]
-    records = read_records(out)
+    out, records = impedance
     assert sorted(r["method"] for r in records) == sorted(study.COMPARED)
     assert all(r["solved"] and r["case_set"] == "height+impedance" for r in records)
     grid = study.sim_grid("height+impedance")
@@ -148,3 +153,50 @@ def test_disturbance_study_records_and_report(tmp_path):
     assert rep.returncode == 0, rep.stderr[-2000:]
     assert "combined robust" in rep.stdout and "Plan call time, combined over" in rep.stdout
     assert (tmp_path / "fig" / "disturbance_maps.png").stat().st_size > 10_000
+
+
+def test_a_dask_cluster_of_two_workers_gives_the_local_records(quick, impedance, tmp_path):
+    """The paper's study and the disturbance study on a local Dask cluster
+    (two worker processes, what --scheduler reaches): the records of the
+    local pool's runs, so the same results table (timings apart). (The
+    disturbance study's first two tasks: its third, the combined plan, is
+    the slow one and runs the same way.)"""
+    distributed = pytest.importorskip("distributed")
+    from aslip_planner_ros.studies import disturbance_study as study
+    from aslip_planner_ros.studies.experiment import (
+        QUICK_HEIGHTS,
+        QUICK_SPEEDS,
+        Grid,
+        run_experiment,
+    )
+
+    grid = Grid(QUICK_HEIGHTS, QUICK_SPEEDS, QUICK_HEIGHTS, QUICK_SPEEDS)
+    paper, disturbed = tmp_path / "paper.jsonl", tmp_path / "study.jsonl"
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address
+        run_experiment(grid, paper, limit=8, scheduler=address)
+        run_experiment(grid, disturbed, limit=2, case_set="height+impedance", scheduler=address)
+    on_dask = read_records(paper)
+    asked = {(r["pair"], r["method"]) for r in on_dask}
+    assert len(on_dask) == 8 and len(asked) == 8
+    local = [r for r in quick[1] if (r["pair"], r["method"]) in asked]
+    assert _strip(on_dask) == _strip(local)
+    on_dask = read_records(disturbed)
+    asked = {(r["pair"], r["method"]) for r in on_dask}
+    assert asked == {(0, "min_effort"), (0, "robust")}
+    local = [r for r in impedance[1] if (r["pair"], r["method"]) in asked]
+    assert _strip(on_dask) == _strip(local)
+    for method in ("min_effort", "robust"):  # the table's columns, timings apart
+        a, b = (study.method_stats(recs, method, "height+impedance") for recs in (on_dask, local))
+        untimed = [k for k in a if "solve" not in k]
+        np.testing.assert_equal([a[k] for k in untimed], [b[k] for k in untimed])  # NaN == NaN
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path):
+    pytest.importorskip("distributed")
+    out = tmp_path / "x.jsonl"
+    res = _run(["experiment", "--quick", "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)])
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "no Dask scheduler at tcp://127.0.0.1:9" in res.stderr

@@ -65,3 +65,32 @@ def test_one_version_in_package_xml_setup_py_and_the_changelog():
     first = re.search(r"^(\d+\.\d+\.\d+) \(", changelog, re.M).group(1)
     assert version == setup == first
     assert (ROOT.parent / "LICENSE").read_text().startswith("BSD 3-Clause License")
+
+
+def test_the_rviz_and_foxglove_views_show_the_planners_view_topics():
+    """The shipped RViz config and Foxglove layout subscribe the topics the
+    planner draws on (msg_schemas), latched where RViz asks for a QoS, and
+    setup.py installs both."""
+    import json
+
+    import yaml
+
+    schemas = {
+        yaml.safe_load(p.read_text())["name"]: yaml.safe_load(p.read_text())
+        for p in (ROOT / "msg_schemas").glob("*.yaml")
+    }
+    rviz = yaml.safe_load((ROOT / "rviz" / "aslip_plan.rviz").read_text())
+    displays = {d["Class"]: d for d in rviz["Visualization Manager"]["Displays"]}
+    for cls, topic in (
+        ("rviz_default_plugins/MarkerArray", "plan_markers"),
+        ("rviz_default_plugins/Path", "plan_path"),
+    ):
+        shown = displays[cls]["Topic"]
+        assert shown["Value"] == "/" + topic and topic in schemas
+        assert schemas[topic]["qos"]["durability"] == "transient_local"
+        assert shown["Durability Policy"] == "Transient Local"
+    layout = json.loads((ROOT / "foxglove" / "aslip_plan_layout.json").read_text())
+    three_d = next(v for k, v in layout["configById"].items() if k.startswith("3D!"))
+    assert {"/plan_markers", "/plan_path"} <= set(three_d["topics"])
+    setup = (ROOT / "setup.py").read_text()
+    assert 'glob("rviz/*.rviz")' in setup and 'glob("foxglove/*.json")' in setup

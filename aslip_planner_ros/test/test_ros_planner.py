@@ -369,12 +369,48 @@ def test_the_example_controller_follows_the_plan_it_is_answered(active):
                 assert follower.sample(t)[0] == pytest.approx(r, abs=1e-12)
             lo, hi = min(follower.r), max(follower.r)
             margin = 0.01 * (hi - lo)
+            angles = follower.td_angle
             for msg in commands:
-                assert (
-                    msg.name == ["leg_setpoint"] and lo - margin <= msg.position[0] <= hi + margin
-                )
+                assert msg.name == ["leg_setpoint", "leg_touchdown_angle"]
+                assert lo - margin <= msg.position[0] <= hi + margin
+                # The leg angle: the touchdown schedule's, its ends held.
+                assert min(angles) - 1e-12 <= msg.position[1] <= max(angles) + 1e-12
+            for t, angle in zip(follower.td_t, angles):
+                assert follower.angle(t)[0] == pytest.approx(angle, abs=1e-12)
     finally:
         client.node.destroy_subscription(listener)
+
+
+def test_the_example_controller_never_has_two_calls_in_flight(active):
+    """Three apexes faster than the planner answers: the controller asks for
+    the first, and for the latest of the others once that answer is in (the
+    planner would answer a second call BUSY); it ends following the last."""
+    client = active[0]
+    controller = load_example("leg_controller").LegController()
+    sent, overlapping = [], []
+    call = controller.plan.call_async
+
+    def counted(request):
+        # Sent while the call before is unanswered?
+        before = [f for f in sent_futures if not f.done()]
+        overlapping.append(bool(before))
+        sent.append(convert.stamp_to_ns(request.start[0].header.stamp))
+        sent_futures.append(call(request))
+        return sent_futures[-1]
+
+    sent_futures = []
+
+    controller.plan.call_async = counted
+    with spinning(controller):
+        assert controller.plan.wait_for_service(timeout_sec=10)
+        assert wait_until(lambda: client.pub_state.get_subscription_count() >= 1)
+        stamps = [40_000_000_000 + k * 1_000_000 for k in range(3)]
+        for stamp in stamps:  # a wide step: solved cold, slower than 2 ms
+            client.pub_state.publish(client.apex(1.0, 0.9 * V, stamp_ns=stamp))
+        assert wait_until(lambda: len(sent) == 2 and all(f.done() for f in sent_futures), 120)
+        assert wait_until(lambda: controller.answered is not None, timeout=10)
+    assert overlapping == [False, False] and sent == [stamps[0], stamps[2]], sent
+    assert controller.answered.nanoseconds == stamps[2] and controller.last_code == "SUCCESS"
 
 
 def test_action_reports_progress_and_can_be_canceled(active):
@@ -473,6 +509,9 @@ def test_running_node_matches_msg_schemas(active):
         "plan_step",
         "setpoint_trajectory",
         "touchdown_schedule",
+        "leg_trajectory",
+        "plan_markers",
+        "plan_path",
         "/diagnostics",
     }
     # The graph is discovered, not announced: wait until every endpoint is known.
@@ -535,3 +574,164 @@ def test_msg_schemas_document_only_fields_that_exist():
             else:
                 head, rest = key.split(".", 1)
                 assert rest in _fields(getattr(typ, parts[schema["kind"]][head])), (path.name, key)
+
+
+def _latched_listener(client, cls, topic, out):
+    from rclpy.qos import QoSProfile
+
+    qos = QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    return client.node.create_subscription(cls, topic, out.append, qos)
+
+
+def _views_of(client, start, goal) -> tuple:
+    """(answer, plan_markers, plan_path, leg_trajectory) of one plan call
+    (start: stamped with an apex no other call of the module uses, so the
+    views found are this answer's)."""
+    from nav_msgs.msg import Path as PathMsg
+    from trajectory_msgs.msg import JointTrajectory
+    from visualization_msgs.msg import MarkerArray
+
+    got = {"markers": [], "path": [], "leg": []}
+    subs = [
+        _latched_listener(client, MarkerArray, "plan_markers", got["markers"]),
+        _latched_listener(client, PathMsg, "plan_path", got["path"]),
+        _latched_listener(client, JointTrajectory, "leg_trajectory", got["leg"]),
+    ]
+    try:
+        res = client.call(start, goal)
+        assert code_name(res) == "SUCCESS", res.message
+        stamp = res.apex_stamp
+
+        def latest(kind):
+            for msg in reversed(got[kind]):
+                header = msg.markers[-1].header if kind == "markers" else msg.header
+                if header.stamp == stamp:
+                    return msg
+            return None
+
+        assert wait_until(lambda: all(latest(k) is not None for k in got), timeout=20)
+        return res, latest("markers"), latest("path"), latest("leg")
+    finally:
+        for sub in subs:
+            client.node.destroy_subscription(sub)
+
+
+def test_the_answer_is_drawn_where_its_cases_go(active, tmp_path):
+    """plan_markers and plan_path of an answer, in the request's frame, are
+    the plan's cases: each foot on its case's ground, the leg at touchdown
+    as long as the set point then and at the schedule's angle, every case at
+    the goal apex above its own ground; and they render headless."""
+    from visualization_msgs.msg import Marker
+
+    from aslip_planner_ros.core.geometry import plan_geometry
+    from aslip_planner_ros.tools.view_render import render_views
+
+    client = active[0]
+    # A stamp of its own: the latched views of earlier answers (stamped with
+    # their apexes) are not this one's.
+    start = client.apex(1.0, 0.9 * V, stamp_ns=61_000_000_000, frame="odom")
+    goal = client.apex(1.15, 1.5 * V, frame="odom")
+    res, markers, path, _ = _views_of(client, start, goal)
+    # The same request solved here: the node's plan within IPOPT's tolerance
+    # (its solve may have started from a recent solution).
+    core = plan_step(PlannerConfig(), (1.0, 0.9), (1.15, 1.5))
+    close = 1e-6  # [m], [rad]
+    assert markers.markers[0].action == Marker.DELETEALL
+    drawn = {(m.ns, m.id): m for m in markers.markers[1:]}
+    assert len(drawn) == 7 * len(core.cases) == len(markers.markers) - 1
+    assert {m.header.frame_id for m in markers.markers[1:]} == {"odom"}
+    grounds = []
+    for i, (case, g) in enumerate(zip(core.cases, plan_geometry(core))):
+        body = drawn[("body_path", i)].points
+        assert len(body) == len(g.x)
+        assert max(abs(p.x - x) + abs(p.z - z) for p, x, z in zip(body, g.x, g.z)) < close
+        (foot,) = drawn[("foot", i)].points
+        ground = drawn[("ground", i)].points
+        assert foot.z == pytest.approx(ground[0].z, abs=1e-12) == ground[1].z
+        grounds.append(round(foot.z, 9))
+        top, bottom = drawn[("leg_at_touchdown", i)].points
+        r0_td = core.setpoint.evaluate(case.t_touchdown)[0]
+        assert math.dist((top.x, top.z), (bottom.x, bottom.z)) == pytest.approx(r0_td, abs=close)
+        angle = math.atan2(bottom.x - top.x, top.z - bottom.z)  # foot ahead: positive
+        assert angle == pytest.approx(float(core.touchdown.angle(case.t_touchdown)), abs=close)
+        (apex,) = drawn[("goal_apex", i)].points
+        assert apex.z - foot.z == pytest.approx(1.15, abs=close)
+    assert sorted(grounds) == [-0.1, -0.05, 0.0, 0.05, 0.1]
+    # The nominal path once per instant (a phase starts where the one before ends).
+    once = [k for k, t in enumerate(core.nominal.time) if k == 0 or t != core.nominal.time[k - 1]]
+    assert path.header.frame_id == "odom" and len(path.poses) == len(once)
+    stamps = [convert.stamp_to_ns(p.header.stamp) for p in path.poses]
+    assert stamps[0] == convert.stamp_to_ns(res.apex_stamp) and all(
+        b > a for a, b in zip(stamps, stamps[1:])
+    )
+    nominal = drawn[("body_path", 0)].points
+    gap = [
+        abs(p.pose.position.x - nominal[k].x) + abs(p.pose.position.z - nominal[k].z)
+        for p, k in zip(path.poses, once)
+    ]
+    assert max(gap) < 1e-12
+    assert path.poses[0].pose.position.z == pytest.approx(1.0)
+    render_views(markers, path, tmp_path / "views.png", "a wide step")
+    assert (tmp_path / "views.png").stat().st_size > 10_000
+
+
+def test_leg_trajectory_meets_the_trajectory_controllers_rules(active):
+    """leg_trajectory names both joints on one time base, is what the shipped
+    joint_trajectory_controller config takes (test/jtc_rules.py), carries
+    the two published trajectories exactly at their points and the plan
+    between them (the controller's cubic spline through its positions and
+    velocities); a message that breaks a rule is caught."""
+    import copy
+
+    from scipy.interpolate import CubicHermiteSpline
+
+    from .jtc_rules import rejections
+
+    client = active[0]
+    now = time.time_ns()  # the node runs on the system clock
+    start, goal = client.apex(1.0, 0.9 * V, stamp_ns=now), client.apex(1.15, 1.5 * V)
+    res, _, _, leg = _views_of(client, start, goal)
+    shipped = SCHEMAS.parent / "config" / "leg_trajectory_controller.yaml"
+    shipped = yaml.safe_load(shipped.read_text())
+    params = shipped["leg_trajectory_controller"]["ros__parameters"]
+    defaults = [TRAJECTORY_PARAMETERS[k][0] for k in ("setpoint_joint", "touchdown_joint")]
+    assert params["joints"] == defaults == list(leg.joint_names)
+    assert set(params["command_interfaces"]) <= {"position", "velocity"}
+    t = [convert.duration_to_seconds(p.time_from_start) for p in leg.points]
+    # On the start apex's time base: taken by the controller from the apex to
+    # the step's end, refused after it. (Whether an answer comes within its
+    # step is the machine's speed: the clocked tests count late answers.)
+    assert convert.stamp_to_ns(leg.header.stamp) == now
+    end_ns = now + int(t[-1] * 1e9)
+    assert rejections(leg, params, now) == [] and rejections(leg, params, end_ns) == []
+    assert rejections(leg, params, end_ns + 10**6) == ["ends in the past"]
+    at = {round(ti, 9): p for ti, p in zip(t, leg.points)}
+    for p in res.setpoint.points:
+        q = at[round(convert.duration_to_seconds(p.time_from_start), 9)]
+        assert (q.positions[0], q.velocities[0]) == (p.positions[0], p.velocities[0])
+    for p in res.touchdown.points:
+        q = at[round(convert.duration_to_seconds(p.time_from_start), 9)]
+        assert q.positions[1] == pytest.approx(p.positions[0], abs=1e-12)
+    core = plan_step(PlannerConfig(), (1.0, 0.9), (1.15, 1.5))
+    mid = [(a + b) / 2 for a, b in zip(t, t[1:])]
+    for joint, want in (
+        (0, core.setpoint.evaluate([UNITS.from_si(m, "time") for m in mid])[0]),
+        (1, core.touchdown.angle([UNITS.from_si(m, "time") for m in mid])),
+    ):
+        spline = CubicHermiteSpline(
+            t, [p.positions[joint] for p in leg.points], [p.velocities[joint] for p in leg.points]
+        )
+        assert max(abs(spline(mid) - want)) < 1e-6, joint  # two solves: IPOPT's tolerance
+    broken = copy.deepcopy(leg)
+    broken.joint_names = [defaults[0]]
+    assert any("not every joint" in r for r in rejections(broken, params, now))
+    broken = copy.deepcopy(leg)
+    broken.points[-1].velocities = [0.1, 0.0]
+    assert any("not at rest" in r for r in rejections(broken, params, now))
+    broken = copy.deepcopy(leg)
+    broken.points[1].time_from_start = broken.points[0].time_from_start
+    assert any("not after" in r for r in rejections(broken, params, now))

@@ -43,6 +43,7 @@ def add_commands(sub) -> None:
 
 
 def cmd_library_build(ns) -> int:
+    from ..studies.executor import SchedulerError
     from ..studies.library_build import axis, build_library, grid_points
 
     if ns.points_per_axis < 2:
@@ -62,7 +63,10 @@ def cmd_library_build(ns) -> int:
     )
     base = PlannerConfig()
     config = base.with_(disturbances=case_set(ns.case_set, base.model))
-    path = build_library(ns.out, points, config, ns.scheduler, ns.workers, ns.sweep)
+    try:
+        path = build_library(ns.out, points, config, ns.scheduler, ns.workers, ns.sweep)
+    except SchedulerError as exc:
+        raise CliError(str(exc)) from None
     lib = GaitLibrary.load(path)
     ok = {m: lib.solved(m) for m in METHODS}
     print(f"library {path}: {len(lib)} points, solved {ok}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 
 from ..core.cases import CASE_SETS
 from ..core.config import FALLBACKS, METHODS
@@ -58,6 +59,12 @@ def add_commands(sub) -> None:
     p.add_argument(
         "--domain", type=int, help="ROS_DOMAIN_ID of the run (default: one picked per run)"
     )
+    p.add_argument(
+        "--namespace",
+        default="",
+        metavar="NS",
+        help="namespace of all three nodes and their topics (default: the root)",
+    )
     p.add_argument("--terrain", choices=KINDS, default="flat", help="ground profile (SI)")
     p.add_argument(
         "--terrain-args",
@@ -93,11 +100,46 @@ def add_commands(sub) -> None:
     p.add_argument("--plot", help="PNG (default: next to the bag)")
     p.set_defaults(func=_ros_command("bag_report", "cmd_bag_report"))
 
+    p = sub.add_parser(
+        "replay",
+        help="ask a bag's requests of the planner as configured now and report what changed "
+        "(exit 1 past the thresholds)",
+    )
+    p.add_argument("bag")
+    p.add_argument("--params-file", help="planner parameters (as the node's; default: defaults)")
+    p.add_argument(
+        "--out", help="folder for replay.md, replay.json, replay.png (default: BAG_replay)"
+    )
+    p.add_argument(
+        "--max-apex-error",
+        type=float,
+        default=1e-3,
+        help="largest apex error of a new plan on its step's ground [leg units]",
+    )
+    p.add_argument(
+        "--max-setpoint-change",
+        type=float,
+        default=math.inf,
+        help="largest set-point change from the recorded plan [m] (default: none)",
+    )
+    p.add_argument(
+        "--max-solve-ratio",
+        type=float,
+        default=math.inf,
+        help="largest median solve-time ratio now / recorded (default: none)",
+    )
+    p.add_argument(
+        "--warm",
+        action="store_true",
+        help="start each solve from the ones before it, as the node does (default: cold)",
+    )
+    p.set_defaults(func=_ros_command("replay", "cmd_replay", "studies"))
 
-def _ros_command(module: str, name: str):
+
+def _ros_command(module: str, name: str, folder: str = "tools"):
     def run(ns):
         try:
-            mod = importlib.import_module(f"..tools.{module}", __package__)
+            mod = importlib.import_module(f"..{folder}.{module}", __package__)
         except ImportError as exc:
             raise CliError(f"this command needs the ROS extra (rclpy, rosbags): {exc}") from None
         return getattr(mod, name)(ns)

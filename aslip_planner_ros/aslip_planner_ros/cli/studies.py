@@ -15,6 +15,10 @@ def add_commands(sub) -> None:
     p = sub.add_parser("experiment", help="the paper's study over a grid of start/goal apexes")
     p.add_argument("--out", default="results.jsonl")
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
+    p.add_argument(
+        "--scheduler",
+        help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: the local pool)",
+    )
     p.add_argument("--resume", action="store_true", help="continue an interrupted run")
     p.add_argument("--quick", action="store_true", help="2 values per axis (16 pairs)")
     p.add_argument("--limit", type=int, help=argparse.SUPPRESS)
@@ -48,6 +52,7 @@ def floats(text):
 
 
 def cmd_experiment(ns) -> int:
+    from ..studies.executor import SchedulerError
     from ..studies.experiment import QUICK_HEIGHTS, QUICK_SPEEDS, Grid, run_experiment
 
     if ns.quick:
@@ -64,7 +69,18 @@ def cmd_experiment(ns) -> int:
             raise CliError(f"grid values must be comma-separated numbers: {exc}") from None
     if ns.workers is not None and ns.workers < 1:
         raise CliError("--workers must be at least 1")
-    wall = run_experiment(grid, ns.out, ns.workers, ns.resume, limit=ns.limit, case_set=ns.case_set)
+    try:
+        wall = run_experiment(
+            grid,
+            ns.out,
+            ns.workers,
+            ns.resume,
+            limit=ns.limit,
+            case_set=ns.case_set,
+            scheduler=ns.scheduler,
+        )
+    except SchedulerError as exc:
+        raise CliError(str(exc)) from None
     print(f"experiment finished in {wall / 60:.1f} min -> {ns.out}")
     return 0
 

@@ -22,6 +22,7 @@ from .methods.robust import (  # noqa: F401  (their earlier home, still importab
     ROBUST_SEEDS,
 )
 from .model import ModelParams
+from .requests import RequestLimits
 
 METHODS = METHOD_NAMES  # the plan methods' names (methods.METHODS)
 COLLOCATION_SCHEMES = ("trapezoidal", "hermite_simpson")
@@ -125,6 +126,9 @@ class PlannerConfig:
     tol: float = field(default=1e-9, metadata=SOLVER_FIELD)
     max_iter: int = field(default=500, metadata=SOLVER_FIELD)
     max_wall_time: float = field(default=30.0, metadata=SOLVER_FIELD)
+    # The start and goal apexes a request may name (robot.RobotDescription's
+    # apex ranges); checked before any solve, not part of the NLP.
+    apex_limits: RequestLimits = field(default_factory=RequestLimits)
     # (method name, its options) where they differ from the method's
     # defaults, by name: options_for(name) answers every method's.
     method_options: tuple = ()
@@ -186,6 +190,7 @@ class PlannerConfig:
     def validate(self) -> None:
         self.model.validate()
         self.limits.validate(self.model)
+        self.apex_limits.validate()
         method_of(self.method)  # ValueError for an unknown one
         for _name, opts in self.method_options:
             opts.validate(self)
@@ -268,6 +273,7 @@ class PlannerConfig:
         every field, and every method's options by method name."""
         d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "method_options"}
         d["model"], d["limits"] = asdict(self.model), asdict(self.limits)
+        d["apex_limits"] = {k: list(v) for k, v in asdict(self.apex_limits).items()}
         d["disturbances"] = [c.to_dict() for c in self.disturbances]
         d["nodes"] = list(self.nodes)
         d["method_options"] = {m: asdict(self.options_for(m)) for m in METHODS_BY_NAME}
@@ -280,6 +286,8 @@ class PlannerConfig:
         d = dict(d)
         d["model"] = ModelParams(**d.get("model", {}))
         d["limits"] = GaitLimits(**d.get("limits", {}))
+        limits = d.get("apex_limits", {})
+        d["apex_limits"] = RequestLimits(**{k: tuple(v) for k, v in limits.items()})
         # Written before cases were specs: "offsets", ground-height cases.
         d["disturbances"] = tuple(d.get("disturbances", d.pop("offsets", DEFAULT_OFFSETS)))
         d.pop("offsets", None)

@@ -33,6 +33,7 @@ class ModelParams:
     r0_min: float = 0.5  # shortest set point [l0]
     r0_max: float = 1.0  # longest set point [l0]
     accel_max: float = 5.0  # |r0''| limit [g]
+    rate_max: float = 0.0  # |r0'| limit [sqrt(g l0)]; 0 = none (the paper has none)
 
     def validate(self) -> None:
         checks = {
@@ -41,6 +42,7 @@ class ModelParams:
             "r0_min": 0 < self.r0_min < self.r0_max,
             "r0_max": self.r0_max <= 1.0 + 1e-12,
             "accel_max": self.accel_max > 0,
+            "rate_max": self.rate_max >= 0,
         }
         for name, ok in checks.items():
             value = getattr(self, name)

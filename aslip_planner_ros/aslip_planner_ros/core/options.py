@@ -17,9 +17,11 @@ from .config import COLLOCATION_SCHEMES, PlannerConfig
 from .gait import GaitLimits
 from .methods import METHOD_NAMES, METHODS
 from .model import ModelParams
+from .requests import RequestLimits
 from .setpoint import LINKING_METHODS
 
 _CONFIG, _MODEL, _CASES, _LIMITS = PlannerConfig(), ModelParams(), CaseSetOptions(), GaitLimits()
+_APEX = RequestLimits()
 
 
 @dataclass(frozen=True)
@@ -28,7 +30,8 @@ class Option:
 
     target: where config_from puts it, "<part>.<field>" with part config
         (PlannerConfig, whose methods' options count as its fields), model
-        (ModelParams), cases (CaseSetOptions) or limits (GaitLimits);
+        (ModelParams), cases (CaseSetOptions), limits (GaitLimits) or apex
+        (requests.RequestLimits, the config's apex_limits);
         "case_set" names the case set the cases come from, "extra_cases"
         lists cases added to it (cases.parse_case).
     default: its value when not given (the core's own default); a tuple is
@@ -173,6 +176,16 @@ OPTIONS = (
         group="transcription",
     ),
     Option(
+        "thinned_seed_above",
+        "config.thinned_seed_above",
+        _CONFIG.thinned_seed_above,
+        "a cold robust solve of a longer ground-height chain starts from the plan of "
+        "every other case of it (0 = never; 5 measured: a 9-case median 2.3-2.5x the "
+        "5-case one instead of 3.1x, a longer 95th percentile)",
+        bounds=(0, 200),
+        group="transcription",
+    ),
+    Option(
         "stiffness",
         "model.stiffness",
         _MODEL.stiffness,
@@ -195,6 +208,48 @@ OPTIONS = (
         "|r0''| limit [g]",
         bounds=(0.1, 50.0),
         group="model",
+    ),
+    Option(
+        "setpoint_min",
+        "model.r0_min",
+        _MODEL.r0_min,
+        "shortest set point [l0]",
+        bounds=(0.05, 0.99),
+        group="model",
+    ),
+    Option(
+        "setpoint_max",
+        "model.r0_max",
+        _MODEL.r0_max,
+        "longest set point [l0] (l0 is the longest the leg has: at most 1)",
+        bounds=(0.1, 1.0),
+        group="model",
+    ),
+    Option(
+        "rate_limit",
+        "model.rate_max",
+        _MODEL.rate_max,
+        "|r0'| limit [sqrt(g l0)] (0 = none)",
+        bounds=(0.0, 50.0),
+        group="model",
+    ),
+    Option(
+        "apex_height_range",
+        "apex.height",
+        _APEX.height,
+        "apex heights a request may name [l0]",
+        size=2,
+        group="model",
+        metavar=("LOW", "HIGH"),
+    ),
+    Option(
+        "apex_speed_range",
+        "apex.speed",
+        _APEX.speed,
+        "apex speeds a request may name [sqrt(g l0)]",
+        size=2,
+        group="model",
+        metavar=("LOW", "HIGH"),
     ),
     Option(
         "max_leg_force",
@@ -287,7 +342,7 @@ def config_from(options: dict) -> PlannerConfig:
         value = given.pop(old, None)
         if value is not None and (not hasattr(value, "__len__") or len(value)):
             given[new] = value
-    parts = {"config": {}, "model": {}, "cases": {}, "limits": {}}
+    parts = {"config": {}, "model": {}, "cases": {}, "limits": {}, "apex": {}}
     for opt in OPTIONS:
         value = opt.coerce(given.get(opt.name, opt.default))
         part, _, name = opt.target.partition(".")
@@ -299,7 +354,11 @@ def config_from(options: dict) -> PlannerConfig:
     extra = [parse_case(text) for text in config.pop("extra_cases") if text.strip()]
     cases = dedupe((*cases, *extra))
     config = PlannerConfig(
-        disturbances=cases, model=model, limits=GaitLimits(**parts["limits"]), **config
+        disturbances=cases,
+        model=model,
+        limits=GaitLimits(**parts["limits"]),
+        apex_limits=RequestLimits(**parts["apex"]),
+        **config,
     )
     config.validate()
     return config
@@ -316,6 +375,7 @@ def _check_targets() -> None:
         "model": ModelParams,
         "cases": CaseSetOptions,
         "limits": GaitLimits,
+        "apex": RequestLimits,
     }
     # A config takes its methods' options by name (PlannerConfig.__init__).
     method_fields = {n for m in METHODS.values() for n in m.options_type.field_names()}

@@ -144,6 +144,25 @@ class TouchdownSchedule:
             return self._curve(t)
         return np.interp(t, self.times, self.angles)
 
+    def rate(self, t):
+        """d angle / dt [rad per sqrt(l0/g)]; 0 where the angle is held (before
+        the first sample and from the last on). Linear: the mean of the slopes
+        beside a sample (the schedule has a corner there)."""
+        t = np.asarray(t, float)
+        if len(self.times) < 2:
+            return np.zeros_like(t)
+        times = np.asarray(self.times, float)
+        inside = (t > times[0]) & (t < times[-1])
+        tc = np.clip(t, times[0], times[-1])
+        if self.interpolation != "linear":
+            d = self._curve.derivative()(tc)
+        else:
+            slopes = np.diff(self.angles) / np.diff(times)
+            at = np.concatenate([[slopes[0]], 0.5 * (slopes[1:] + slopes[:-1]), [slopes[-1]]])
+            k = np.clip(np.searchsorted(times, tc, side="right") - 1, 0, len(slopes) - 1)
+            d = np.where(np.isin(tc, times), np.interp(tc, times, at), slopes[k])
+        return np.where(inside, d, 0.0)
+
 
 @dataclass
 class CaseTrajectory:

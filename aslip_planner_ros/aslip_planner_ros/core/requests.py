@@ -79,13 +79,15 @@ class StepRequest:
     budget_s: float | None = None
     frame: str = ""
 
-    def checked(self, model) -> StepRequest:
+    def checked(self, model, limits: RequestLimits | None = None) -> StepRequest:
         """The request with start, goal and leg as floats, checked
-        (check_apex, check_leg: PlanningError INVALID_STATE / INVALID_GOAL)."""
+        (check_apex against limits, RequestLimits() by default; check_leg:
+        PlanningError INVALID_STATE / INVALID_GOAL)."""
+        limits = limits or RequestLimits()
         leg = None if self.leg is None else check_leg(self.leg, model)
         return StepRequest(
-            check_apex("start", self.start),
-            check_apex("goal", self.goal),
+            check_apex("start", self.start, limits),
+            check_apex("goal", self.goal, limits),
             leg,
             self.budget_s,
             self.frame,
@@ -100,10 +102,22 @@ class StepRequest:
 
 @dataclass(frozen=True)
 class RequestLimits:
-    """Apex states the planner accepts [l0, sqrt(g l0)]."""
+    """Apex states the planner accepts [l0, sqrt(g l0)] (a robot's own:
+    robot.RobotDescription.apex_height_range, apex_speed_range)."""
 
     height: tuple = (0.75, 2.0)
     speed: tuple = (0.0, 3.0)
+
+    def validate(self) -> None:
+        for name in ("height", "speed"):
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+                raise ValueError(
+                    f"accepted apex {name} range must be 0 <= low < high, got {[lo, hi]}"
+                )
+        if self.height[0] <= 0.5:
+            # The body must clear the ground with the leg at its shortest.
+            raise ValueError(f"accepted apex heights must start above 0.5 l0, got {self.height[0]}")
 
 
 def check_apex(name: str, apex, limits: RequestLimits = RequestLimits(), units=None) -> tuple:
@@ -142,7 +156,7 @@ LEG_SPEED_MAX = 3.0  # largest |r0'| accepted at an apex [sqrt(g l0)]
 def check_leg(leg, model) -> tuple:
     """(r0, r0') of the leg at the start apex as floats, or PlanningError
     INVALID_STATE: finite, r0 within the set-point range of model
-    (ModelParams), |r0'| at most LEG_SPEED_MAX."""
+    (ModelParams), |r0'| at most its rate_max (LEG_SPEED_MAX where it has none)."""
     try:
         r0, dr0 = (float(leg[0]), float(leg[1]))
     except (TypeError, ValueError, IndexError):
@@ -156,9 +170,10 @@ def check_leg(leg, model) -> tuple:
             ErrorCode.INVALID_STATE,
             f"leg set point {r0:g} is outside [{model.r0_min:g}, {model.r0_max:g}]",
         )
-    if abs(dr0) > LEG_SPEED_MAX:
+    limit = getattr(model, "rate_max", 0.0) or LEG_SPEED_MAX
+    if abs(dr0) > limit:
         raise PlanningError(
-            ErrorCode.INVALID_STATE, f"leg set-point speed {dr0:g} is beyond +-{LEG_SPEED_MAX:g}"
+            ErrorCode.INVALID_STATE, f"leg set-point speed {dr0:g} is beyond +-{limit:g}"
         )
     return r0, dr0
 

@@ -3,6 +3,10 @@
 machines without the ros2 command line).
 
     python -m aslip_planner_ros.node.lifecycle_client aslip_planner configure activate
+    python -m aslip_planner_ros.node.lifecycle_client /robot1/aslip_planner configure activate
+
+A name without a leading slash is relative to this client's namespace (the
+root unless given --ros-args -r __ns:=/NS), as every name of the nodes is.
 
 Exit status 0 when every transition succeeded, 1 otherwise (the reason on stderr).
 """
@@ -11,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import threading
 
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -36,9 +39,12 @@ class LifecycleClient:
     """Calls on a node that is spun elsewhere (a BackgroundSpinner)."""
 
     def __init__(self, node, target: str):
-        self.target = target.lstrip("/")
-        self._change = node.create_client(ChangeState, f"/{self.target}/change_state")
-        self._get = node.create_client(GetState, f"/{self.target}/get_state")
+        # Absolute ("/ns/name") or relative to node's namespace ("name").
+        self.target = target.rstrip("/")
+        if not self.target.strip("/"):
+            raise LifecycleError(f"no node name in {target!r}")
+        self._change = node.create_client(ChangeState, f"{self.target}/change_state")
+        self._get = node.create_client(GetState, f"{self.target}/get_state")
 
     def wait(self, timeout_s: float = 30.0) -> None:
         for client in (self._change, self._get):
@@ -65,45 +71,35 @@ class LifecycleClient:
 
 
 def _call(client, request, timeout_s: float):
-    future = client.call_async(request)
-    done = threading.Event()
-    future.add_done_callback(lambda _f: done.set())
-    if not done.wait(timeout_s):
-        client.remove_pending_request(future)
-        raise LifecycleError(f"{client.srv_name}: no answer in {timeout_s:.0f} s")
-    return future.result()
+    from .spinning import call_service
+
+    try:
+        return call_service(client, request, timeout_s)
+    except TimeoutError as exc:
+        raise LifecycleError(str(exc)) from None
 
 
 def main(argv=None) -> int:
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.utilities import remove_ros_args
 
-    from .spinning import BackgroundSpinner
+    from .spinning import tool_node
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("node", help="node name, e.g. aslip_planner")
+    parser.add_argument("node", help="node name, e.g. aslip_planner or /robot1/aslip_planner")
     parser.add_argument("transitions", nargs="+", choices=list(TRANSITIONS))
-    ns = parser.parse_args(argv)
-    rclpy.init()
-    node = rclpy.create_node("aslip_lifecycle_client")
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    spinner = BackgroundSpinner(executor).start()
-    code = 0
-    try:
-        client = LifecycleClient(node, ns.node)
-        client.wait()
-        for transition in ns.transitions:
-            client.change(transition)
-        print(f"{ns.node}: {client.state()}")
-    except LifecycleError as exc:
-        print(f"lifecycle: {exc}", file=sys.stderr)
-        code = 1
-    finally:
-        spinner.stop()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    args = sys.argv if argv is None else ["lifecycle_client", *argv]
+    ns = parser.parse_args(remove_ros_args(args)[1:])
+    with tool_node("aslip_lifecycle_client", args) as node:
+        try:
+            client = LifecycleClient(node, ns.node)
+            client.wait()
+            for transition in ns.transitions:
+                client.change(transition)
+            print(f"{ns.node}: {client.state()}")
+        except LifecycleError as exc:
+            print(f"lifecycle: {exc}", file=sys.stderr)
+            return 1
+    return 0
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ cleanly, with everything.
 
 from __future__ import annotations
 
+import datetime
 import math
 import threading
 from pathlib import Path
@@ -44,19 +45,30 @@ from .spinning import StartRefused, run_node
 ROS_DISTRO = "jazzy"  # the distribution whose message definitions the bag holds
 INTERFACES = "aslip_planner_interfaces"
 
-# topic: (message class, QoS its publishers offer)
+# topic: (message class, QoS its publishers offer). Relative names, as the
+# planner and the simulator use them, so one namespace moves the whole loop;
+# the bag holds the names resolved (/NS/apex_state). /diagnostics and /clock
+# are absolute there as everywhere in ROS (the aggregators, use_sim_time).
 TOPICS = {
-    "/apex_state": (ApexState, STATE_QOS),
-    "/goal": (ApexState, STATE_QOS),
-    "/setpoint_trajectory": (JointTrajectory, LATCHED),
-    "/touchdown_schedule": (JointTrajectory, LATCHED),
-    "/prepared_step": (PreparedStep, LATCHED),
+    "apex_state": (ApexState, STATE_QOS),
+    "goal": (ApexState, STATE_QOS),
+    "setpoint_trajectory": (JointTrajectory, LATCHED),
+    "touchdown_schedule": (JointTrajectory, LATCHED),
+    "prepared_step": (PreparedStep, LATCHED),
     "/diagnostics": (DiagnosticArray, DIAGNOSTICS_QOS),
-    "/sim/odom": (Odometry, STREAM_QOS),
-    "/sim/joint_states": (JointState, STREAM_QOS),
-    "/sim/step_result": (StepResult, STATE_QOS),
+    "sim/odom": (Odometry, STREAM_QOS),
+    "sim/joint_states": (JointState, STREAM_QOS),
+    "sim/step_result": (StepResult, STATE_QOS),
     "/clock": (Clock, STREAM_QOS),
 }
+
+
+def fresh_bag_path(now=None) -> Path:
+    """aslip_bag_YYYY_MM_DD-HH_MM_SS in the working directory (as rosbag2
+    names its own), for a bag_path left empty: a second run never meets the
+    first one's bag."""
+    stamp = (now or datetime.datetime.now()).strftime("%Y_%m_%d-%H_%M_%S")
+    return Path(f"aslip_bag_{stamp}")
 
 
 def type_name(cls) -> str:
@@ -113,29 +125,39 @@ class RecorderNode(Node):
     def __init__(self):
         super().__init__("aslip_recorder")
         self.declare_parameter(
-            "bag_path", "aslip_bag", ParameterDescriptor(description="rosbag2 directory to create")
+            "bag_path",
+            "",
+            ParameterDescriptor(
+                description="rosbag2 directory to create (never one that exists); "
+                "'' = aslip_bag_<date-time> in the working directory",
+                read_only=True,
+            ),
         )
         self.declare_parameter(
             "segment_s",
             2.0,
-            ParameterDescriptor(description="seconds per bag file: the most a kill can lose"),
+            ParameterDescriptor(
+                description="seconds per bag file: the most a kill can lose", read_only=True
+            ),
         )
-        path = Path(self.get_parameter("bag_path").value)
+        path = Path(self.get_parameter("bag_path").value or fresh_bag_path())
         segment = self.get_parameter("segment_s").value
         if not (math.isfinite(segment) and segment >= 0.1):
             raise StartRefused(f"aslip_recorder: segment_s must be >= 0.1 s, got {segment}")
         if not path.name or not path.resolve().parent.is_dir():
             raise StartRefused(f"aslip_recorder: bag_path {str(path)!r}: no such directory")
         self._lock = threading.Lock()
-        topics = [(t, type_name(cls), bag_qos(qos)) for t, (cls, qos) in TOPICS.items()]
+        resolved = {t: self.resolve_topic_name(t) for t in TOPICS}
+        topics = [(resolved[t], type_name(cls), bag_qos(qos)) for t, (cls, qos) in TOPICS.items()]
         try:
             self.bag = SegmentedBag(path, topics, typestore(), ROS_DISTRO)
         except OSError as exc:  # FileExistsError too: a bag is never overwritten
             raise StartRefused(f"aslip_recorder: {exc}") from None
         for topic, (cls, qos) in TOPICS.items():
-            self.create_subscription(cls, topic, self._writer_for(topic), qos, raw=True)
+            self.create_subscription(cls, topic, self._writer_for(resolved[topic]), qos, raw=True)
         self.create_timer(segment, self._rotate)
-        self.get_logger().info(f"recording {len(TOPICS)} topics into {path}")
+        ns = self.get_namespace()
+        self.get_logger().info(f"recording {len(TOPICS)} topics of {ns} into {path}")
 
     def _writer_for(self, topic):
         def write(data: bytes):

@@ -14,6 +14,7 @@ import signal
 import sys
 import threading
 import time
+from contextlib import contextmanager
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, ShutdownException, SingleThreadedExecutor
@@ -46,6 +47,36 @@ class BackgroundSpinner:
             return False
         self.executor.shutdown(timeout_sec=timeout_s)
         return True
+
+
+@contextmanager
+def tool_node(name: str, args: list):
+    """A node of a command-line tool (lifecycle_client, param_dump), spun in
+    the background: rclpy initialised from args (--ros-args taken), shut
+    down after."""
+    rclpy.init(args=args)
+    node = rclpy.create_node(name)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spinner = BackgroundSpinner(executor).start()
+    try:
+        yield node
+    finally:
+        spinner.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def call_service(client, request, timeout_s: float):
+    """The answer of one call on a client spun elsewhere; TimeoutError when
+    none came within timeout_s (the request is withdrawn)."""
+    future = client.call_async(request)
+    done = threading.Event()
+    future.add_done_callback(lambda _f: done.set())
+    if not done.wait(timeout_s):
+        client.remove_pending_request(future)
+        raise TimeoutError(f"{client.srv_name}: no answer in {timeout_s:.0f} s")
+    return future.result()
 
 
 SHUTDOWN_GRACE_S = 3.0  # longest wait for a node to finish what it answers

@@ -6,14 +6,12 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..core.nlp.threads import one_thread_per_solver
+from .executor import executor
 from .progress import show_progress
 
 # Grid (the paper does not give its values): apex heights 5-25 % above the
@@ -107,8 +105,19 @@ def read_records(path) -> list:
 
 
 def run_experiment(
-    grid: Grid, out, workers=None, resume=False, offsets=None, limit=None, case_set="height"
+    grid: Grid,
+    out,
+    workers=None,
+    resume=False,
+    offsets=None,
+    limit=None,
+    case_set="height",
+    scheduler=None,
 ):
+    """Every (pair, method) task of grid into the records file out (one JSON
+    line each, as it finishes), on a local pool of workers processes or on
+    the Dask cluster at scheduler (studies/executor.py): the same records
+    from either. Returns the wall time [s]."""
     from ..core.simulate import default_offsets
     from . import disturbance_study as study
 
@@ -127,13 +136,11 @@ def run_experiment(
     if limit is not None:
         tasks = tasks[:limit]
     total = len(tasks) + len(done)
-    workers = workers or os.cpu_count() or 1
-    one_thread_per_solver()
     started = time.monotonic()
     count = len(done)
-    with open(out, "a") as fh, ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_task, *t, offsets, case_set) for t in tasks]
-        for fut in as_completed(futures):
+    with open(out, "a") as fh, executor(scheduler, workers) as (submit, completed):
+        futures = [submit(run_task, *t, offsets, case_set) for t in tasks]
+        for fut in completed(futures):
             fh.write(json.dumps(fut.result()) + "\n")
             fh.flush()
             count += 1

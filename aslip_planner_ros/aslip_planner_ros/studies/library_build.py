@@ -1,9 +1,7 @@
 """`aslip library build`: solve a grid of start/goal apexes into a gait library,
 on a local process pool or on a Dask distributed cluster.
 
-Dask (not Ray) because its futures API is the concurrent.futures one the local
-pool already uses, a cluster is one `dask scheduler` plus `dask worker` per
-machine with nothing else to run, and LocalCluster tests the same path in CI.
+(studies/executor.py says why Dask.)
 
 Each finished grid point is written to LIB.parts/ at once, so an interrupted
 build resumes without redoing work; the library file is assembled at the end.
@@ -13,20 +11,16 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures import as_completed as local_completed
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from ..core.config import PlannerConfig
-from ..core.nlp.threads import one_thread_per_solver
 from ..core.solve.library import METHODS, consolidate, save_shard, solve_grid_point
 from ..core.sweep import OffsetSweep, summary, summary_lines
+from .executor import executor
 from .progress import show_progress
 
 
@@ -45,25 +39,6 @@ def grid_points(heights, speeds, max_dheight=math.inf, max_dspeed=math.inf) -> l
 def axis(lo_hi, n) -> list:
     lo, hi = lo_hi
     return [float(v) for v in np.round(np.linspace(lo, hi, n), 10)]
-
-
-@contextmanager
-def executor(scheduler: str | None, workers: int | None):
-    """(submit, as_completed) of a local process pool or a Dask cluster."""
-    if not scheduler:
-        one_thread_per_solver()
-        with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-            yield pool.submit, local_completed
-        return
-    from distributed import Client
-    from distributed import as_completed as dask_completed
-
-    with Client(scheduler) as client:
-
-        def submit(fn, *args):
-            return client.submit(fn, *args, pure=False)
-
-        yield submit, dask_completed
 
 
 def build_library(

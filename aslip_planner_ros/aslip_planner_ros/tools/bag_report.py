@@ -32,6 +32,29 @@ def _stamp(msg) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
+# The loop's topics as its nodes name them (relative: a bag of a loop run
+# under a namespace holds /NS/apex_state, ...).
+LOOP_TOPICS = (
+    "sim/step_result",
+    "sim/odom",
+    "sim/joint_states",
+    "setpoint_trajectory",
+    "touchdown_schedule",
+    "prepared_step",
+    "apex_state",
+    "goal",
+)
+
+
+def loop_topic(topic: str) -> str:
+    """The loop's relative name of a recorded topic ("/robot1/apex_state" ->
+    "apex_state"), or the topic as recorded where it is none of them."""
+    for name in LOOP_TOPICS:  # longest first where one ends another ("sim/odom")
+        if topic == "/" + name or topic.endswith("/" + name):
+            return name
+    return topic
+
+
 def read_bag(path) -> BagContents:
     path = Path(path)
     if not (path / "metadata.yaml").exists():
@@ -41,18 +64,18 @@ def read_bag(path) -> BagContents:
         out = BagContents(topics={c.topic: c.msgcount for c in reader.connections})
         for conn, _t, raw in reader.messages():
             msg = reader.deserialize(raw, conn.msgtype)
-            topic = conn.topic
-            if topic == "/sim/step_result":
+            topic = loop_topic(conn.topic)
+            if topic == "sim/step_result":
                 out.steps.append(msg)
-            elif topic == "/setpoint_trajectory":
+            elif topic == "setpoint_trajectory":
                 out.setpoints.append((_stamp(msg), msg))
-            elif topic == "/touchdown_schedule":
+            elif topic == "touchdown_schedule":
                 out.touchdowns.append((_stamp(msg), msg))
-            elif topic == "/apex_state":
+            elif topic == "apex_state":
                 out.apex_states.append((_stamp(msg), msg))
-            elif topic == "/goal":
+            elif topic == "goal":
                 out.goals.append((_stamp(msg), msg))
-            elif topic == "/sim/odom":
+            elif topic == "sim/odom":
                 p = msg.pose.pose.position
                 out.odom.append((_stamp(msg) * 1e-9, p.x, p.z))
     out.steps.sort(key=lambda s: s.step)

@@ -40,15 +40,25 @@ def free_domain() -> int:
     return 1 + (os.getpid() + int(time.time())) % 100
 
 
-def ros_args(params: dict) -> list:
+def ros_args(params: dict, namespace: str = "") -> list:
     out = ["--ros-args"]
     for k, v in params.items():
         out += ["-p", f"{k}:={json.dumps(v) if isinstance(v, list | bool) else v}"]
+    if namespace:
+        out += ["-r", f"__ns:={absolute_namespace(namespace)}"]
     return out
 
 
-def node_command(name: str, params: dict, params_file: str | None = None) -> list:
-    cmd = [sys.executable, "-m", f"{MODULE}.{name}", *ros_args(params)]
+def absolute_namespace(namespace: str) -> str:
+    """ "/robot1" of "robot1" or "/robot1/" ("" stays the root: "")."""
+    inner = namespace.strip("/")
+    return f"/{inner}" if inner else ""
+
+
+def node_command(
+    name: str, params: dict, params_file: str | None = None, namespace: str = ""
+) -> list:
+    cmd = [sys.executable, "-m", f"{MODULE}.{name}", *ros_args(params, namespace)]
     if params_file:
         cmd += ["--params-file", params_file]
     return cmd
@@ -62,11 +72,13 @@ def run_closed_loop(
     timeout=600.0,
     while_running=None,
     cpu_hog=0,
+    namespace="",
 ) -> LoopResult:
     """Run the three nodes to the simulator's end. while_running(procs), if
     given, runs in a thread once the simulator has started, with the
     processes by node name (fault injection). cpu_hog busy processes load
-    the machine while the simulator runs (a robot computer with other work)."""
+    the machine while the simulator runs (a robot computer with other work).
+    namespace: the one namespace of all three nodes ("" = the root)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     domain = free_domain() if domain is None else domain
@@ -84,7 +96,10 @@ def run_closed_loop(
         log = open(logs / f"{name}.log", "w")
         procs[name] = (
             subprocess.Popen(
-                node_command(name, params), env=env, stdout=log, stderr=subprocess.STDOUT
+                node_command(name, params, namespace=namespace),
+                env=env,
+                stdout=log,
+                stderr=subprocess.STDOUT,
             ),
             log,
         )
@@ -94,7 +109,7 @@ def run_closed_loop(
         # The simulator holds simulated time while the planner works, so the
         # loop needs no time budget unless one is asked for.
         start("planner_node", {"time_budget": -1.0, **(planner_params or {})})
-        bring_up(env, logs / "lifecycle.log")
+        bring_up(env, logs / "lifecycle.log", f"{absolute_namespace(namespace)}/aslip_planner")
         start("simulator_node", sim)
         for i in range(cpu_hog):
             procs[f"cpu_hog_{i}"] = (subprocess.Popen([sys.executable, "-c", HOG]), None)
@@ -181,7 +196,13 @@ def cmd_closed_loop(ns) -> int:
     )
     try:
         res = run_closed_loop(
-            out, planner, sim, domain=ns.domain, timeout=ns.timeout, cpu_hog=ns.cpu_hog
+            out,
+            planner,
+            sim,
+            domain=ns.domain,
+            timeout=ns.timeout,
+            cpu_hog=ns.cpu_hog,
+            namespace=ns.namespace,
         )
     except (ValueError, FileExistsError, RuntimeError) as exc:
         raise CliError(str(exc)) from None

@@ -106,13 +106,20 @@ def effort(case):
 
 
 def node_limits(b, p, case) -> None:
-    """r0 in its range between the nodes of an acceleration linear between them."""
+    """r0 in its range between the nodes of an acceleration linear between
+    them; |r0'| within its limit (where the model has one), with the margin
+    accel_max h / 2 that covers the gaps."""
     for phase in case.phases.values():
         margin = sag(p.accel_max, phase.spacing())
+        rate = p.rate_max - p.accel_max * phase.spacing() / 2
         for j in range(phase.n):
             r0 = phase.setpoint[0, j]
             b.constrain(r0 - (p.r0_min + margin), 0.0, np.inf)
             b.constrain((p.r0_max - margin) - r0, 0.0, np.inf)
+            if p.rate_max > 0:
+                dr0 = phase.setpoint[1, j]
+                b.constrain(rate - dr0, 0.0, np.inf)
+                b.constrain(rate + dr0, 0.0, np.inf)
 
 
 def fixed_foot_schedule(nom: CaseTrajectory, setpoint: SetpointProfile, speed, n=120):

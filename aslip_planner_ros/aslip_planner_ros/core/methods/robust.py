@@ -77,6 +77,20 @@ MIN_CONTROL_POINTS = 20
 AUTOMATIC = -1.0
 EXACT_GOAL_CASES = 5
 CASE_GOAL_TOLERANCE = 3e-4
+# Seeding a cold solve of a long ground-height chain from the plan of every
+# other case of it (thinned_seed_above: seeded so above this many chain cases;
+# 0, the default: never; THINNED_SEED_ABOVE the count measured). Why: from the
+# nominal seed the band's inequalities take a 9-case solve 16-20 iterations
+# against 9-10 for 5, each about 2.3x as costly (cases x control points);
+# from the thinned plan (solved with the full set's control points, the cases
+# between interpolated in drop) the full set takes 2-5. Wide pairs, cold
+# plan_step, 9 cases against 5 in one run: seed 901 (30 pairs) median 3.11x
+# -> 2.33x, p95 1.47 -> 1.59 s, max 2.08 -> 1.70 s; seed 801 (30) 3.15x ->
+# 2.49x, p95 1.45 -> 1.76 s, max 1.93 -> 2.03 s; every plan under 3.2e-4 at
+# 21 offsets both ways. A shorter median for a longer p95, and a first call
+# that builds the thinned NLP too (about 5 s): off by default
+# (docs/results.md, "Nine cases").
+THINNED_SEED_ABOVE = EXACT_GOAL_CASES
 # The largest curvature of the touchdown angle over the cases' drops
 # (touchdown_curvature), [rad / l0^2]. Why: the robust problem has no cost, so
 # its solve stops at whichever feasible point its path reaches, and what the
@@ -156,6 +170,11 @@ class RobustOptions(MethodOptions):
         Keeps the feasible point a cold solve stops at from one whose shared
         input is right at the cases and wrong between them; TOUCHDOWN_CURVATURE
         (2.0) is the bound measured.
+    thinned_seed_above: a cold solve of a case set whose ground-height chain
+        (touchdown_chain) has more cases than this starts from the plan of
+        every other case of the chain (thinned_seed); 0 = never (the
+        default); THINNED_SEED_ABOVE (5) is the count measured. The NLP is
+        the same: only where its solve starts.
     """
 
     linking: str = field(default="linear", metadata=NLP_FIELD)
@@ -173,6 +192,7 @@ class RobustOptions(MethodOptions):
     touchdown_curvature: float = field(
         default=0.0, metadata=nlp_field_valued("touchdown_chain_used")
     )
+    thinned_seed_above: int = 0
 
     def validate(self, config) -> None:
         if self.linking not in LINKING_METHODS:
@@ -194,6 +214,10 @@ class RobustOptions(MethodOptions):
             raise ValueError(
                 f"touchdown_interpolation must be one of {TOUCHDOWN_INTERPOLATION}, "
                 f"got {self.touchdown_interpolation!r}"
+            )
+        if not 0 <= self.thinned_seed_above <= 200:
+            raise ValueError(
+                f"thinned_seed_above must be in [0, 200] (0: never), got {self.thinned_seed_above}"
             )
         curv = self.touchdown_curvature
         if not (math.isfinite(curv) and 0.0 <= curv <= 100.0):
@@ -384,16 +408,22 @@ class ProfileInput(NlpInput):
         nodes: at fixed fractions of the span (linear constraints on the
         control values), with the margin that covers the gaps; r0'' within its
         limit at the same samples for cubic linking (linear linking never
-        exceeds its control values)."""
+        exceeds its control values); |r0'| within its limit (where the model
+        has one) at the same samples, with its margin."""
         p = config.model
         n = (config.control_points_used - 1) * config.limit_samples + 1
         margin = sag(p.accel_max, self.span / (n - 1))
+        # |r0'| moves at most accel_max h / 2 from the nearest sample.
+        rate = p.rate_max - p.accel_max * self.span / (n - 1) / 2
         for f in np.linspace(0.0, 1.0, n):
-            acc, _, pos = self.at(f * self.span)
+            acc, vel, pos = self.at(f * self.span)
             b.constrain(pos - (p.r0_min + margin), 0.0, np.inf)
             b.constrain((p.r0_max - margin) - pos, 0.0, np.inf)
             if config.linking != "linear":
                 b.constrain(acc, -p.accel_max, p.accel_max)
+            if p.rate_max > 0:  # no rows without a rate limit: the paper's NLP
+                b.constrain(rate - vel, 0.0, np.inf)
+                b.constrain(rate + vel, 0.0, np.inf)
         _, vel, pos = self.at(self.span)
         stop_in_range(b, config, pos, vel)
 
@@ -526,19 +556,91 @@ def staged_seed(config, start, goal, deadline=None, leg=None, nominal=None):
         case = raw.problem.read_case(raw.x, own.index(touchdown_twin(config.cases, c)))
         case = spec.seed_case(config.model, case)
         problem.fill_case(x0, c, case)
+    return _with_profile_of(raw, problem, x0, start, goal, leg)
+
+
+def thinned_chain(config) -> tuple:
+    """Indices of the ground-height chain's cases (touchdown_chain) a thinned
+    seed keeps, nominal first: the nominal case, every other case counted
+    outward from it, and both ends; () where the chain has at most
+    thinned_seed_above cases (or that is 0)."""
+    chain = touchdown_chain(config.cases)
+    above = config.thinned_seed_above
+    if not above or len(chain) <= above:
+        return ()
+    at = chain.index(0)
+    kept = {i for p, i in enumerate(chain) if (p - at) % 2 == 0} | {chain[0], chain[-1]}
+    return tuple(sorted(kept))
+
+
+def thinned_seed(config, start, goal, deadline=None, leg=None, nominal=None, cap=None):
+    """(x0, params) for a case set with a long ground-height chain, from the
+    robust plan of the chain thinned (thinned_chain, with every case outside
+    the chain): each case kept starts from its own solution, each case between
+    from the two kept neighbours of its chain interpolated linearly in drop,
+    the profile as it is (the thinned problem has this one's control points,
+    so the cases kept start feasible). cap:
+    the full set's iteration cap, scaled to the thinned set's cases (the
+    thinned problem, with the full set's control points, took 61-68
+    iterations on some pairs where it mostly takes about 10). None when the
+    thinned plan does not solve (the caller then seeds from the nominal
+    step)."""
+    cases = config.cases
+    kept = set(thinned_chain(config))
+    chain = touchdown_chain(cases)
+    inner_idx = [i for i in range(len(cases)) if i in kept or i not in chain]
+    inner = config.with_(
+        disturbances=tuple(cases[i] for i in inner_idx[1:]),
+        control_points=config.control_points_used,
+    )
+    inner_cap = None if cap is None else max(1, round(cap * len(inner.cases) / len(cases)))
+    raw = solve_robust_cold(inner, start, goal, deadline, leg, inner_cap, nominal)
+    if not raw.stats.success:
+        return None
+    solved = {i: raw.problem.read_case(raw.x, k) for k, i in enumerate(inner_idx)}
+    drop = {i: cases[i].touchdown_key()[0] for i in chain}
+    problem = ipopt.problem_for(config)
+    x0 = problem.zeros()
+    for c in range(len(cases)):
+        if c in solved:
+            case = solved[c]
+        else:  # between two kept cases of the chain (its ends are kept)
+            p = chain.index(c)
+            lo = next(chain[q] for q in range(p - 1, -1, -1) if chain[q] in kept)
+            hi = next(chain[q] for q in range(p + 1, len(chain)) if chain[q] in kept)
+            w = (drop[c] - drop[lo]) / (drop[hi] - drop[lo])
+            case = _blend(solved[lo], solved[hi], w)
+        problem.fill_case(x0, c, case)
+    return _with_profile_of(raw, problem, x0, start, goal, leg)
+
+
+def _with_profile_of(raw, problem, x0, start, goal, leg):
+    """(x0, params): x0 with the shared profile and control span of raw, a
+    solution of another case set with the same control points."""
     for name in ("ctrl_accel", "ctrl_r0_0", "ctrl_dr0_0"):
         problem.pack(x0, name, raw.problem.unpack(raw.x, name))
     span = raw.problem.param(raw.params, "span")
     return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
 
 
+def _blend(a, b, w: float):
+    """(1 - w) a + w b over a case's nested per-phase arrays."""
+    if isinstance(a, dict):
+        return {k: _blend(a[k], b[k], w) for k in a}
+    return (1.0 - w) * np.asarray(a, float) + w * np.asarray(b, float)
+
+
 def solve_robust_cold(config, start, goal, deadline=None, leg=None, cap=None, nominal=None):
     """One cold robust solve (a RawSolution), of at most cap iterations:
-    staged where cases share touchdowns, else seeded as config.robust_seed
-    says (nominal: the nominal step's RawSolution, if solved already)."""
+    staged where cases share touchdowns, from the thinned plan where the
+    ground-height chain is long (thinned_seed_above), else seeded as
+    config.robust_seed says (nominal: the nominal step's RawSolution, if
+    solved already)."""
     seed = None
     if len(own_touchdowns(config.cases)) < len(config.cases):
         seed = staged_seed(config, start, goal, deadline, leg, nominal)
+    elif thinned_chain(config):
+        seed = thinned_seed(config, start, goal, deadline, leg, nominal, cap)
     x0, params = seed or robust_seed(config, start, goal, deadline, leg, nominal)
     raw = ipopt.solve(config, params, x0, deadline=deadline, cap=cap)
     raw.stats.hessian = config.cold_hessian_used

@@ -72,7 +72,8 @@ def plan_towards(
     """(plan, raw) of the first step towards goal; plan.steps_to_goal says how
     many steps the split has (1: this plan reaches the goal) and
     plan.final_goal what it is. Raises PlanningError as plan_step does."""
-    start, goal = check_apex("start", start), check_apex("goal", goal)
+    limits = config.apex_limits
+    start, goal = check_apex("start", start, limits), check_apex("goal", goal, limits)
     bounds.validate()
     t0 = time.perf_counter()
     first = steps_needed(start, goal, bounds)
@@ -111,7 +112,7 @@ def plan_sequence(
     """Every step from start to goal: plan_towards from each reached apex (the
     nominal case ends exactly at its goal apex) with the leg state the step
     before ends with. progress(plan), if given, is called after each step."""
-    plans, apex = [], check_apex("start", start)
+    plans, apex = [], check_apex("start", start, config.apex_limits)
     while len(plans) < MAX_STEPS:
         plan, _ = plan_towards(config, apex, goal, library, leg=leg, bounds=bounds)
         plans.append(plan)

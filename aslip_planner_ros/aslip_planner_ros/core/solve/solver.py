@@ -167,7 +167,7 @@ def plan_request_raw(
         raise PlanningError(ErrorCode.INVALID_PARAMETERS, str(exc)) from None
     budget_s = request.budget_s
     _check_budget(budget_s, fallback)
-    request = request.checked(config.model)
+    request = request.checked(config.model, config.apex_limits)
     stand_in = fallback in config.plan_method.fallbacks  # the method offers that one
     reserve = FALLBACK_RESERVE_S if stand_in else 0.0
     final = Deadline(budget_s)

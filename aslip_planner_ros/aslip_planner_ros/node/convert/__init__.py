@@ -45,6 +45,8 @@ from .statistics import (  # noqa: F401
 from .trajectories import (  # noqa: F401
     body_odometry,
     leg_joint_state,
+    leg_times,
+    leg_trajectory_message,
     plan_from_messages,
     prepared_step_msg,
     setpoint_message,
@@ -52,3 +54,4 @@ from .trajectories import (  # noqa: F401
     touchdown_message,
     touchdown_times,
 )
+from .views import nominal_path, plan_markers, view_frame  # noqa: F401

@@ -123,6 +123,55 @@ def touchdown_message(
     return msg
 
 
+# Nondimensional time from each end of the touchdown schedule to a point
+# beside it on leg_trajectory: the angle is held outside the schedule and
+# curves inside, a corner no cubic through one point carries (with a point
+# either side, the corner's error lasts this long: about 3 microseconds at l0 = 1 m).
+CORNER_DT = 1e-5
+
+
+def leg_times(plan: Plan) -> np.ndarray:
+    """The set point's and the touchdown schedule's sample times on one time
+    base, with a point just inside each end of the schedule (CORNER_DT); a
+    pair within a microsecond is one point: times strictly increase."""
+    td = touchdown_times(plan)
+    corners = [td[0] + CORNER_DT, td[-1] - CORNER_DT] if len(td) > 1 else []
+    t = np.unique(np.concatenate([setpoint_times(plan), td, corners]))
+    keep = np.concatenate([[True], np.diff(t) > 1e-6])
+    return t[keep]
+
+
+def leg_trajectory_message(
+    plan: Plan, units: Units, stamp_ns: int, names: TrajectoryNames = DEFAULT_NAMES
+) -> JointTrajectory:
+    """Both joints, set point and touchdown angle, on one time base, for a
+    joint_trajectory_controller commanding the two (its default rules: every
+    joint in each message, times strictly increasing, positions and
+    velocities of every joint at every point, zero velocity at the end).
+    Positions and velocities are exact at every point; the set point is cubic
+    between its breaks and the schedule's spline between its knots, all of
+    them points here, so the controller's cubic spline through them is the
+    plan's. The angle's command matters in flight: it is held from the last
+    touchdown time on."""
+    t = leg_times(plan)
+    r, v, _a = plan.setpoint.evaluate(t)
+    theta = names.angle_sign * np.asarray(plan.touchdown.angle(t), float)
+    dtheta = names.angle_sign * np.asarray(plan.touchdown.rate(t), float) / units.time
+    msg = JointTrajectory()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.joint_names = [names.setpoint_joint, names.touchdown_joint]
+    r_si, v_si = _si_list(units, r, "length"), _si_list(units, v, "speed")
+    msg.points = [
+        JointTrajectoryPoint(
+            positions=[ri, thi], velocities=[vi, dthi], time_from_start=seconds_to_duration(ti)
+        )
+        for ti, ri, thi, vi, dthi in zip(
+            _si_list(units, t, "time"), r_si, theta.tolist(), v_si, dtheta.tolist()
+        )
+    ]
+    return msg
+
+
 def _column(msg: JointTrajectory, joint: str, field: str) -> np.ndarray:
     if list(msg.joint_names) != [joint]:
         raise MessageError(f"expected joint_names [{joint!r}], got {list(msg.joint_names)}")

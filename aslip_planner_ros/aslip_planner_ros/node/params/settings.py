@@ -16,8 +16,10 @@ from .descriptors import (
     SI_OPTIONS,
     trajectory_names,
 )
+from .robot import base_model, robot_from
 from .table import (
     ALIAS_PARAMETERS,
+    PLANNER_PARAMETERS,
     RENAMED_PARAMETERS,
     is_set,
     parameter_values,
@@ -94,9 +96,10 @@ def settings_from(g: dict) -> PlannerSettings:
                 for old in renamed
             )
         )
-    units = Units(leg_length=g["leg_length"], mass=g["mass"], gravity=g["gravity"])
-    units.validate()
+    robot = robot_from(g, {name: default for name, (default, _d) in PLANNER_PARAMETERS.items()})
+    units = robot.units
     options = {k: v for k, v in g.items() if k not in ALIAS_PARAMETERS or is_set(v)}
+    options.update(robot.options(base_model(g)))
     for name, (option, kind, _text) in SI_OPTIONS.items():
         options[option] = units.from_si(float(g[name]), kind)
     config = config_from(options)

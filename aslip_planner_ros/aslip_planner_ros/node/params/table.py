@@ -16,14 +16,24 @@ from .descriptors import (
     _option_parameter,
     _si_parameter,
 )
+from .robot import robot_parameters
 
+# Core options the node takes in SI in the robot group (params/robot.py) only.
+ROBOT_OPTIONS = frozenset(
+    {"setpoint_min", "setpoint_max", "rate_limit", "apex_height_range", "apex_speed_range"}
+)
 PLANNER_PARAMETERS = {
-    **{opt.name: _option_parameter(opt) for opt in OPTIONS if opt.name not in SI_NAMES},
+    **{
+        opt.name: _option_parameter(opt)
+        for opt in OPTIONS
+        if opt.name not in SI_NAMES and opt.name not in ROBOT_OPTIONS
+    },
     **{name: _si_parameter(*row) for name, row in SI_OPTIONS.items()},
     **TRAJECTORY_PARAMETERS,
     "leg_length": (1.0, _float(0.05, 10.0, "l0: maximum set-point length [m]")),
     "mass": (1.0, _float(0.01, 1000.0, "body mass [kg]")),
     "gravity": (9.81, _float(0.1, 100.0, "gravitational acceleration [m/s^2]")),
+    **robot_parameters(),
     "multi_step": (
         True,
         ParameterDescriptor(

@@ -43,7 +43,7 @@ def goal_from(msg, settings) -> tuple:
     """The goal apex of a message in the core's units, checked."""
     units = settings.units
     apex = convert.apex_from_msg(msg, units, settings.apex_vz_tolerance)
-    return check_apex("goal", apex, units=units)
+    return check_apex("goal", apex, settings.config.apex_limits, units=units)
 
 
 def decode(request, settings, state, goal, now_ns: int) -> Decoded | Answer:
@@ -64,7 +64,8 @@ def decode(request, settings, state, goal, now_ns: int) -> Decoded | Answer:
         return Answer(exc.code, f"{exc.code}: {exc}")
     units, tol = settings.units, settings.apex_vz_tolerance
     try:
-        start = check_apex("start", convert.apex_from_msg(start_msg, units, tol), units=units)
+        apex = convert.apex_from_msg(start_msg, units, tol)
+        start = check_apex("start", apex, settings.config.apex_limits, units=units)
     except (convert.MessageError, PlanningError) as exc:
         return Answer(ErrorCode.INVALID_STATE, f"INVALID_STATE: {exc}")
     try:

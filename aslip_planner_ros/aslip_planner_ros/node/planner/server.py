@@ -1,5 +1,6 @@
 """Planner node `aslip_planner`: a managed (lifecycle) node that plans one step
-per request and publishes the set point and touchdown schedule.
+per request and publishes the set point and touchdown schedule (and views
+of them: node/planner/views.py).
 
 Lifecycle: configure reads and checks the parameters, starts the solver
 process, loads the gait library and builds every solver (the warm-up);
@@ -49,10 +50,11 @@ from .duplicate import DuplicateGuard
 from .lifecycle import Lifecycle
 from .preparation import Preparation
 from .serving import Serving
+from .views import Views
 
 
 class PlannerNode(
-    Lifecycle, DuplicateGuard, Preparation, Serving, Answering, Diagnostics, LifecycleNode
+    Lifecycle, DuplicateGuard, Preparation, Serving, Answering, Diagnostics, Views, LifecycleNode
 ):
     """The planner node: its topics, services and action, and the state the
     parts (lifecycle, preparation, serving, answering, diagnostics) share."""
@@ -111,6 +113,7 @@ class PlannerNode(
         self.create_subscription(ApexState, "goal", self._on_goal, STATE_QOS)
         self._pub_setpoint = self.create_publisher(JointTrajectory, "setpoint_trajectory", LATCHED)
         self._pub_touchdown = self.create_publisher(JointTrajectory, "touchdown_schedule", LATCHED)
+        self._create_view_publishers()
         self._pub_prepared = self.create_publisher(PreparedStep, "prepared_step", LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self.create_service(

@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 
-from ...core.model import Ground, ModelParams, Units
+from ...core.model import Ground, ModelParams
 from ...world import terrain
 from ...world.schedule import GoalSchedule, random_schedule
 from ..params import NOT_SET, TRAJECTORY_PARAMETERS, is_set, trajectory_names
+from ..params.robot import ROBOT_PARAMETERS, robot_from, robot_parameters
 
 EXIT_OK, EXIT_FALL, EXIT_PLAN = 0, 1, 2
 BUSY_RETRIES = 5  # another caller's solve in progress: ask again, this many times
@@ -169,30 +170,50 @@ def _speed_change(l0: float, g: float) -> list:
 class Parameters:
     """Declaring, checking and reading the simulator's parameters."""
 
+    def _robot(self):
+        """The robot (params.robot_from) of the group and the names before it
+        declared so far (the others at their defaults)."""
+        names = [*ROBOT_PARAMETERS, "leg_length", "mass", "gravity"]
+        names += ["stiffness", "damping", "accel_limit"]
+        defaults = {n: PARAMETERS[n][0] for n in ("leg_length", "mass", "gravity")}
+        defaults.update(stiffness=ModelParams.stiffness, damping=ModelParams.damping)
+        defaults["accel_limit"] = ModelParams.accel_max
+        values = {n: self.p(n) if self.has_parameter(n) else defaults.get(n) for n in names}
+        values = {n: ROBOT_PARAMETERS[n][0] if v is None else v for n, v in values.items()}
+        return robot_from(values, defaults)
+
     def _declare_and_check(self) -> None:
         """Declare the parameters and check them all before any work starts."""
+        # The robot group first: the computed defaults are in its units.
+        for name, (default, descriptor) in robot_parameters().items():
+            self.declare_parameter(name, default, descriptor)
         for name, (default, text) in PARAMETERS.items():
             if callable(default):
-                default = default(self.p("leg_length"), self.p("gravity"))
+                units = self._robot().units
+                default = default(units.leg_length, units.gravity)
                 listed = isinstance(default, list)
                 default = [float(v) for v in default] if listed else float(default)
             self.declare_parameter(name, default, ParameterDescriptor(description=text))
             if name == "gravity":  # the computed defaults need l0 > 0 and g > 0
-                Units(self.p("leg_length"), self.p("mass"), self.p("gravity")).validate()
+                self._robot().units.validate()
         for old, (new, unset) in ALIASES.items():
             text = f"the name of {new} before 0.9 (an alias: set, it stands for {new}; {unset!r}"
             text += " = not set)"
             self.declare_parameter(old, unset, ParameterDescriptor(description=text))
-        self.units = Units(self.p("leg_length"), self.p("mass"), self.p("gravity"))
+        robot = self._robot()
+        self.units = robot.units
         self._noise = np.random.default_rng(self.p("seed") + 1)
         self._loss = np.random.default_rng(self.p("seed") + 2)
         loss = self.p("answer_loss")
         if not (math.isfinite(loss) and 0.0 <= loss <= 1.0):
             raise ValueError(f"answer_loss must be in [0, 1], got {loss}")
-        self.model = ModelParams(
-            stiffness=self.p("stiffness"),
-            damping=self.p("damping"),
-            accel_max=self.p("accel_limit"),
+        # The true leg: the robot's, as the planner has it from the same group.
+        self.model = robot.model(
+            ModelParams(
+                stiffness=self.p("stiffness"),
+                damping=self.p("damping"),
+                accel_max=self.p("accel_limit"),
+            )
         )
         self.units.validate()
         self.model.validate()

@@ -8,6 +8,10 @@ for the goal of its goal schedule at each apex, and publishes the body (sim/odom
 (sim/joint_states), the simulated time (/clock) and each step's result
 (sim/step_result, StepResult).
 
+Names are relative (the planner's too: PLANNER in this node's namespace), so
+one namespace (-r __ns:=/NS) moves the whole loop; /clock stays absolute, the
+one time base of a ROS graph (rclpy's use_sim_time reads it there).
+
 Exit status: 0 all steps done, 1 a fall, 2 planning failed or timed out.
 """
 
@@ -53,7 +57,7 @@ class SimulatorNode(Parameters, WaitingLoop, ClockedLoop, Reporting, Node):
         # call in flight to the old one is lost: count activations, re-ask.
         self._activations = 0
         self.create_subscription(
-            TransitionEvent, f"/{PLANNER}/transition_event", self._on_transition, EVENTS_QOS
+            TransitionEvent, f"{PLANNER}/transition_event", self._on_transition, EVENTS_QOS
         )
         # The planner's latest prepared step per answer it follows (its
         # follows stamp [ns]; run_prepared), from the executor thread.
