@@ -25,6 +25,8 @@
     case_goal_tolerance: -1.0   # disturbance cases' goal apex [l0, sqrt(g l0)]; 0 = exact; -1 = exact up to 5 cases of their own touchdown, 3e-4 beyond
     touchdown_curvature: 0.0    # largest curvature of the touchdown angle over the ground-height cases' drops [rad/l0^2]; 0 = none, 2.0 measured
     thinned_seed_above: 0       # seed a cold solve of a ground-height chain longer than this from the plan of every other case; 0 = never, 5 measured
+    gain_terms: 4               # robust_feedback: Bernstein coefficients of each stance feedback gain (1 = constant)
+    twin_goal_tolerance: 0.005  # robust_feedback: goal band of the cases that touch down with an earlier one
     leg_length: 1.0             # l0 [m]
     mass: 1.0                   # [kg]
     gravity: 9.81               # [m/s^2]

@@ -201,7 +201,7 @@ def test_plan_file_records_cases(combined_plan, tmp_path):
     path = tmp_path / "plan.json"
     combined_plan.save(path)
     d = json.loads(path.read_text())
-    assert d["format_version"] == 4
+    assert d["format_version"] == 5 and d["policy"] is None  # open loop
     assert d["cases"][5]["spec"]["ground_stiffness"] == 40.0
     assert d["cases"][0]["spec"]["ground_stiffness"] is None
     back = Plan.load(path)
@@ -216,7 +216,7 @@ def test_plan_file_records_cases(combined_plan, tmp_path):
     d["format_version"] = 2
     old = Plan.from_dict(d)
     assert old.cases[5].case == CaseSpec(0.0) and not any(old.cases[5].deflection)
-    d["format_version"] = 5
+    d["format_version"] = 6
     with pytest.raises(PlanFileError, match="format_version"):
         Plan.from_dict(d)
 

@@ -11,6 +11,8 @@ import pytest
 from aslip_planner_ros.core.cases import CaseSpec, nlp_params
 from aslip_planner_ros.core.config import PlannerConfig
 from aslip_planner_ros.core.nlp.problem import N_FIXED_PARAMS, PHASES, build_problem
+from aslip_planner_ros.core.simulate import simulate
+from aslip_planner_ros.core.solve.solver import plan_step
 
 NODES = (6, 10, 6)  # small, so each build takes a fraction of a second
 CONTROL_POINTS = 6
@@ -103,7 +105,7 @@ def test_the_parameter_layout():
     are refused."""
     cfg = _robust(0.1, SOFT)
     problem = build_problem(cfg)
-    p = problem.params((1.1, 1.0), (1.2, 1.1), span=2.0, leg=(0.9, 0.1))
+    p = problem.params((1.1, 1.0), (1.2, 1.1), cfg.cases, span=2.0, leg=(0.9, 0.1))
     names = nlp_params()
     assert problem.nlp["p"].numel() == len(p) == N_FIXED_PARAMS + len(names) * 2
     assert list(p[:N_FIXED_PARAMS]) == [1.1, 1.0, 1.2, 1.1, 2.0, 0.9, 0.1]
@@ -112,4 +114,19 @@ def test_the_parameter_layout():
     assert dict(zip(names, rigid))["ground_stiffness"] == 0.0
     assert dict(zip(names, soft))["ground_stiffness"] == 2.0
     with pytest.raises(ValueError, match="layout"):
-        problem.params((1.1, 1.0), (1.2, 1.1), cases=_robust(0.1, -0.1).cases)
+        problem.params((1.1, 1.0), (1.2, 1.1), _robust(0.1, -0.1).cases)
+
+
+def test_a_problem_shared_by_case_sets_of_one_layout_solves_the_cases_asked_for():
+    """NLPs are cached by layout, the cases' values being parameters: a case
+    set solved after another of the same layout is solved at its own values
+    (its simulated cases meet the goal), not at those the cached problem
+    was built with."""
+    first = PlannerConfig(disturbances=(0.03, -0.03))
+    second = PlannerConfig(disturbances=(0.1, -0.1))
+    assert first.structure_key() == second.structure_key()
+    plan_step(first, (1.1, 1.0), (1.15, 1.1))
+    plan = plan_step(second, (1.1, 1.0), (1.15, 1.1))
+    for d in (0.1, -0.1):
+        res = simulate(plan, d)
+        assert res.success and max(abs(res.apex_height_error), abs(res.apex_speed_error)) < 1e-4

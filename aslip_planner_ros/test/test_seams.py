@@ -30,7 +30,7 @@ START, GOAL = (1.1, 1.0), (1.15, 1.2)
 
 
 def test_each_method_is_one_object_the_config_resolves():
-    assert METHOD_NAMES == ("robust", "min_effort") == tuple(METHODS)
+    assert METHOD_NAMES == ("robust", "min_effort", "robust_feedback") == tuple(METHODS)
     robust = PlannerConfig(disturbances=(0.1, -0.1))
     assert robust.plan_method is method_of("robust") and robust.plan_method.has_fallback
     assert robust.cases == (NOMINAL, CaseSpec(0.1), CaseSpec(-0.1))

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from ..core.cases import CASE_SETS, case_set
-from ..core.config import METHODS, PlannerConfig
-from ..core.solve.library import GaitLibrary, LibraryError
+from ..core.config import PlannerConfig
+from ..core.solve.library import METHODS, GaitLibrary, LibraryError
 from ..core.sweep import SWEEP_POINTS
 from ..errors import CliError
 from ..world.samples import WIDE

@@ -186,6 +186,25 @@ OPTIONS = (
         group="transcription",
     ),
     Option(
+        "gain_terms",
+        "config.gain_terms",
+        _CONFIG.gain_terms,
+        "robust_feedback: Bernstein coefficients of each stance feedback gain over the "
+        "time since touchdown (1 = constant gains; 4 met 5e-3 on soft ground at 2x the "
+        "leg's stiffness where constant gains did not)",
+        bounds=(1, 20),
+        group="transcription",
+    ),
+    Option(
+        "twin_goal_tolerance",
+        "config.twin_goal_tolerance",
+        _CONFIG.twin_goal_tolerance,
+        "robust_feedback: how closely each case that touches down with an earlier one "
+        "(soft ground, start-speed errors) meets the goal apex, in height and speed",
+        bounds=(1e-6, 0.1),
+        group="transcription",
+    ),
+    Option(
         "stiffness",
         "model.stiffness",
         _MODEL.stiffness,

@@ -19,6 +19,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PchipInterpolator, PPoly
 
 from .cases import CaseSpec
+from .policy import FeedbackPolicy
 from .setpoint import integrate_setpoint
 
 # 2: the set point ends with its braking tail (plan_end says where the plan
@@ -29,8 +30,10 @@ from .setpoint import integrate_setpoint
 # 1 and 2 are read as ground-height cases on rigid ground.
 # 4: the set point may hold the leg before the next apex (setpoint.hold_from,
 # readout.apex_hold) and at rest just after the start (readout.start_hold).
-FORMAT_VERSION = 4
-READABLE_VERSIONS = (1, 2, 3, 4)
+# 5: a plan may carry a stance feedback policy (policy.FeedbackPolicy; null:
+# open loop, as every file before).
+FORMAT_VERSION = 5
+READABLE_VERSIONS = (1, 2, 3, 4, 5)
 # How a touchdown schedule goes between its samples: linear, monotone cubic
 # (pchip) or a cubic spline with not-a-knot ends (spline).
 TOUCHDOWN_INTERPOLATION = ("linear", "pchip", "spline")
@@ -233,6 +236,9 @@ class Plan:
     # steps_to_goal steps towards final_goal (None: goal itself).
     steps_to_goal: int = 1
     final_goal: tuple | None = None
+    # The stance feedback on the leg's own sensing (policy.py), added to the
+    # set point (then its feed-forward); None: the set point alone.
+    policy: FeedbackPolicy | None = None
 
     @property
     def nominal(self) -> CaseTrajectory:
@@ -266,6 +272,7 @@ class Plan:
             "gait": self.gait,
             "steps_to_goal": self.steps_to_goal,
             "final_goal": _apex(self.final_goal or self.goal),
+            "policy": self.policy.to_dict() if self.policy else None,
         }
         return d
 
@@ -290,6 +297,7 @@ class Plan:
                 gait=dict(d.get("gait") or {}),
                 steps_to_goal=int(d.get("steps_to_goal", 1)),
                 final_goal=_read_apex(d["final_goal"]) if d.get("final_goal") else None,
+                policy=FeedbackPolicy.from_dict(d["policy"]) if d.get("policy") else None,
             )
         except PlanFileError:
             raise

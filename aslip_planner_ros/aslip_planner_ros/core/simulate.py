@@ -18,6 +18,12 @@ Ground: rigid (default), or compliant (model.Ground: a spring-damper in
 series with the leg, its massless contact point deflecting by d); stance then
 carries d as a fifth state, integrated by Radau (a stiff ground is a stiff
 ODE), and the step starts on an undeflected patch.
+
+Policy plans (Plan.policy, policy.FeedbackPolicy): in stance the set point
+(r0, r0') is integrated with the body from the policy's acceleration on the
+simulated leg's length and rate, from the plan's set point at touchdown; in
+ascending flight it goes on with the plan's acceleration (the offset it
+gained in stance held, growing at its rate: the body does not feel it).
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from scipy.integrate import solve_ivp
 from . import model as mdl
 from .cases import CaseSpec
 from .plan import Plan
+from .policy import leg_length_rate
 
 RTOL, ATOL = 1e-10, 1e-12
 # Flight is polynomial in time: cap the step so no touchdown crossing is skipped.
@@ -71,6 +78,7 @@ class SimResult:
     peak_leg_force: float = math.nan
     min_leg_length: float = math.nan
     max_compression: float = math.nan
+    peak_setpoint_accel: float = math.nan  # largest |r0''| in stance [g]
     # compliant ground: range of the contact point's deflection d [l0] in stance
     max_ground_deflection: float = 0.0
     min_ground_deflection: float = 0.0
@@ -93,6 +101,9 @@ class _Run:
         self.plan, self.offset, self.p, self.t_max = plan, offset, params, t_max
         self.ground = ground
         self.relax = mdl.spring_relaxation_rate(params)
+        self.policy = plan.policy
+        self.t_td = self.r_td = 0.0  # touchdown time and leg length (the policy's)
+        self.lift = None  # (t, r0 offset, r0' offset) at lift-off of a policy run
         self.trace = {k: [] for k in ("t", "x", "y", "vx", "vy", "r0", "force", "phase")}
 
     def setpoint(self, t):
@@ -105,21 +116,49 @@ class _Run:
     def deflection(self, t, rp0, t0):
         return rp0 * math.exp(-self.relax * (t - t0))
 
+    def stance_setpoint(self, t, s):
+        """(r0, r0', r0'') in stance at time(s) t, state(s) s: the plan's
+        set point, or a policy run's own (its last two states)."""
+        r0, dr0, acc = self.plan.setpoint.evaluate(t)
+        if self.policy is None:
+            return r0, dr0, acc
+        r0, dr0 = s[-2], s[-1]
+        body = s[:-2]
+        deriv, _, length = mdl.stance(self.p, self.ground, body, r0, dr0)
+        rate = leg_length_rate(body, deriv)
+        return r0, dr0, self.policy.accel(acc, t - self.t_td, length, self.r_td, rate)
+
     def stance_rhs(self, t, s):
-        r0, dr0 = self.setpoint(t)
-        return list(mdl.stance(self.p, self.ground, s, r0, dr0)[0])
+        if self.policy is None:
+            r0, dr0 = self.setpoint(t)
+            return list(mdl.stance(self.p, self.ground, s, r0, dr0)[0])
+        r0, dr0, acc = self.stance_setpoint(t, s)
+        return [*mdl.stance(self.p, self.ground, s[:-2], r0, dr0)[0], dr0, acc]
 
     def force(self, t, s):
         return self.leg(t, s)[0]
 
     def leg(self, t, s):
         """(leg force, leg length) in stance at time(s) t, state(s) s."""
+        r0, dr0, _ = self.stance_setpoint(t, s)
+        body = s if self.policy is None else s[:-2]
+        return mdl.stance(self.p, self.ground, body, r0, dr0)[1:]
+
+    def flight_setpoint(self, t):
+        """(r0, r0') in flight: the plan's, with a policy run's offset after
+        lift-off."""
         r0, dr0, _ = self.plan.setpoint.evaluate(t)
-        return mdl.stance(self.p, self.ground, s, r0, dr0)[1:]
+        if self.lift is not None:
+            t_lo, off, off_rate = self.lift
+            r0, dr0 = r0 + off + off_rate * (t - t_lo), dr0 + off_rate
+        return r0, dr0
 
     def log(self, sol, phase, foot_x=0.0, stance=False):
         t = sol.t
-        r0, dr0, _ = self.plan.setpoint.evaluate(t)
+        if phase == 1:
+            r0 = self.stance_setpoint(t, sol.y)[0]
+        else:
+            r0 = self.flight_setpoint(t)[0]
         y = sol.y
         self.trace["t"].extend(t)
         self.trace["x"].extend(y[0] + foot_x)
@@ -220,6 +259,9 @@ def _stance(run: _Run, res: SimResult, t_td, s0, foot_x):
         return _fail(res, "no_ground_force")
     if not run.ground.rigid:
         s0 = [*s0, 0.0]  # an undeflected patch
+    if run.policy is not None:
+        run.t_td, run.r_td = t_td, mdl.leg_length(s0[0], s0[1])
+        s0 = [*s0, r0, dr0]
 
     def liftoff(t, s):
         return run.force(t, s)
@@ -243,9 +285,13 @@ def _stance(run: _Run, res: SimResult, t_td, s0, foot_x):
     if not sol.t_events[0].size:
         return _fail(res, "no_liftoff")
     t_lo, s_lo = sol.t_events[0][0], sol.y_events[0][0]
-    r0, _, _ = run.plan.setpoint.evaluate(np.append(sol.t, t_lo))
+    ts = np.append(sol.t, t_lo)
+    r0 = run.stance_setpoint(ts, np.column_stack([sol.y, s_lo]))[0]
     if np.any(r0 < p.r0_min - LEG_LIMIT_TOL) or np.any(r0 > p.r0_max + LEG_LIMIT_TOL):
         return _fail(res, "leg_limit")
+    if run.policy is not None:
+        ff, ff_rate, _ = run.plan.setpoint.evaluate(t_lo)
+        run.lift = (float(t_lo), float(s_lo[-2] - ff), float(s_lo[-1] - ff_rate))
     res.t_liftoff = float(t_lo)
     _stance_figures(run, res, sol, t_td, t_lo)
     if s_lo[3] <= 0:
@@ -260,7 +306,8 @@ def _stance_figures(run: _Run, res: SimResult, sol, t_td: float, t_lo: float) ->
     t = np.linspace(t_td, t_lo, STANCE_SAMPLES)
     states = sol.sol(t)
     force, length = run.leg(t, states)
-    r0, _, _ = run.plan.setpoint.evaluate(t)
+    r0, _, acc = run.stance_setpoint(t, states)
+    res.peak_setpoint_accel = float(np.max(np.abs(acc)))
     res.peak_leg_force = float(np.max(force))
     res.min_leg_length = float(np.min(length))
     res.max_compression = float(np.max(r0 - length))

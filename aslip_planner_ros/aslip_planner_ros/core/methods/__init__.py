@@ -12,8 +12,9 @@ from contextlib import contextmanager
 from .base import MethodOptions, PlanMethod
 from .min_effort import MinEffort
 from .robust import Robust
+from .robust_feedback import RobustFeedback
 
-_BUILT_IN = (Robust(), MinEffort())
+_BUILT_IN = (Robust(), MinEffort(), RobustFeedback())
 METHODS = {m.name: m for m in _BUILT_IN}  # name -> PlanMethod, every registered one
 METHOD_NAMES = tuple(METHODS)  # the package's own, robust first: the default
 # The fallbacks a request may name ("none": no stand-in), every method's in
@@ -34,6 +35,13 @@ def method_of(name: str) -> PlanMethod:
 def method_names() -> tuple:
     """Every registered method's name, the package's first."""
     return tuple(METHODS)
+
+
+def served_method_names() -> tuple:
+    """The registered methods a planner node serves and a gait library
+    stores: those whose plans are a set point and touchdown schedule alone
+    (a stance feedback policy is not published)."""
+    return tuple(name for name, m in METHODS.items() if not m.plans_policy)
 
 
 def register(method: PlanMethod) -> PlanMethod:

@@ -59,6 +59,8 @@ class PlanMethod:
         stored plan); none: a request's fallback is not used.
     quick_warm: a warm start may begin with the capped L-BFGS attempt
         (PlannerConfig.quasi_newton_warm_iter).
+    plans_policy: its plans carry a stance feedback (Plan.policy) that a
+        robot must apply beside the set point.
     options_type: the dataclass of the method's own settings (MethodOptions);
         the config holds one per method (PlannerConfig.options_for) and
         answers their fields by name too (config.control_points).
@@ -70,6 +72,7 @@ class PlanMethod:
     plans_disturbances = False
     fallbacks: tuple = ()
     quick_warm = False
+    plans_policy = False
     options_type = MethodOptions
     derived: tuple = ()
 
@@ -85,6 +88,12 @@ class PlanMethod:
     def case_goal_tolerance(self, config) -> float:
         """How closely a disturbance case of its own touchdown must meet the
         goal apex in the NLP (0: exactly)."""
+        return 0.0
+
+    def twin_goal_tolerance(self, config) -> float:
+        """How closely a case that touches down with an earlier one must
+        meet the goal apex, as a constraint (no cost); 0: as closely as the
+        input allows (its error in the cost)."""
         return 0.0
 
     def nlp_input(self, builder, config, span):
@@ -109,3 +118,8 @@ class PlanMethod:
         cases: the per-case arrays (Problem.read_case); trajectories: their
         plan.CaseTrajectory, which this may annotate."""
         raise NotImplementedError
+
+    def read_policy(self, config, raw):
+        """The plan's stance feedback (a policy.FeedbackPolicy) of a converged
+        solution, or None: the plan is its set point alone (open loop)."""
+        return None

@@ -51,7 +51,7 @@ def solve_min_effort(config, start, goal, leg=None, x0=None, deadline=None):
     if x0 is None:
         seed = passive_seed(cfg.model, start, goal, cfg.nodes)
         x0 = problem.fill_case(problem.zeros(), 0, seed)
-    params = problem.params(start, goal, leg=leg or FREE_LEG)
+    params = problem.params(start, goal, cfg.cases, leg=leg or FREE_LEG)
     return ipopt.solve(cfg, params, x0, deadline=deadline)
 
 

@@ -317,11 +317,7 @@ class Robust(PlanMethod):
     def read_input(self, config, raw, cases, trajectories, start):
         setpoint, residual = _shared_setpoint(raw, trajectories)
         raw.stats.linking_residual = residual
-        # Cases of equal drop share one touchdown (time and angle): one point.
-        own = [trajectories[i] for i in own_touchdowns(config.cases)]
-        pts = sorted((t.t_touchdown, t.theta) for t in own)
-        times, angles = [p[0] for p in pts], [p[1] for p in pts]
-        return setpoint, TouchdownSchedule(times, angles, config.touchdown_interpolation)
+        return setpoint, touchdown_schedule(config, trajectories)
 
 
 # -- the NLP's input: one shared profile ----------------------------------------------
@@ -446,6 +442,15 @@ def _profile_function(basis: TruncatedPowerBasis) -> ca.Function:
     return ca.Function("profile", [t, weights, r0_0, dr0_0, span], [acc, vel, pos])
 
 
+def touchdown_schedule(config, trajectories) -> TouchdownSchedule:
+    """The schedule through the cases' touchdowns (time, angle); cases of
+    equal drop share one touchdown: one point."""
+    own = [trajectories[i] for i in own_touchdowns(config.cases)]
+    pts = sorted((t.t_touchdown, t.theta) for t in own)
+    times, angles = [p[0] for p in pts], [p[1] for p in pts]
+    return TouchdownSchedule(times, angles, config.touchdown_interpolation)
+
+
 def touchdown_chain(cases) -> tuple:
     """Indices of the cases (nominal first) that touch down at times of
     their own and fly like the nominal case but for their drop, in the
@@ -534,7 +539,7 @@ def robust_seed(config, start, goal, deadline=None, leg=None, nominal=None):
     problem.pack(x0, "ctrl_accel", np.interp(knots, *nominal_accel(nom_case))[:, None])
     problem.pack(x0, "ctrl_r0_0", nominal_leg[0])
     problem.pack(x0, "ctrl_dr0_0", nominal_leg[1])
-    return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
+    return x0, problem.params(start, goal, config.cases, span=span, leg=leg or FREE_LEG)
 
 
 def staged_seed(config, start, goal, deadline=None, leg=None, nominal=None):
@@ -556,7 +561,7 @@ def staged_seed(config, start, goal, deadline=None, leg=None, nominal=None):
         case = raw.problem.read_case(raw.x, own.index(touchdown_twin(config.cases, c)))
         case = spec.seed_case(config.model, case)
         problem.fill_case(x0, c, case)
-    return _with_profile_of(raw, problem, x0, start, goal, leg)
+    return _with_profile_of(config, raw, problem, x0, start, goal, leg)
 
 
 def thinned_chain(config) -> tuple:
@@ -611,16 +616,16 @@ def thinned_seed(config, start, goal, deadline=None, leg=None, nominal=None, cap
             w = (drop[c] - drop[lo]) / (drop[hi] - drop[lo])
             case = _blend(solved[lo], solved[hi], w)
         problem.fill_case(x0, c, case)
-    return _with_profile_of(raw, problem, x0, start, goal, leg)
+    return _with_profile_of(config, raw, problem, x0, start, goal, leg)
 
 
-def _with_profile_of(raw, problem, x0, start, goal, leg):
-    """(x0, params): x0 with the shared profile and control span of raw, a
-    solution of another case set with the same control points."""
+def _with_profile_of(config, raw, problem, x0, start, goal, leg):
+    """(x0, params) of config's cases: x0 with the shared profile and control
+    span of raw, a solution of another case set with the same control points."""
     for name in ("ctrl_accel", "ctrl_r0_0", "ctrl_dr0_0"):
         problem.pack(x0, name, raw.problem.unpack(raw.x, name))
     span = raw.problem.param(raw.params, "span")
-    return x0, problem.params(start, goal, span=span, leg=leg or FREE_LEG)
+    return x0, problem.params(start, goal, config.cases, span=span, leg=leg or FREE_LEG)
 
 
 def _blend(a, b, w: float):

@@ -170,11 +170,12 @@ class Problem:
         """A decision vector of this NLP, all zero."""
         return np.zeros(self.builder.size)
 
-    def params(self, start, goal, span=1.0, leg=mdl.FREE_LEG, cases=None) -> np.ndarray:
-        """The parameter vector; cases (CaseSpecs, nominal first) default to
-        the config's. Their layout (compliant or not, touchdown twins) must be
-        the one the problem was built for."""
-        cases = self.config.cases if cases is None else cases
+    def params(self, start, goal, cases, span=1.0, leg=mdl.FREE_LEG) -> np.ndarray:
+        """The parameter vector of the cases asked for (CaseSpecs, nominal
+        first: the caller's config's, never the config the problem was built
+        for, which a cached problem shares with every config of its layout).
+        Their layout (compliant or not, touchdown twins) must be the one the
+        problem was built for."""
         if case_layout(cases) != case_layout(self.config.cases):
             raise ValueError("these cases do not have the layout the problem was built for")
         values = [c.nlp_values() for c in cases[1:]]
@@ -283,7 +284,8 @@ def build_problem(config: NlpConfig) -> Problem:
         _gait_limits(b, config, case)
         twin = cases[touchdown_twin(specs, case.index)]
         tol = config.plan_method.case_goal_tolerance(config) if case.index else 0.0
-        _case_apexes(b, case, twin, (h0, v0, h1, v1), tol)
+        band = config.plan_method.twin_goal_tolerance(config)
+        _case_apexes(b, case, twin, (h0, v0, h1, v1), tol, band)
         inp.constrain_case(b, case)
 
     nominal = cases[0]
@@ -420,16 +422,21 @@ def _apex_leg_cost(config: NlpConfig, nominal: CaseBlock):
     return lim.apex_leg_weight * (r0_end - lim.apex_leg_length) ** 2
 
 
-def _case_apexes(b: NlpBuilder, case: CaseBlock, twin: CaseBlock, apexes, tol=0.0) -> None:
+def _case_apexes(
+    b: NlpBuilder, case: CaseBlock, twin: CaseBlock, apexes, tol=0.0, band=0.0
+) -> None:
     """Start and goal apex of a case in its own frame, the goal within tol
     (PlanMethod.case_goal_tolerance); a case that touches down with
-    an earlier one (its twin) has its leg angle and a goal slack."""
+    an earlier one (its twin) has its leg angle and a goal slack, in the
+    cost, or where band > 0 (PlanMethod.twin_goal_tolerance) a goal within
+    +-band, no cost."""
     h0, v0, h1, v1 = apexes
     sp = case.spec
     slack = None
     if twin is not case:
-        slack = b.var(f"c{case.index}_goal_slack", (1, 1), 0.0, 1.0)
-        b.cost += slack
+        slack = b.var(f"c{case.index}_goal_slack", (1, 1), 0.0, band or 1.0)
+        if not band:
+            b.cost += slack
     y_start, v_start = CaseSpec.start_in_frame(sp, h0, v0)
     _apex_conditions(b, case, y_start, v_start, h1, v1, slack, tol)
     if twin is not case:

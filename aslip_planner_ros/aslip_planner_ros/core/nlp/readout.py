@@ -40,6 +40,7 @@ def extract_plan(config: NlpConfig, raw: RawSolution, start, goal) -> Plan:
         setpoint = apex_hold(config, setpoint, trajectories)
     if config.start_hold > 0:
         setpoint = start_hold(config, setpoint, trajectories)
+    policy = method.read_policy(config, raw)
     return Plan(
         method=problem.config.method,
         start=tuple(start),
@@ -50,6 +51,7 @@ def extract_plan(config: NlpConfig, raw: RawSolution, start, goal) -> Plan:
         solver=raw.stats,
         config=config.to_dict(),
         gait=gait_record(config, cases),
+        policy=policy,
     )
 
 

@@ -26,11 +26,17 @@ class NlpMethod(Protocol):
     def ipopt_options(self, config: NlpConfig, mode: str) -> dict:
         """Its IPOPT options beyond the shared ones."""
 
+    def twin_goal_tolerance(self, config: NlpConfig) -> float:
+        """How closely a case sharing a touchdown meets the goal (0: its cost)."""
+
     def case_goal_tolerance(self, config: NlpConfig) -> float:
         """How closely a disturbance case of its own touchdown meets the goal."""
 
     def read_input(self, config: NlpConfig, raw, cases: list, trajectories: list, start):
         """(SetpointProfile, TouchdownSchedule) of a converged solution."""
+
+    def read_policy(self, config: NlpConfig, raw):
+        """Its stance feedback (policy.FeedbackPolicy) of a solution, or None."""
 
 
 class NlpConfig(Protocol):

@@ -37,12 +37,14 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .. import config
 from ..config import PlannerConfig
+from ..methods import served_method_names
 from ..plan import Plan
 
 FORMAT_VERSION = 1
-METHODS = config.METHODS
+# The methods a library stores: the warm starts of the planner node, which
+# serves no method whose plans carry a stance feedback policy.
+METHODS = served_method_names()
 
 
 class LibraryError(ValueError):

@@ -13,7 +13,8 @@ import math
 
 import numpy as np
 
-from ..config import FALLBACKS, METHODS, PlannerConfig
+from ..config import FALLBACKS, PlannerConfig
+from ..methods import served_method_names
 from ..methods.min_effort import solve_min_effort
 from ..model import FREE_LEG
 from ..nlp import ipopt
@@ -81,7 +82,7 @@ FALLBACK_MIN_S = 0.5
 
 
 def make_params(config, start, goal, span=1.0, leg=FREE_LEG) -> np.ndarray:
-    return ipopt.problem_for(config).params(start, goal, span=span, leg=leg)
+    return ipopt.problem_for(config).params(start, goal, config.cases, span=span, leg=leg)
 
 
 def prepare(
@@ -112,7 +113,7 @@ def prepare(
 def check_library(config: PlannerConfig, library) -> None:
     """LibraryError unless the library's entries, for each method whose NLP
     it serves, have that NLP's numbers of variables and constraints."""
-    for method in METHODS:
+    for method in served_method_names():
         cfg = config.with_(method=method)
         if library.serves(cfg):
             nlp = ipopt.problem_for(cfg).nlp
