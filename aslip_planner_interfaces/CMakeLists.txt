@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlanFeedback.msg"
   "msg/StepResult.msg"
   "msg/PreparedStep.msg"
+  "msg/SetpointPolicy.msg"
   "srv/PlanStep.srv"
   "action/PlanStep.action"
   DEPENDENCIES builtin_interfaces std_msgs trajectory_msgs action_msgs

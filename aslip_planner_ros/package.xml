@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>aslip_planner_ros</name>
-  <version>0.31.0</version>
+  <version>0.32.0</version>
   <description>Disturbance-aware running gaits for the actuated SLIP model: robust and minimum-effort planners, a testing simulation, and ROS 2 planner (lifecycle), simulator and recorder nodes.</description>
   <maintainer email="maintainers@example.com">aslip_planner_ros maintainers</maintainer>
   <license>BSD-3-Clause</license>

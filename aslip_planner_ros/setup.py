@@ -8,7 +8,7 @@ PACKAGE = "aslip_planner_ros"
 
 setup(
     name=PACKAGE,
-    version="0.31.0",
+    version="0.32.0",
     packages=find_packages(exclude=["test", "test.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),

@@ -20,4 +20,5 @@ float64 speed_tolerance         # and forward speed [m/s] (the robust cases cove
 
 trajectory_msgs/JointTrajectory setpoint   # as an answer's: times from the apex it is run from (header.stamp 0)
 trajectory_msgs/JointTrajectory touchdown
+SetpointPolicy policy           # as an answer's (empty: open loop)
 PlanStatistics statistics       # source: prepared

@@ -17,6 +17,17 @@ touchdown schedule in flight (the angle the leg must have should the foot
 touch down now) and is held from contact to lift-off. Only rclpy, scipy and
 the generated message types are used, as in a controller of another package.
 
+A policy plan (method robust_feedback: the answer's `policy` is not empty)
+adds a stance feedback on what the leg senses: the controller subscribes
+`leg_state` (sensor_msgs/JointState of one joint: the leg's measured length
+[m] as its position, the length's rate [m/s] as its velocity) and, from foot
+contact to lift-off, integrates r0'' = K(tau) (r - r_td) + D(tau) r' into an
+offset it adds to the set point (SetpointPolicy's law: tau the time since
+contact, r_td the length then); the offset is held, growing at its rate,
+until the next plan takes over (which starts from the leg state commanded at
+the apex, offset included). Without `leg_state` messages it runs the
+feed-forward alone and says so.
+
 At most one call is in flight: an apex that comes while one is answered is
 asked for when that answer arrives (if the step prepared a step ahead has
 not already taken over for it).
@@ -48,7 +59,7 @@ import math
 
 import numpy as np
 import rclpy
-from aslip_planner_interfaces.msg import ApexState, PreparedStep
+from aslip_planner_interfaces.msg import ApexState, PreparedStep, SetpointPolicy
 from aslip_planner_interfaces.srv import PlanStep
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -113,6 +124,54 @@ class SetpointFollower:
         return angle, float(rate)
 
 
+class StanceFeedback:
+    """A policy plan's stance feedback (SetpointPolicy, the law in its
+    comment) from the leg's own sensing: the offset [m] and its rate [m/s]
+    that it adds to the feed-forward set point, integrated tick by tick."""
+
+    def __init__(self, policy: SetpointPolicy):
+        self.span = policy.span
+        self.k = list(policy.stiffness_coefficients)  # [1/s^2]
+        self.d = list(policy.damping_coefficients)  # [1/s]
+        self.offset = self.rate = 0.0
+        self.touchdown: tuple[float, float] | None = None  # (t [s], leg length [m])
+        self.t: float | None = None  # the last tick's time [s]
+
+    @staticmethod
+    def of(policy: SetpointPolicy | None):
+        """The feedback of an answer's policy; None for an open-loop plan."""
+        if policy is None or not len(policy.stiffness_coefficients):
+            return None
+        return StanceFeedback(policy)
+
+    def gains(self, tau: float) -> tuple[float, float]:
+        """(K [1/s^2], D [1/s]) at tau seconds since touchdown: Bernstein
+        polynomials in tau / span, held at their end values beyond."""
+        s = min(max(tau / self.span, 0.0), 1.0)
+
+        def poly(c):
+            n = len(c) - 1
+            return sum(v * math.comb(n, i) * s**i * (1 - s) ** (n - i) for i, v in enumerate(c))
+
+        return poly(self.k), poly(self.d)
+
+    def step(self, t: float, contact: bool, sensed) -> tuple[float, float]:
+        """(offset, rate) at time t [s] (any clock), in contact or not, with
+        sensed = (leg length [m], its rate [m/s]) or None (no sensing)."""
+        dt = 0.0 if self.t is None else max(t - self.t, 0.0)
+        self.t = t
+        acc = 0.0
+        if contact and sensed is not None:
+            length, length_rate = sensed
+            if self.touchdown is None:
+                self.touchdown = (t, length)
+            k, d = self.gains(t - self.touchdown[0])
+            acc = k * (length - self.touchdown[1]) + d * length_rate
+        self.rate += acc * dt  # semi-implicit Euler at the tick rate
+        self.offset += self.rate * dt
+        return self.offset, self.rate
+
+
 class LegController(Node):
     def __init__(self, **kwargs):
         super().__init__("leg_controller", **kwargs)
@@ -133,6 +192,9 @@ class LegController(Node):
         self.create_subscription(PreparedStep, "prepared_step", self.on_prepared, latched)
         self.command = self.create_publisher(JointState, "leg_command", 10)
         self.create_subscription(Bool, "foot_contact", self.on_contact, reliable)
+        self.create_subscription(JointState, "leg_state", self.on_leg_state, 10)
+        self.sensed: tuple[float, float] | None = None  # (leg length [m], rate [m/s])
+        self.feedback: StanceFeedback | None = None  # a policy plan's, while it runs
         self.contact_angle: float | None = None  # the angle held while in contact
         self.pending = None  # the call in flight (at most one)
         self.waiting: ApexState | None = None  # an apex that came while one was in flight
@@ -163,6 +225,7 @@ class LegController(Node):
         if self.get_clock().now() > until:
             return
         self.follower = SetpointFollower(msg.setpoint, msg.touchdown)
+        self._run_policy(msg.policy)
         self.origin, self.takeover_until = origin, until
 
     def on_apex(self, apex: ApexState) -> None:
@@ -180,6 +243,7 @@ class LegController(Node):
         if prepared is not None and self.origin is not None:
             if _near(apex, prepared) and Time.from_msg(prepared.follows) == self.origin:
                 self.follower = SetpointFollower(prepared.setpoint, prepared.touchdown)
+                self._run_policy(prepared.policy)
                 self.origin = Time.from_msg(apex.header.stamp)
                 touchdown = _seconds(prepared.touchdown.points[0].time_from_start)
                 self.takeover_until = self.origin + Duration(seconds=touchdown)
@@ -208,7 +272,22 @@ class LegController(Node):
         if self.follower is None:
             return math.nan, math.nan
         t = (Time.from_msg(stamp) - self.origin).nanoseconds * 1e-9
-        return self.follower.sample(t)
+        r, dr = self.follower.sample(t)
+        if self.feedback is not None:  # the offset the stance gave it
+            r, dr = r + self.feedback.offset, dr + self.feedback.rate
+        return r, dr
+
+    def _run_policy(self, policy) -> None:
+        """The new plan's stance feedback (None for an open-loop plan)."""
+        self.feedback = StanceFeedback.of(policy)
+        if self.feedback is not None and self.sensed is None:
+            self.get_logger().warning(
+                "a policy plan, but no leg_state yet: its feedback waits for the leg's sensing"
+            )
+
+    def on_leg_state(self, msg: JointState) -> None:
+        if len(msg.position) and len(msg.velocity):
+            self.sensed = (float(msg.position[0]), float(msg.velocity[0]))
 
     def on_answer(self, future) -> None:
         try:
@@ -230,6 +309,7 @@ class LegController(Node):
                 self.get_logger().warning("answer after touchdown: the prepared step runs on")
                 return
             self.follower = SetpointFollower(response.setpoint, response.touchdown)
+            self._run_policy(response.policy)
             self.origin = self.answered = stamp
         elif self.last_code in RETRY_NEXT_APEX:
             self.get_logger().warning(f"{response.message}: following the plan in force")
@@ -249,6 +329,10 @@ class LegController(Node):
         now = self.get_clock().now()
         t = (now - self.origin).nanoseconds * 1e-9
         r, dr = self.follower.sample(t)
+        if self.feedback is not None:
+            contact = self.contact_angle is not None
+            offset, offset_rate = self.feedback.step(t, contact, self.sensed)
+            r, dr = r + offset, dr + offset_rate
         angle, rate = self.follower.angle(t)
         if self.contact_angle is not None:  # stance: the leg angle is the body's to set
             angle, rate = self.contact_angle, 0.0

@@ -253,6 +253,51 @@ def test_combined_cases_on_mixed_ground_with_soft_patches(tmp_path):
     assert combined["rigid_max"] < 1e-2, combined
 
 
+def test_a_policy_plan_is_served_published_and_applied_on_soft_ground(tmp_path):
+    """The planner serves method robust_feedback (soft-ground cases at twice
+    the leg's stiffness) and publishes its stance feedback on
+    setpoint_policy beside the set point; the simulator applies it from its
+    simulated leg on that ground and meets the goal within the policy's band
+    (5e-3) and the collocation's error, where the same feed-forward run open
+    loop misses it by far."""
+    from aslip_planner_ros.core.model import Ground, ModelParams
+    from aslip_planner_ros.core.simulate import apex_error, simulate
+
+    planner = {
+        "method": "robust_feedback",
+        "case_set": "height+impedance",
+        "ground_stiffness_ratios": [2.0],
+        "prepare_next": False,
+        "warm_up": False,
+    }
+    model = ModelParams()
+    soft = Ground(2.0 * model.stiffness, model.damping)
+    sim = {"steps": 1, "bump_mode": "none", "ground_stiffness": [soft.stiffness]}
+    sim["ground_damping"] = soft.damping
+    res = run_closed_loop(tmp_path / "run", planner, sim, domain=domain_for_tests(60), timeout=400)
+    assert res.exit_code == 0, _logs(res)
+    (step,) = res.steps
+    assert step.success and step.ground_stiffness == soft.stiffness
+    assert step.planner.startswith("SUCCESS: robust_feedback plan"), step.planner
+    h, v = _nondim_errors(res.steps)
+    assert max(h.max(), v.max()) < 5e-3 + 1e-3, (h, v)
+
+    contents = read_bag(res.bag)
+    ((sp_stamp, sp),) = contents.setpoints
+    ((td_stamp, td),) = contents.touchdowns
+    ((policy_stamp, policy),) = contents.policies
+    assert policy_stamp == sp_stamp == td_stamp  # one plan, one origin
+    assert policy.sensed == "leg_length" and np.any(np.asarray(policy.stiffness_coefficients))
+    # The recorded messages are the plan: with the policy they run the step
+    # the simulator ran, without it (the feed-forward alone) they miss.
+    start, goal = (1.1, 1.0), (1.1, 1.0)
+    closed = convert.plan_from_messages(sp, td, UNITS, start, goal, policy=policy)
+    open_loop = convert.plan_from_messages(sp, td, UNITS, start, goal)
+    ran = simulate(closed, 0.0, ground=soft)
+    assert ran.apex_height * UNITS.leg_length == pytest.approx(step.apex_height_m, abs=1e-6)
+    assert apex_error(simulate(open_loop, 0.0, ground=soft)) > 5e-2
+
+
 def test_a_robot_whose_answers_are_lost_runs_the_steps_prepared_after_them(tmp_path):
     """Every answer after the first is lost on the way (the simulator's
     answer_loss 1; the planner answers each request, the robot never sees
@@ -296,16 +341,17 @@ def test_a_robot_whose_answers_are_lost_runs_the_steps_prepared_after_them(tmp_p
 def test_clocked_loop_with_preparation_is_never_late(tmp_path):
     """The robot's time runs on while the planner works (clock: clocked): with
     steps prepared a step ahead, every step's plan is in force before its
-    touchdown over 100 steps, the prepared plans answer most apexes, and none
-    of them jumps the set point beyond 1e-6 m without being flagged."""
+    touchdown over 60 steps (bench/clocked_loop.py runs longer ones), the
+    prepared plans answer most apexes, and none of them jumps the set point
+    beyond 1e-6 m without being flagged."""
     sim = {
         "clock": "clocked",
-        "steps": 100,
+        "steps": 60,
         "bump_mode": "uniform",
         "bump_range": [-0.05, 0.05],
         "seed": 5,
         "goal_mode": "schedule",
-        "goal_schedule": [40.0, 1.1, 0.8 * V, 30.0, 1.1, 1.2 * V, 30.0, 1.1, 1.0 * V],
+        "goal_schedule": [24.0, 1.1, 0.8 * V, 18.0, 1.1, 1.2 * V, 18.0, 1.1, 1.0 * V],
         "publish_rate": 100.0,
     }
     res = run_closed_loop(
@@ -313,14 +359,14 @@ def test_clocked_loop_with_preparation_is_never_late(tmp_path):
     )
     assert res.exit_code == 0, _logs(res)
     steps = res.steps
-    assert len(steps) == 100 and all(s.success for s in steps)
+    assert len(steps) == 60 and all(s.success for s in steps)
     late = [s.step for s in steps if s.late]
     assert not late, (late, _logs(res))
     # The planner's own time on each call lies within the call's.
     for s in steps[1:]:
         assert 0.0 < s.planner_latency_s <= s.latency_s, s
     prepared = [s for s in steps if s.source == "prepared"]
-    assert len(prepared) >= 60, [s.source for s in steps]
+    assert len(prepared) >= 36, [s.source for s in steps]  # 60 %, as over 100 steps
     # A prepared answer starts from the leg state the actuator holds at the
     # apex, at rest: in force before its set point moves, it takes over with
     # no jump; one that comes after that rest (0.1-0.15 sqrt(l0/g), about 48

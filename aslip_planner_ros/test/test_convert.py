@@ -214,3 +214,177 @@ def test_the_readme_parameter_table_is_the_node_s():
         live = name in LIVE_PARAMETERS
         expect = "live" if live else "read-only" if descriptor.read_only else "unconfigured"
         assert when[name] == expect, name
+
+
+def _bernstein_held(coefficients, s: float) -> float:
+    """The test's own Bernstein polynomial, held at its ends outside [0, 1]."""
+    s = min(max(s, 0.0), 1.0)
+    n = len(coefficients) - 1
+    return sum(c * math.comb(n, i) * s**i * (1 - s) ** (n - i) for i, c in enumerate(coefficients))
+
+
+def _policy_step_in_si(plan, msg, ground_m: float) -> tuple:
+    """One step in SI of plan's feed-forward and touchdown angle with the
+    stance law applied as SetpointPolicy's comment states it, from the
+    message's SI coefficients alone: (apex height above the stance ground
+    [m], apex speed [m/s])."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    from aslip_planner_ros.core.model import ModelParams
+
+    model = ModelParams(**plan.config["model"])
+    T, g, m = UNITS.time, UNITS.gravity, UNITS.mass
+    k, b = UNITS.stiffness_si(model.stiffness), UNITS.damping_si(model.damping)
+
+    def feedforward(t):
+        r, v, a = plan.setpoint.evaluate(t / T)
+        return UNITS.to_si(float(r), "length"), UNITS.to_si(float(v), "speed"), g * float(a)
+
+    h0, v0 = UNITS.to_si(plan.start[0], "length"), UNITS.to_si(plan.start[1], "speed")
+
+    def gap(t):
+        return (
+            h0
+            - ground_m
+            - 0.5 * g * t * t
+            - feedforward(t)[0] * math.cos(float(plan.touchdown.angle(t / T)))
+        )
+
+    grid = np.linspace(1e-4, 2.0 * math.sqrt(2 * h0 / g), 4000)
+    i = next(j for j, t in enumerate(grid) if gap(t) <= 0)
+    t_td = brentq(gap, grid[i - 1], grid[i], xtol=1e-13)
+    r0_td, dr0_td, _ = feedforward(t_td)
+    theta = float(plan.touchdown.angle(t_td / T))
+    s0 = [-r0_td * math.sin(theta), h0 - ground_m - 0.5 * g * t_td**2, v0, -g * t_td]
+    r_td = math.hypot(s0[0], s0[1])
+
+    def stance(t, s):
+        x, y, vx, vy, r0, dr0 = s
+        r = math.hypot(x, y)
+        rate = (x * vx + y * vy) / r
+        force = k * (r0 - r) + b * (dr0 - rate)
+        tau = (t - t_td) / msg.span
+        gain_k = _bernstein_held(msg.stiffness_coefficients, tau)
+        gain_d = _bernstein_held(msg.damping_coefficients, tau)
+        acc = feedforward(t)[2] + gain_k * (r - r_td) + gain_d * rate  # the message's law
+        return [vx, vy, force / m * x / r, force / m * y / r - g, dr0, acc]
+
+    def liftoff(t, s):
+        x, y, vx, vy, r0, dr0 = s
+        r = math.hypot(x, y)
+        return k * (r0 - r) + b * (dr0 - (x * vx + y * vy) / r)
+
+    liftoff.terminal, liftoff.direction = True, -1
+    sol = solve_ivp(
+        stance, (t_td, t_td + 2.0), [*s0, r0_td, dr0_td], events=liftoff, rtol=1e-11, atol=1e-12
+    )
+    assert sol.status == 1, "no lift-off"
+    _, y, vx, vy, _, _ = sol.y_events[0][0]
+    return y + vy * vy / (2 * g), vx
+
+
+def test_a_policy_message_carries_the_law_a_controller_applies_in_si(robust_plan):
+    """SetpointPolicy in SI: a controller that applies the law of its comment
+    from the message's coefficients and its own leg sensing runs the step
+    the core simulates for the plan's policy (its samples are the same
+    polynomials), and the message read back is the plan's policy; an
+    open-loop plan's message is empty and reads back as none."""
+    import dataclasses
+
+    from aslip_planner_ros.core.policy import FeedbackPolicy
+
+    policy = FeedbackPolicy(1.2, [4.0, -6.0, 3.0, 1.0], [1.5, -1.0, 0.5, 0.0])
+    plan = dataclasses.replace(robust_plan, policy=policy)
+    msg = convert.policy_message(plan, UNITS, 42)
+    assert msg.sensed == "leg_length" and msg.span == pytest.approx(1.2 * UNITS.time)
+    for tau, k, d in zip(msg.gain_times, msg.stiffness_gain, msg.damping_gain):
+        assert k == pytest.approx(_bernstein_held(msg.stiffness_coefficients, tau / msg.span))
+        assert d == pytest.approx(_bernstein_held(msg.damping_coefficients, tau / msg.span))
+    # K [g / l0] -> [1 / s^2], D [1 / sqrt(l0 / g)] -> [1 / s]
+    assert msg.stiffness_coefficients[0] == pytest.approx(4.0 * 9.81 / 0.9)
+    assert msg.damping_coefficients[0] == pytest.approx(1.5 / UNITS.time)
+    t, r = np.asarray(msg.nominal_times), np.asarray(msg.nominal_leg_length)
+    nominal = plan.nominal
+    assert t[0] == pytest.approx(UNITS.to_si(nominal.t_touchdown, "time"))
+    assert r[0] == pytest.approx(UNITS.to_si(nominal.r0[nominal.phase.index(1)], "length"))
+    assert r.min() < r[0] and len(t) == nominal.phase.count(1)
+
+    sp = convert.setpoint_message(plan, UNITS, 42)
+    td = convert.touchdown_message(plan, UNITS, 42)
+    back = convert.plan_from_messages(sp, td, UNITS, plan.start, plan.goal, policy=msg)
+    assert back.policy.stiffness_gain == pytest.approx(policy.stiffness_gain, rel=1e-12)
+    assert back.policy.damping_gain == pytest.approx(policy.damping_gain, rel=1e-12)
+    assert back.policy.span == pytest.approx(policy.span, rel=1e-12)
+    for offset in (0.0, 0.05):
+        core, open_loop = simulate(plan, offset), simulate(robust_plan, offset)
+        height, speed = _policy_step_in_si(plan, msg, UNITS.to_si(offset, "length"))
+        assert height == pytest.approx(UNITS.to_si(core.apex_height, "length"), abs=1e-6)
+        assert speed == pytest.approx(UNITS.to_si(core.apex_speed, "speed"), abs=1e-6)
+        # ... and the law is what moved it from the open-loop step.
+        assert abs(core.apex_height - open_loop.apex_height) > 1e-3
+    empty = convert.policy_message(robust_plan, UNITS, 42)
+    assert not empty.sensed and not list(empty.stiffness_coefficients)
+    assert convert.policy_from_message(empty, UNITS) is None
+
+
+def test_a_malformed_policy_message_is_refused():
+    from aslip_planner_interfaces.msg import SetpointPolicy
+
+    good = dict(sensed="leg_length", span=0.4, stiffness_coefficients=[1.0, 2.0])
+    for change, match in (
+        ({"damping_coefficients": [1.0]}, "as many"),
+        ({"damping_coefficients": [1.0, math.nan]}, "finite"),
+        ({"damping_coefficients": [1.0, 2.0], "span": 0.0}, "positive"),
+        ({"damping_coefficients": [1.0, 2.0], "sensed": "leg_force"}, "unknown sensed"),
+    ):
+        msg = SetpointPolicy(**{**good, **change})
+        with pytest.raises(convert.MessageError, match=match):
+            convert.policy_from_message(msg, UNITS)
+
+
+def test_the_example_controller_applies_the_policy_from_its_leg_sensing(robust_plan):
+    """examples/leg_controller.py's StanceFeedback: the message's gains are
+    the plan's (in SI), nothing is added before contact, and over a stance
+    it integrates the law from the sensed length and rate as an ODE solver
+    does (its semi-implicit Euler at 2 kHz: within 1 % of the offset)."""
+    import dataclasses
+
+    from scipy.integrate import solve_ivp
+
+    from aslip_planner_ros.core.policy import FeedbackPolicy
+
+    from .ros_harness import load_example
+
+    example = load_example("leg_controller")
+    policy = FeedbackPolicy(1.2, [4.0, -6.0, 3.0, 1.0], [1.5, -1.0, 0.5, 0.0])
+    msg = convert.policy_message(dataclasses.replace(robust_plan, policy=policy), UNITS, 42)
+    feedback = example.StanceFeedback.of(msg)
+    assert example.StanceFeedback.of(convert.policy_message(robust_plan, UNITS, 42)) is None
+    k_si, d_si = 9.81 / 0.9, 1.0 / UNITS.time
+    for tau in np.linspace(0.0, 0.6, 13):
+        k, d = policy.gains(UNITS.from_si(tau, "time"))
+        assert feedback.gains(tau) == pytest.approx((k * k_si, d * d_si), rel=1e-12)
+
+    r_td, depth, stance = 0.7, 0.06, 0.3  # [m], [m], [s]: a compression and back
+
+    def sensed(t):
+        w = math.pi / stance
+        return r_td - depth * math.sin(w * t), -depth * w * math.cos(w * t)
+
+    dt = 5e-4
+    assert feedback.step(0.0, False, sensed(0.0)) == (0.0, 0.0)  # in flight: nothing
+    assert feedback.step(0.01, False, sensed(0.0)) == (0.0, 0.0)
+    t0 = 0.01
+    for t in np.arange(t0 + dt, t0 + stance + dt / 2, dt):
+        offset, rate = feedback.step(t, True, sensed(t - t0))
+
+    def law(t, s):
+        k, d = feedback.gains(t)
+        r, v = sensed(t)
+        return [s[1], k * (r - r_td) + d * v]
+
+    ref = solve_ivp(law, (0.0, stance), [0.0, 0.0], rtol=1e-10, atol=1e-12).y[:, -1]
+    scale = max(abs(ref[0]), 1e-3)
+    assert abs(ref[0]) > 1e-3  # the feedback moved the set point
+    assert abs(offset - ref[0]) < 0.01 * scale and abs(rate - ref[1]) < 0.01 * abs(ref[1]) + 1e-3

@@ -120,19 +120,22 @@ def test_bad_grid_is_a_clear_error(tmp_path):
     res = _run(["experiment", "--start-heights", "1.1,abc", "--out", str(tmp_path / "x")])
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert "comma-separated" in res.stderr
+    res = _run(["experiment", "--methods", "robust,policy", "--out", str(tmp_path / "y")])
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "methods of the 'height' study are min_effort,robust" in res.stderr
 
 
 @pytest.fixture(scope="module")
 def impedance(tmp_path_factory):
     out = tmp_path_factory.mktemp("impedance") / "study.jsonl"
-    args = ["experiment", "--quick", "--case-set", "height+impedance", "--limit", "3"]
+    args = ["experiment", "--quick", "--case-set", "height+impedance", "--limit", "4"]
     res = _run([*args, "--out", str(out)])
     assert res.returncode == 0, res.stderr[-2000:]
     return out, read_records(out)
 
 
 def test_disturbance_study_records_and_report(impedance, tmp_path):
-    """--case-set height+impedance on one pair: the three methods, each
+    """--case-set height+impedance on one pair: the four methods, each
     plan simulated over ground height x stiffness, and the report's table
     and maps from those records."""
     from aslip_planner_ros.studies import disturbance_study as study
@@ -146,12 +149,16 @@ def test_disturbance_study_records_and_report(impedance, tmp_path):
         seen = {(s["offset"], s["ground_stiffness"]) for s in r["sims"]}
         assert len(seen) == len(grid)
     stats = {m: study.method_stats(records, m, "height+impedance") for m in study.COMPARED}
-    # What the combined cases buy, and that the height cases still hold.
+    # What the combined cases buy, what the policy buys over them (this
+    # pair: 0.05 -> 0.02 soft-ground median), and that the height cases still hold.
     assert stats["combined"]["err_median_soft"] < stats["robust"]["err_median_soft"]
-    assert stats["combined"]["err_max_rigid"] < 1e-2 and stats["robust"]["err_max_rigid"] < 1e-2
+    assert stats["policy"]["err_median_soft"] < stats["combined"]["err_median_soft"]
+    for method in ("robust", "combined", "policy"):
+        assert stats[method]["err_max_rigid"] < 1e-2 and stats[method]["sim_fail"] == 0, method
     rep = _run(["report", str(out), "--figures", str(tmp_path / "fig")])
     assert rep.returncode == 0, rep.stderr[-2000:]
     assert "combined robust" in rep.stdout and "Plan call time, combined over" in rep.stdout
+    assert "policy (robust_feedback)" in rep.stdout and "Plan call time, policy over" in rep.stdout
     assert (tmp_path / "fig" / "disturbance_maps.png").stat().st_size > 10_000
 
 

@@ -159,23 +159,27 @@ def test_a_policy_plan_file_keeps_its_law_and_older_files_are_open_loop(policy_p
         Plan.from_dict(d)
 
 
-def test_the_planner_node_refuses_policy_plans_it_does_not_publish():
-    """The node publishes set points and touchdown schedules: a robot that
-    ran a policy plan's feed-forward alone would not run the plan, so the
-    method is refused as a parameter and in a request, with a reason."""
+@pytest.mark.ros  # the node's parameters and request decoding (message classes)
+def test_the_node_serves_policy_plans_and_a_gait_library_does_not_store_them():
+    """The planner node publishes a policy plan's feedback (setpoint_policy,
+    test_closed_loop), so the method is a parameter and a request's method
+    like any other; a gait library stores set points alone, so it keeps no
+    policy method."""
     from types import SimpleNamespace
 
+    from aslip_planner_ros.core.methods import method_names, stored_method_names
+    from aslip_planner_ros.core.solve.library import METHODS
     from aslip_planner_ros.node.params import PLANNER_PARAMETERS, settings_from
     from aslip_planner_ros.node.planner.decode import settings_for
 
     values = {name: default for name, (default, _) in PLANNER_PARAMETERS.items()}
-    settings = settings_from(values)
-    with pytest.raises(ValueError, match="stance feedback policy"):
-        settings_from({**values, "method": "robust_feedback"})
+    settings = settings_from({**values, "method": "robust_feedback"})
+    assert settings.config.method == "robust_feedback"
     request = SimpleNamespace(method="robust_feedback", fallback="")
-    with pytest.raises(ValueError, match="stance feedback policy"):
-        settings_for(request, settings)
-    assert settings_for(SimpleNamespace(method="min_effort", fallback=""), settings)
+    asked = settings_for(request, settings_from(values))
+    assert asked.config.method == "robust_feedback"
+    assert "robust_feedback" in method_names() and "robust_feedback" not in stored_method_names()
+    assert METHODS == stored_method_names()
 
 
 def test_a_solution_its_law_does_not_reproduce_is_refused(policy_solution):

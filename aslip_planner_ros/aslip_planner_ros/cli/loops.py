@@ -9,14 +9,14 @@ import math
 
 from ..core.cases import CASE_SETS
 from ..core.config import FALLBACKS
-from ..core.methods import served_method_names
+from ..core.methods import method_names
 from ..errors import CliError
 from ..world.terrain import KINDS
 
 
 def add_commands(sub) -> None:
     p = sub.add_parser("closed-loop", help="planner, simulator and recorder over loopback DDS")
-    served = served_method_names()  # the node's
+    served = method_names()  # the node's
     p.add_argument("--method", choices=served, default=served[0])
     p.add_argument("--steps", type=int, default=20)
     p.add_argument(

@@ -28,9 +28,15 @@ def add_commands(sub) -> None:
         dest="case_set",
         choices=CASE_SETS,
         default="height",
-        help="height: the paper's study; height+impedance, all: min-effort, height-robust and "
-        "the combined robust plan over ground height x stiffness (x start-speed error) "
-        "(--disturbances: an alias)",
+        help="height: the paper's study; height+impedance, all: min-effort, height-robust, "
+        "the combined robust plan and the policy plan over ground height x stiffness (x "
+        "start-speed error) (--disturbances: an alias)",
+    )
+    p.add_argument(
+        "--methods",
+        help="comma-separated: the plans to run (default all; height: min_effort,robust; "
+        "height+impedance, all: min_effort,robust,combined,policy; policy plans take "
+        "seconds to a minute each)",
     )
     join = ",".join
     p.add_argument("--start-heights", default=join(map(str, DEFAULT_HEIGHTS)))
@@ -69,6 +75,7 @@ def cmd_experiment(ns) -> int:
             raise CliError(f"grid values must be comma-separated numbers: {exc}") from None
     if ns.workers is not None and ns.workers < 1:
         raise CliError("--workers must be at least 1")
+    methods = tuple(m for m in ns.methods.split(",") if m) if ns.methods else None
     try:
         wall = run_experiment(
             grid,
@@ -78,8 +85,11 @@ def cmd_experiment(ns) -> int:
             limit=ns.limit,
             case_set=ns.case_set,
             scheduler=ns.scheduler,
+            methods=methods,
         )
     except SchedulerError as exc:
+        raise CliError(str(exc)) from None
+    except ValueError as exc:
         raise CliError(str(exc)) from None
     print(f"experiment finished in {wall / 60:.1f} min -> {ns.out}")
     return 0
@@ -96,7 +106,7 @@ def cmd_report(ns) -> int:
     report = build_report(records)
     # The disturbance study's records are simulated on soft ground too: the
     # paper's table (rigid ground alone) does not describe them.
-    combined = any(r["method"] == "combined" for r in records)
+    combined = study.is_study(records)
     md = study.markdown(records) if combined else report.markdown()
     print(md)
     if ns.markdown:

@@ -54,6 +54,29 @@ def leg_length_rate(state, derivative):
     return (x * vx + y * vy) / (x * x + y * y) ** 0.5
 
 
+def sensed_in_stance(case) -> tuple:
+    """(t, r, r') at a planned case's stance nodes (a plan.CaseTrajectory:
+    t from the start apex [sqrt(l0/g)], r the leg length [l0], r' its rate
+    [sqrt(g l0)]): what the leg senses there, the foot where the touchdown
+    angle puts it. On compliant ground r includes the contact point's
+    deflection and r' is differentiated from the samples."""
+    phase = np.asarray(case.phase)
+    stance = np.flatnonzero(phase == 1)
+    if not stance.size:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    t = np.asarray(case.time, float)[stance]
+    x, y = np.asarray(case.x, float)[stance], np.asarray(case.y, float)[stance]
+    vx, vy = np.asarray(case.vx, float)[stance], np.asarray(case.vy, float)[stance]
+    d = np.asarray(case.deflection, float)[stance]
+    foot_x = x[0] + case.r0[stance[0]] * math.sin(case.theta)
+    length = np.hypot(x - foot_x, y + d)
+    if np.any(d) and len(t) > 1:
+        rate = np.gradient(length, t)
+    else:
+        rate = ((x - foot_x) * vx + y * vy) / length
+    return t, length, rate
+
+
 @dataclass
 class FeedbackPolicy:
     """The stance feedback of a plan (the law in the module's docstring).

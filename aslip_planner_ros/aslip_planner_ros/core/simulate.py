@@ -79,6 +79,9 @@ class SimResult:
     min_leg_length: float = math.nan
     max_compression: float = math.nan
     peak_setpoint_accel: float = math.nan  # largest |r0''| in stance [g]
+    # the actuator's set point (r0 [l0], r0' [sqrt(g l0)]) at the end apex: the
+    # plan's, with the offset a policy gave it in stance; where the next step starts
+    setpoint_at_apex: tuple | None = None
     # compliant ground: range of the contact point's deflection d [l0] in stance
     max_ground_deflection: float = 0.0
     min_ground_deflection: float = 0.0
@@ -88,6 +91,7 @@ class SimResult:
     def record(self) -> dict:
         d = asdict(self)
         d.pop("trace")
+        d.pop("setpoint_at_apex")  # the next step's start, not a figure of this one
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()}
 
 
@@ -340,6 +344,7 @@ def _ascend(run: _Run, res: SimResult, t_lo, s0, foot_x):
     res.apex_height, res.apex_speed = float(s[1]), float(s[2])
     res.apex_height_error = res.apex_height - h1
     res.apex_speed_error = res.apex_speed - v1
+    res.setpoint_at_apex = tuple(float(v) for v in run.flight_setpoint(res.t_apex))
     return s
 
 

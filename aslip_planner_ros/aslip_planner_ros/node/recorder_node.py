@@ -20,7 +20,7 @@ import math
 import threading
 from pathlib import Path
 
-from aslip_planner_interfaces.msg import ApexState, PreparedStep, StepResult
+from aslip_planner_interfaces.msg import ApexState, PreparedStep, SetpointPolicy, StepResult
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
@@ -54,6 +54,7 @@ TOPICS = {
     "goal": (ApexState, STATE_QOS),
     "setpoint_trajectory": (JointTrajectory, LATCHED),
     "touchdown_schedule": (JointTrajectory, LATCHED),
+    "setpoint_policy": (SetpointPolicy, LATCHED),
     "prepared_step": (PreparedStep, LATCHED),
     "/diagnostics": (DiagnosticArray, DIAGNOSTICS_QOS),
     "sim/odom": (Odometry, STREAM_QOS),

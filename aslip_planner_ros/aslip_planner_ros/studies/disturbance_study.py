@@ -1,10 +1,13 @@
-"""The study beyond ground height: minimum-effort, height-robust (the paper's)
-and combined robust plans (core.cases case sets), each simulated over ground
-height x ground stiffness (x start-speed error) disturbances.
+"""The study beyond ground height: minimum-effort, height-robust (the paper's),
+combined robust plans (core.cases case sets) and policy plans (the combined
+case set planned with a stance feedback: method robust_feedback), each
+simulated over ground height x ground stiffness (x start-speed error)
+disturbances.
 
 `aslip experiment --disturbances height+impedance|all` writes its records
-(method "combined" beside "min_effort" and "robust"); `aslip report` adds the
-table and the failure/error maps. Leg units throughout.
+(methods "combined" and "policy" beside "min_effort" and "robust"; `--methods`
+picks some); `aslip report` adds the table and the failure/error maps, a
+column per method the records hold. Leg units throughout.
 """
 
 from __future__ import annotations
@@ -17,9 +20,15 @@ import numpy as np
 from ..core.cases import CaseSpec
 from ..core.model import ModelParams
 
-# The plans the study compares (the combined one is robust with a whole case set).
-COMPARED = ("min_effort", "robust", "combined")
-LABELS = {"min_effort": "min-effort", "robust": "height-robust", "combined": "combined robust"}
+# The plans the study compares (the combined one is robust with a whole case
+# set; the policy one plans the same cases with a stance feedback).
+COMPARED = ("min_effort", "robust", "combined", "policy")
+LABELS = {
+    "min_effort": "min-effort",
+    "robust": "height-robust",
+    "combined": "combined robust",
+    "policy": "policy (robust_feedback)",
+}
 # Simulated grid: offsets include the optimised ones (0, +-0.05, +-0.1) and
 # the ones between; stiffness includes the optimised 40 and 200 (2x and 10x
 # the leg's) and values between and beyond; inf = rigid.
@@ -37,7 +46,7 @@ def config_for(method: str, case_set_name: str):
         return PlannerConfig(method="min_effort")
     if method == "robust":
         return PlannerConfig()
-    cfg = PlannerConfig()
+    cfg = PlannerConfig(method="robust_feedback" if method == "policy" else "robust")
     return cfg.with_(disturbances=case_set(case_set_name, cfg.model))
 
 
@@ -130,19 +139,33 @@ def method_stats(records, method: str, case_set_name: str) -> dict:
     }
 
 
-def solve_time_ratio(records) -> float:
-    """Median over pairs of combined / height-robust plan_step call time."""
+def solve_time_ratio(records, method: str = "combined") -> float:
+    """Median over pairs of method / height-robust plan_step call time."""
     t = {}
     for r in records:
-        if r["solved"] and r["method"] in ("robust", "combined"):
+        if r["solved"] and r["method"] in ("robust", method):
             t.setdefault(r["pair"], {})[r["method"]] = r["total_time"]
-    ratios = [v["combined"] / v["robust"] for v in t.values() if len(v) == 2]
+    ratios = [v[method] / v["robust"] for v in t.values() if len(v) == 2]
     return float(np.median(ratios)) if ratios else math.nan
 
 
+def is_study(records) -> bool:
+    """Whether records are this study's (not the paper's, on rigid ground)."""
+    own = COMPARED[2:]  # the methods the paper's study does not run
+    return any(r.get("case_set", "height") != "height" or r["method"] in own for r in records)
+
+
+def methods_in(records) -> tuple:
+    """The compared methods the records hold, in COMPARED's order."""
+    held = {r["method"] for r in records}
+    return tuple(m for m in COMPARED if m in held)
+
+
 def markdown(records) -> str:
-    name = next(r.get("case_set", "height+impedance") for r in records if r["method"] == "combined")
-    stats = {m: method_stats(records, m, name) for m in COMPARED}
+    # Records written before they named their case set were height+impedance's.
+    name = next((r["case_set"] for r in records if r.get("case_set")), "height+impedance")
+    columns = methods_in(records)
+    stats = {m: method_stats(records, m, name) for m in columns}
     rows = [
         ("plans solved", lambda s: f"{s['solved']}/{s['plans']}"),
         ("plan call time median [s]", lambda s: f"{s['solve_median']:.3f}"),
@@ -156,7 +179,7 @@ def markdown(records) -> str:
         ("effort median (integral of r0''^2)", lambda s: f"{s['effort_median']:.2f}"),
         ("nominal peak leg force median [m g]", lambda s: f"{s['force_median']:.2f}"),
     ]
-    head = " | ".join(LABELS[m] for m in COMPARED)
+    head = " | ".join(LABELS[m] for m in columns)
     lines = [
         f"Disturbance study, case set {name!r}: simulated over offsets {list(SIM_OFFSETS)} "
         f"x ground stiffness {['rigid' if math.isinf(k) else k for k in SIM_STIFFNESS]}"
@@ -165,11 +188,15 @@ def markdown(records) -> str:
         "height and speed error [leg units].",
         "",
         f"| | {head} |",
-        "|---|---|---|---|",
-        *(f"| {label} | {' | '.join(f(stats[m]) for m in COMPARED)} |" for label, f in rows),
+        "|---" * (len(columns) + 1) + "|",
+        *(f"| {label} | {' | '.join(f(stats[m]) for m in columns)} |" for label, f in rows),
         "",
-        f"Plan call time, combined over height-robust (median of per-pair ratios): "
-        f"{solve_time_ratio(records):.2f}x.",
+        *(
+            f"Plan call time, {m} over height-robust (median of per-pair ratios): "
+            f"{solve_time_ratio(records, m):.2f}x."
+            for m in ("combined", "policy")
+            if m in columns
+        ),
     ]
     return "\n".join(lines)
 
@@ -184,8 +211,11 @@ def write_maps(records, path) -> Path:
     from matplotlib.colors import LogNorm
 
     ks = ["rigid" if math.isinf(k) else f"{k:g}" for k in SIM_STIFFNESS]
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
-    for col, method in enumerate(COMPARED):
+    columns = methods_in(records)
+    fig, axes = plt.subplots(
+        2, len(columns), figsize=(4.4 * len(columns), 7), constrained_layout=True, squeeze=False
+    )
+    for col, method in enumerate(columns):
         err = np.full((len(SIM_STIFFNESS), len(SIM_OFFSETS)), np.nan)
         fail = np.zeros_like(err)
         for i, k in enumerate(SIM_STIFFNESS):

@@ -113,15 +113,21 @@ def run_experiment(
     limit=None,
     case_set="height",
     scheduler=None,
+    methods=None,
 ):
     """Every (pair, method) task of grid into the records file out (one JSON
     line each, as it finishes), on a local pool of workers processes or on
     the Dask cluster at scheduler (studies/executor.py): the same records
-    from either. Returns the wall time [s]."""
+    from either. methods: some of the study's (None: all of them; ValueError
+    for others). Returns the wall time [s]."""
     from ..core.simulate import default_offsets
     from . import disturbance_study as study
 
-    methods = COMPARED if case_set == "height" else study.COMPARED
+    known = COMPARED if case_set == "height" else study.COMPARED
+    if methods is None:
+        methods = known
+    elif not methods or any(m not in known for m in methods):
+        raise ValueError(f"methods of the {case_set!r} study are {','.join(known)}; got {methods}")
 
     offsets = offsets or default_offsets()
     out = Path(out)

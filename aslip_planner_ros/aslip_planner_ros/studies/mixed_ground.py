@@ -36,14 +36,21 @@ def sim_params(steps: int, seed: int = 0) -> dict:
 
 
 def run(
-    out: Path, case_set: str, steps: int, domain=None, seed: int = 0, library=None, warm_up=True
+    out: Path,
+    case_set: str,
+    steps: int,
+    domain=None,
+    seed: int = 0,
+    library=None,
+    warm_up=True,
+    method="robust",
 ):
-    """The closed loop (clock waiting) with the planner on case_set; warm_up
-    False: the solvers are built on first use (the combined set's warm-up,
-    every solver, takes about a minute)."""
+    """The closed loop (clock waiting) with the planner's method on
+    case_set; warm_up False: the solvers are built on first use (the
+    combined set's warm-up, every solver, takes about a minute)."""
     # A cold solve of the combined set took up to 13 s (bench/compliant_ground.py),
     # more than the node's default per-solve limit; the simulation waits.
-    planner = {"method": "robust", "case_set": case_set, "solve_time_limit": SOLVE_TIME_LIMIT_S}
+    planner = {"method": method, "case_set": case_set, "solve_time_limit": SOLVE_TIME_LIMIT_S}
     planner["warm_up"] = warm_up
     if library:
         planner["library"] = str(library)

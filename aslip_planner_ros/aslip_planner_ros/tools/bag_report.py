@@ -23,6 +23,7 @@ class BagContents:
     steps: list = field(default_factory=list)  # StepResult messages from /sim/step_result
     setpoints: list = field(default_factory=list)  # (stamp_ns, msg)
     touchdowns: list = field(default_factory=list)
+    policies: list = field(default_factory=list)  # (stamp_ns, SetpointPolicy)
     apex_states: list = field(default_factory=list)
     goals: list = field(default_factory=list)
     odom: list = field(default_factory=list)  # (t, x, z)
@@ -40,6 +41,7 @@ LOOP_TOPICS = (
     "sim/joint_states",
     "setpoint_trajectory",
     "touchdown_schedule",
+    "setpoint_policy",
     "prepared_step",
     "apex_state",
     "goal",
@@ -71,6 +73,8 @@ def read_bag(path) -> BagContents:
                 out.setpoints.append((_stamp(msg), msg))
             elif topic == "touchdown_schedule":
                 out.touchdowns.append((_stamp(msg), msg))
+            elif topic == "setpoint_policy":
+                out.policies.append((_stamp(msg), msg))
             elif topic == "apex_state":
                 out.apex_states.append((_stamp(msg), msg))
             elif topic == "goal":

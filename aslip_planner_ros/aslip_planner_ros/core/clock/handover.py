@@ -149,7 +149,10 @@ def handed_over(
     )
     td = HandedOverSchedule(previous.touchdown, shift, after and after.touchdown, t_switch)
     config = (after or previous).config
-    return Plan("handed_over", tuple(start), tuple(goal), sp, td, config=config)
+    # The stance feedback of the plan taking over (a policy counts from
+    # touchdown, which the switch comes before where the robot is on time).
+    policy = (after or previous).policy
+    return Plan("handed_over", tuple(start), tuple(goal), sp, td, config=config, policy=policy)
 
 
 def jump(previous: Plan, shift: float, new: Plan, t_switch: float) -> tuple:

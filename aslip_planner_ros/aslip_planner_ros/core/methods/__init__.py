@@ -37,10 +37,9 @@ def method_names() -> tuple:
     return tuple(METHODS)
 
 
-def served_method_names() -> tuple:
-    """The registered methods a planner node serves and a gait library
-    stores: those whose plans are a set point and touchdown schedule alone
-    (a stance feedback policy is not published)."""
+def stored_method_names() -> tuple:
+    """The registered methods a gait library stores: those whose plans are a
+    set point and touchdown schedule alone (it keeps no stance feedback)."""
     return tuple(name for name, m in METHODS.items() if not m.plans_policy)
 
 

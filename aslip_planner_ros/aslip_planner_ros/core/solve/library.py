@@ -38,13 +38,13 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..config import PlannerConfig
-from ..methods import served_method_names
+from ..methods import stored_method_names
 from ..plan import Plan
 
 FORMAT_VERSION = 1
 # The methods a library stores: the warm starts of the planner node, which
 # serves no method whose plans carry a stance feedback policy.
-METHODS = served_method_names()
+METHODS = stored_method_names()
 
 
 class LibraryError(ValueError):

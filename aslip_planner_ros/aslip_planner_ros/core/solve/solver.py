@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from ..config import FALLBACKS, PlannerConfig
-from ..methods import served_method_names
+from ..methods import stored_method_names
 from ..methods.min_effort import solve_min_effort
 from ..model import FREE_LEG
 from ..nlp import ipopt
@@ -113,7 +113,7 @@ def prepare(
 def check_library(config: PlannerConfig, library) -> None:
     """LibraryError unless the library's entries, for each method whose NLP
     it serves, have that NLP's numbers of variables and constraints."""
-    for method in served_method_names():
+    for method in stored_method_names():
         cfg = config.with_(method=method)
         if library.serves(cfg):
             nlp = ipopt.problem_for(cfg).nlp

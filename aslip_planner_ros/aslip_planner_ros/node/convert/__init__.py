@@ -22,6 +22,7 @@ from .names import (  # noqa: F401
     TOUCHDOWN_SAMPLES,
     TrajectoryNames,
 )
+from .policy import GAIN_SAMPLES, policy_from_message, policy_message  # noqa: F401
 from .service import clock_msg, feedback_msg, plan_request  # noqa: F401
 from .stamps import (  # noqa: F401
     APEX_FRAMES,

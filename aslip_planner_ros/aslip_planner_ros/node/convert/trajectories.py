@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from aslip_planner_interfaces.msg import (
-    PreparedStep,
-)
+from aslip_planner_interfaces.msg import PreparedStep, SetpointPolicy
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
@@ -21,6 +19,7 @@ from .names import (
     TOUCHDOWN_SAMPLES,
     TrajectoryNames,
 )
+from .policy import policy_from_message, policy_message
 from .stamps import (
     MessageError,
     duration_to_seconds,
@@ -194,10 +193,12 @@ def plan_from_messages(
     goal,
     model: dict | None = None,
     names: TrajectoryNames = DEFAULT_NAMES,
+    policy: SetpointPolicy | None = None,
 ) -> Plan:
     """Rebuild a core plan from the two published trajectories (the set point
     by SetpointProfile.from_samples; the accelerations are checked only),
-    named and signed as names says."""
+    named and signed as names says, with its stance feedback where policy
+    (a SetpointPolicy) carries one."""
     t = np.array([duration_to_seconds(p.time_from_start) for p in setpoint.points])
     t = units.from_si(t, "time")
     acc = units.from_si(_column(setpoint, names.setpoint_joint, "accelerations"), "accel")
@@ -212,12 +213,22 @@ def plan_from_messages(
     angles = names.angle_sign * _column(touchdown, names.touchdown_joint, "positions")
     td = TouchdownSchedule(td_t.tolist(), angles.tolist())
     plan = Plan("from_messages", tuple(start), tuple(goal), sp, td, config={"model": model or {}})
+    if policy is not None:
+        plan.policy = policy_from_message(policy, units)
     plan.check()
     return plan
 
 
 def prepared_step_msg(
-    prediction, plan: Plan, setpoint, touchdown, follows: Time, frame: str, units: Units, tol
+    prediction,
+    plan: Plan,
+    setpoint,
+    touchdown,
+    follows: Time,
+    frame: str,
+    units: Units,
+    tol,
+    policy: SetpointPolicy | None = None,
 ) -> PreparedStep:
     """The step prepared after the answer stamped follows (a
     core.clock.prediction.Prediction and its solved plan, with the plan's two
@@ -226,6 +237,7 @@ def prepared_step_msg(
     time of its apex (follows + the nominal case's step), its times run from
     there."""
     msg = PreparedStep(follows=follows, setpoint=setpoint, touchdown=touchdown)
+    msg.policy = policy if policy is not None else policy_message(plan, units, 0)
     msg.height_tolerance = float(units.to_si(tol.height, "length"))
     msg.speed_tolerance = float(units.to_si(tol.speed, "speed"))
     step_s = float(units.to_si(plan.nominal.duration, "time")) if plan.cases else 0.0

@@ -15,7 +15,6 @@ from .descriptors import (  # noqa: F401
 from .settings import (  # noqa: F401
     MAX_TIME_BUDGET_S,
     PlannerSettings,
-    check_servable,
     check_time_budget,
     planner_settings,
     settings_from,

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 from ...core.clock import timing
 from ...core.clock.prediction import Tolerance
 from ...core.config import FALLBACKS, PlannerConfig
-from ...core.methods import method_of
 from ...core.model import Units
 from ...core.options import config_from
 from ...core.solve.sequence import StepBounds
@@ -104,7 +103,6 @@ def settings_from(g: dict) -> PlannerSettings:
     for name, (option, kind, _text) in SI_OPTIONS.items():
         options[option] = units.from_si(float(g[name]), kind)
     config = config_from(options)
-    check_servable(config.method)
     if not config.disturbances:
         # A request may ask for a robust plan whatever the method parameter says,
         # and one without its cases would be the nominal plan alone.
@@ -157,14 +155,3 @@ def _frames(values) -> tuple:
     if not frames:
         raise ValueError("apex_frames must name at least one frame ('' for none given)")
     return frames
-
-
-def check_servable(method: str) -> None:
-    """ValueError for a method whose plans carry a stance feedback policy:
-    the node publishes set points and touchdown schedules only, and a robot
-    that ran the feed-forward alone would not run the plan."""
-    if method_of(method).plans_policy:
-        raise ValueError(
-            f"method {method!r} plans a stance feedback policy, which this node does not "
-            "publish: plan it with the core or the command line (aslip plan)"
-        )

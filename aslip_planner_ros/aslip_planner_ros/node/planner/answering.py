@@ -60,9 +60,10 @@ class Answering:
         self._note(stats, latency)
         # The latched topics get the plan right after the answer has gone out.
         answered = (plan, start, prep.prediction.goal)
-        self._prepare_soon(settings, answered, seq, (setpoint, touchdown))
+        policy = convert.policy_message(plan, settings.units, convert.stamp_to_ns(stamp))
+        self._prepare_soon(settings, answered, seq, (setpoint, touchdown, policy))
         message = f"SUCCESS: prepared {plan.method} plan (solved a step ahead)"
-        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats)
+        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats, policy)
 
     def _answer_interim(self, prep, settings, request, stamp, budget, seq, t0, why: str):
         """The interim plan (source interim) as the answer to request, made at
@@ -78,8 +79,10 @@ class Answering:
         stats.steps_to_goal = max(2, stats.steps_to_goal + 1)  # at least one more step
         self._note(stats, latency)
         answered = (plan, start, tuple(goal))
-        self._prepare_soon(settings, answered, seq, (setpoint, touchdown), stand_in=True)
         units = settings.units
+        policy = convert.policy_message(plan, units, convert.stamp_to_ns(stamp))
+        publish = (setpoint, touchdown, policy)
+        self._prepare_soon(settings, answered, seq, publish, stand_in=True)
         message = (
             f"SUCCESS: interim {plan.method} plan prepared a step ahead (towards apex "
             f"{units.to_si(plan.goal[0], 'length'):.3f} m, "
@@ -89,7 +92,7 @@ class Answering:
             f"not ready: {why}"
         )
         self.get_logger().warning(message)
-        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats)
+        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats, policy)
 
     @staticmethod
     def _job(settings, request: StepRequest | None) -> dict:
@@ -142,7 +145,7 @@ class Answering:
             args = (settings, request, stamp, budget, goal_seq, t0)
             return self._answer_interim(hold, *args, NO_NEXT)
         # The latched topics get the plan right after the answer has gone out.
-        publish = (answer.setpoint, answer.touchdown)
+        publish = (answer.setpoint, answer.touchdown, answer.policy)
         self._prepare_soon(settings, (plan, start, tuple(goal)), goal_seq, publish)
         return answer
 
@@ -180,6 +183,7 @@ class Answering:
         stamp_ns = convert.stamp_to_ns(stamp)
         setpoint = convert.setpoint_message(plan, settings.units, stamp_ns, settings.names)
         touchdown = convert.touchdown_message(plan, settings.units, stamp_ns, settings.names)
+        policy = convert.policy_message(plan, settings.units, stamp_ns)
         stats = convert.statistics_msg(plan, latency, budget, units=settings.units)
         self._note(stats, latency)
         message = (
@@ -198,7 +202,7 @@ class Answering:
             why = f"{out.code}: {out.reason}"
             self.get_logger().warning(f"{why}; published a {plan.fallback} fallback plan")
             message = f"SUCCESS: {plan.fallback} fallback plan (not robust); {why}"
-        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats)
+        return Answer(ErrorCode.SUCCESS, message, stamp, setpoint, touchdown, stats, policy)
 
     def _note(self, stats: PlanStatistics, latency: float) -> None:
         """The answered plan's figures for the diagnostics."""

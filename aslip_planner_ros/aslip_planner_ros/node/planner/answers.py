@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from aslip_planner_interfaces.msg import PlanStatistics
+from aslip_planner_interfaces.msg import PlanStatistics, SetpointPolicy
 from builtin_interfaces.msg import Time
 from trajectory_msgs.msg import JointTrajectory
 
@@ -46,13 +46,14 @@ class Answer:
     setpoint: JointTrajectory = field(default_factory=JointTrajectory)
     touchdown: JointTrajectory = field(default_factory=JointTrajectory)
     statistics: PlanStatistics = field(default_factory=PlanStatistics)
+    policy: SetpointPolicy = field(default_factory=SetpointPolicy)  # empty: open loop
 
     def fill(self, out):
         """Copy into a PlanStep response or action result (the same fields)."""
         out.error_code = getattr(type(out), self.code)  # constants live on the class
         out.message = self.message
         out.apex_stamp, out.statistics = self.stamp, self.statistics
-        out.setpoint, out.touchdown = self.setpoint, self.touchdown
+        out.setpoint, out.touchdown, out.policy = self.setpoint, self.touchdown, self.policy
         return out
 
 

@@ -13,7 +13,6 @@ from ...core.config import FALLBACKS
 from ...core.methods import method_names
 from ...core.requests import ErrorCode, PlanningError, StepRequest, check_apex, check_leg
 from .. import convert
-from ..params import check_servable
 from .answers import Answer
 
 
@@ -32,7 +31,6 @@ def settings_for(request, settings):
     if request.method:
         if request.method not in method_names():  # registered ones too
             raise ValueError(f"method must be one of {method_names()}, got {request.method!r}")
-        check_servable(request.method)
         settings = replace(settings, config=replace(settings.config, method=request.method))
     if request.fallback:
         if request.fallback not in FALLBACKS:

@@ -81,6 +81,7 @@ class Preparation:
         async def publish_now():
             self._pub_setpoint.publish(publish[0])
             self._pub_touchdown.publish(publish[1])
+            self._pub_policy.publish(publish[2])
             self._publish_views(settings, answered[0], publish[0].header.stamp)
             if before is not None:
                 self._publish_answered(settings, answered[0], answered[1], before)

@@ -1,6 +1,7 @@
 """Planner node `aslip_planner`: a managed (lifecycle) node that plans one step
-per request and publishes the set point and touchdown schedule (and views
-of them: node/planner/views.py).
+per request and publishes the set point and touchdown schedule, a policy
+plan's stance feedback beside them (setpoint_policy; empty for open-loop
+plans), and views of them (node/planner/views.py).
 
 Lifecycle: configure reads and checks the parameters, starts the solver
 process, loads the gait library and builds every solver (the warm-up);
@@ -28,7 +29,7 @@ import threading
 import time
 
 from aslip_planner_interfaces.action import PlanStep as PlanStepAction
-from aslip_planner_interfaces.msg import ApexState, PreparedStep
+from aslip_planner_interfaces.msg import ApexState, PreparedStep, SetpointPolicy
 from aslip_planner_interfaces.srv import PlanStep
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.action import ActionServer, GoalResponse
@@ -113,6 +114,7 @@ class PlannerNode(
         self.create_subscription(ApexState, "goal", self._on_goal, STATE_QOS)
         self._pub_setpoint = self.create_publisher(JointTrajectory, "setpoint_trajectory", LATCHED)
         self._pub_touchdown = self.create_publisher(JointTrajectory, "touchdown_schedule", LATCHED)
+        self._pub_policy = self.create_publisher(SetpointPolicy, "setpoint_policy", LATCHED)
         self._create_view_publishers()
         self._pub_prepared = self.create_publisher(PreparedStep, "prepared_step", LATCHED)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)

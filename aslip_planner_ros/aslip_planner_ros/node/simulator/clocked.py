@@ -147,8 +147,7 @@ class ClockedLoop:
                 plan, shift, since_ns = new, res.t_apex, t_ns
             else:
                 shift += res.t_apex
-            r0, dr0, _ = taking.setpoint.evaluate(res.t_apex)
-            leg = (float(r0), float(dr0)) if self.p("continuous_leg") else None
+            leg = res.setpoint_at_apex if self.p("continuous_leg") else None
             apex, level = (res.apex_height, res.apex_speed), under_foot
             t_ns += int(round(u.to_si(res.t_apex, "time") * 1e9))
             x0 += res.trace["x"][-1]
@@ -192,7 +191,7 @@ class ClockedLoop:
             )
             return None
         goal = self._nondim((msg.goal.height, msg.goal.speed))
-        plan, why = self._plan_of(msg.setpoint, msg.touchdown, msg.statistics, apex, goal)
+        plan, why = self._plan_of(msg, apex, goal)
         if plan is None:
             self.get_logger().warning(f"prepared_step not run: {why}")
         return plan
@@ -263,17 +262,26 @@ class ClockedLoop:
             return None, missing
         if answer.error_code != PlanStep.Response.SUCCESS:
             return None, answer.message
-        return self._plan_of(answer.setpoint, answer.touchdown, answer.statistics, apex, goal)
+        return self._plan_of(answer, apex, goal)
 
-    def _plan_of(self, setpoint, touchdown, statistics, apex, goal):
-        """(plan, "") from a plan's two trajectories and statistics, from apex,
-        its goal the apex it plans to; (None, why) when unusable."""
+    def _plan_of(self, answer, apex, goal):
+        """(plan, "") from an answer's or a prepared step's two trajectories,
+        stance feedback and statistics, from apex, its goal the apex it plans
+        to; (None, why) when unusable."""
         try:
             plan = convert.plan_from_messages(
-                setpoint, touchdown, self.units, apex, goal, self.model.to_dict(), self.names
+                answer.setpoint,
+                answer.touchdown,
+                self.units,
+                apex,
+                goal,
+                self.model.to_dict(),
+                self.names,
+                policy=answer.policy,
             )
         except convert.MessageError as exc:
             return None, f"unusable plan: {exc}"
+        statistics = answer.statistics
         if statistics.steps_to_goal > 1:
             plan.goal = self._nondim((statistics.step_goal_height, statistics.step_goal_speed))
         return plan, ""

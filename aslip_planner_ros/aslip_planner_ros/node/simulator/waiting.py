@@ -44,8 +44,7 @@ class WaitingLoop:
                 return EXIT_FALL
             apex = (res.apex_height, res.apex_speed)
             if self.p("continuous_leg"):  # the actuator goes on from where it is
-                r0, dr0, _ = plan.setpoint.evaluate(res.t_apex)
-                leg = (float(r0), float(dr0))
+                leg = res.setpoint_at_apex
             t_ns += int(round(u.to_si(res.t_apex, "time") * 1e9))
             x0 += res.trace["x"][-1]
         return EXIT_OK
