@@ -199,3 +199,29 @@ def test_a_solution_its_law_does_not_reproduce_is_refused(policy_solution):
     bad = dataclasses.replace(raw, x=x, stats=dataclasses.replace(raw.stats))
     verify(cfg, bad, request)
     assert not bad.stats.success and bad.stats.status.startswith("Simulation_Disagrees")
+
+
+def test_where_no_policy_is_found_the_answer_is_the_open_loop_robust_plan(soft_cases, monkeypatch):
+    """A feedback solve that stops short (here one band, capped at one
+    iteration) leaves the request with the open-loop robust plan of the same
+    cases, which the method solved first as its seed: robust over the height
+    cases, no policy, its method named; with open_loop_stand_in false the
+    policy's failure is the answer."""
+    from aslip_planner_ros.core.methods import robust_feedback
+    from aslip_planner_ros.core.requests import PlanningError
+
+    monkeypatch.setattr(robust_feedback, "BAND_CAP", 1)
+    monkeypatch.setattr(robust_feedback, "BAND_STEPS", (1.0,))  # one NLP to build
+    cfg = PlannerConfig(method="robust_feedback", disturbances=soft_cases, max_wall_time=120.0)
+    plan = plan_step(cfg, *STEADY)
+    assert plan.method == "robust" and plan.policy is None and plan.robust
+    assert "_Without_Policy_" in plan.solver.status
+    for tr in plan.cases:
+        res = simulate_case(plan, tr.case)
+        assert res.success, (tr.case, res.reason)
+        if not tr.case.compliant:
+            assert apex_error(res) < 1e-3
+    assert offset_sweep(plan).largest < 1e-3
+    with pytest.raises(PlanningError) as err:
+        plan_step(cfg.with_(open_loop_stand_in=False), *STEADY)
+    assert err.value.code == "NOT_CONVERGED"

@@ -46,7 +46,10 @@ def config_for(method: str, case_set_name: str):
         return PlannerConfig(method="min_effort")
     if method == "robust":
         return PlannerConfig()
-    cfg = PlannerConfig(method="robust_feedback" if method == "policy" else "robust")
+    if method == "policy":  # the method's own plans: no open-loop stand-in
+        cfg = PlannerConfig(method="robust_feedback").with_(open_loop_stand_in=False)
+    else:
+        cfg = PlannerConfig()
     return cfg.with_(disturbances=case_set(case_set_name, cfg.model))
 
 

@@ -97,6 +97,13 @@ class FeedbackOptions(RobustOptions):
     twin_goal_tolerance: how closely each case that touches down with an
         earlier one (soft ground, a start-speed error) meets the goal apex,
         in height [l0] and speed [sqrt(g l0)] alike, as a constraint.
+    open_loop_stand_in: where no policy is found (not converged, infeasible
+        at every band, or refused by its simulation), the answer is the
+        open-loop robust plan of the same cases, solved first as the
+        policy's seed (method "robust", no policy): a robot is never left
+        without a robust plan for want of a policy (the policy plan was found
+        for 5 of 16 pairs of the disturbance study). False: the policy's
+        failure is the answer (the study, to measure the method itself).
     """
 
     gain_terms: int = field(default=4, metadata=NLP_FIELD)
@@ -104,6 +111,7 @@ class FeedbackOptions(RobustOptions):
     gain_regularization: float = field(default=0.0, metadata=NLP_FIELD)
     feedback_hessian: str = field(default="lbfgs", metadata=SOLVER_FIELD)
     twin_goal_tolerance: float = field(default=TWIN_GOAL_TOLERANCE, metadata=NLP_FIELD)
+    open_loop_stand_in: bool = field(default=True, metadata=SOLVER_FIELD)
 
     def validate(self, config) -> None:
         super().validate(config)
@@ -162,8 +170,10 @@ class RobustFeedback(Robust):
         """The open-loop robust plan of the same cases, then this NLP from it
         with zero gains; where the twins cannot meet their band, again with
         the band widened (BAND_STEPS), so that a plan that does better than
-        the open-loop one is not lost for want of the band asked for."""
-        _, raw = Robust.solve_cold(self, open_loop_config(config), request, deadline)
+        the open-loop one is not lost for want of the band asked for; where
+        none is found, the open-loop plan itself (open_loop_stand_in)."""
+        open_loop = open_loop_config(config)
+        _, raw = Robust.solve_cold(self, open_loop, request, deadline)
         if not raw.stats.success:
             return config, raw
         band = config.twin_goal_tolerance
@@ -177,6 +187,10 @@ class RobustFeedback(Robust):
                 break
         if out.stats.success:
             verify(cfg, out, request)
+        timed_out = failure_code(out.stats.status) == ErrorCode.TIMEOUT
+        if not out.stats.success and config.open_loop_stand_in and not timed_out:
+            raw.stats.status = f"{raw.stats.status}_Without_Policy_{out.stats.status}"
+            return open_loop, raw
         return cfg, out
 
     def read_input(self, config, raw, cases, trajectories, start):

@@ -195,6 +195,10 @@ class Answering:
                 f"; step 1 of {plan.steps_to_goal} towards the goal (apex "
                 f"{stats.step_goal_height:.3f} m, {stats.step_goal_speed:.3f} m/s)"
             )
+        if settings.config.plan_method.plans_policy and plan.policy is None and not plan.fallback:
+            why = plan.solver.status if plan.solver else ""
+            message += f"; no policy found ({why}): the open-loop robust plan of the same cases"
+            self.get_logger().warning("no policy found: answered the open-loop robust plan")
         if plan.start_leg == "reset":
             message += "; leg reset: no plan started from the given leg state"
             self.get_logger().warning("no plan from the given leg state: planned from a free leg")
