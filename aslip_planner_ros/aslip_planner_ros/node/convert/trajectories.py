@@ -220,15 +220,7 @@ def plan_from_messages(
 
 
 def prepared_step_msg(
-    prediction,
-    plan: Plan,
-    setpoint,
-    touchdown,
-    follows: Time,
-    frame: str,
-    units: Units,
-    tol,
-    policy: SetpointPolicy | None = None,
+    prediction, plan: Plan, setpoint, touchdown, follows: Time, frame: str, units: Units, tol
 ) -> PreparedStep:
     """The step prepared after the answer stamped follows (a
     core.clock.prediction.Prediction and its solved plan, with the plan's two
@@ -237,7 +229,7 @@ def prepared_step_msg(
     time of its apex (follows + the nominal case's step), its times run from
     there."""
     msg = PreparedStep(follows=follows, setpoint=setpoint, touchdown=touchdown)
-    msg.policy = policy if policy is not None else policy_message(plan, units, 0)
+    msg.policy = policy_message(plan, units, 0)  # stamped 0: times from the apex it runs at
     msg.height_tolerance = float(units.to_si(tol.height, "length"))
     msg.speed_tolerance = float(units.to_si(tol.speed, "speed"))
     step_s = float(units.to_si(plan.nominal.duration, "time")) if plan.cases else 0.0
